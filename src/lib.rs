@@ -1,0 +1,12 @@
+//! umbra: recover the main directional light of a scene from one camera frame showing a marker,
+//! a known virtual object standing on it, and a 2D shadow mask of that object.
+//!
+//! The data flow, one module per stage:
+//! `scene` (scene file, camera, object) → `mask` (preprocessing to M) → `shadow` (the
+//! visible-shadow scorer) → `search` (candidates and the cap refinement) → `report` (result
+//! file, trace, overlay).
+
+pub mod error;
+pub mod scene;
+
+pub use error::{Error, Result};

@@ -1,0 +1,89 @@
+//! A triangle mesh in the marker frame (z up, the plane is z = 0), and the object points A.
+
+use glam::DVec3;
+
+/// A triangle mesh in marker coordinates. Triangles index `vertices`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mesh {
+    pub vertices: Vec<DVec3>,
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl Mesh {
+    /// The triangle's three corners.
+    pub fn triangle(&self, t: usize) -> [DVec3; 3] {
+        let [a, b, c] = self.triangles[t];
+        [
+            self.vertices[a as usize],
+            self.vertices[b as usize],
+            self.vertices[c as usize],
+        ]
+    }
+
+    /// Axis-aligned bounds (min, max); `None` for a mesh without vertices.
+    pub fn bounds(&self) -> Option<(DVec3, DVec3)> {
+        let first = *self.vertices.first()?;
+        Some(self.vertices.iter().fold((first, first), |(lo, hi), v| (lo.min(*v), hi.max(*v))))
+    }
+
+    /// True when the mesh is convex: every vertex lies on the inner side of the plane of every
+    /// (non-degenerate) triangle, within a tolerance relative to the mesh's size. Convex meshes
+    /// cast the convex hull of their projected vertices; others need the union of triangles.
+    pub fn is_convex(&self) -> bool {
+        let Some((lo, hi)) = self.bounds() else { return true };
+        let tol = 1e-9 * (hi - lo).length().max(1e-12);
+        // Orientation-free: for each face plane, all vertices must lie on one side.
+        self.triangles.iter().enumerate().all(|(t, _)| {
+            let [a, b, c] = self.triangle(t);
+            let n = (b - a).cross(c - a);
+            let len = n.length();
+            if len <= 1e-300 {
+                return true;
+            }
+            let n = n / len;
+            let (mut neg, mut pos) = (false, false);
+            for v in &self.vertices {
+                let d = n.dot(*v - a);
+                if d > tol {
+                    pos = true;
+                } else if d < -tol {
+                    neg = true;
+                }
+            }
+            !(neg && pos)
+        })
+    }
+
+    /// Object points A (thesis 4.2.1, DESIGN.md): the vertices, the midpoints of the triangles'
+    /// edges and the triangles' centroids, without duplicates, in that order (first occurrence
+    /// wins). A box of 12 triangles gives 8 + 18 + 12 = 38 points.
+    pub fn object_points(&self) -> Vec<DVec3> {
+        let mut points: Vec<DVec3> = Vec::new();
+        let mut seen = std::collections::HashSet::new();
+        let mut push = |p: DVec3, points: &mut Vec<DVec3>| {
+            // Quantize to merge points that are equal up to rounding.
+            let key = (
+                (p.x * 1e9).round() as i64,
+                (p.y * 1e9).round() as i64,
+                (p.z * 1e9).round() as i64,
+            );
+            if seen.insert(key) {
+                points.push(p);
+            }
+        };
+        for v in &self.vertices {
+            push(*v, &mut points);
+        }
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.triangle(t);
+            for (p, q) in [(a, b), (b, c), (c, a)] {
+                push((p + q) * 0.5, &mut points);
+            }
+        }
+        for t in 0..self.triangles.len() {
+            let [a, b, c] = self.triangle(t);
+            push((a + b + c) / 3.0, &mut points);
+        }
+        points
+    }
+}
