@@ -10,3 +10,4 @@ pub mod error;
 pub mod scene;
 
 pub use error::{Error, Result};
+pub mod shadow;

@@ -42,6 +42,26 @@ pub fn orthonormalize(m: DMat3) -> DMat3 {
 }
 
 impl Camera {
+    /// A camera at `eye` (marker coordinates) looking at `target`, with the marker's +z up in
+    /// the image, intrinsics `k` and image size `width` × `height`.
+    pub fn look_at(eye: DVec3, target: DVec3, k: DMat3, width: u32, height: u32) -> Camera {
+        let forward = (target - eye).normalize();
+        let mut right = forward.cross(DVec3::Z);
+        if right.length_squared() < 1e-24 {
+            right = DVec3::X; // looking straight down: any right vector
+        }
+        let right = right.normalize();
+        let down = forward.cross(right);
+        let r = DMat3::from_cols(right, down, forward).transpose();
+        Camera { k, width, height, r, t: -(r * eye) }
+    }
+
+    /// Intrinsics for a vertical field of view with the principal point at the image center.
+    pub fn k_from_fov_y(fov_y_deg: f64, width: u32, height: u32) -> DMat3 {
+        let f = (height as f64 / 2.0) / (fov_y_deg.to_radians() / 2.0).tan();
+        mat3_from_rows([[f, 0.0, width as f64 / 2.0], [0.0, f, height as f64 / 2.0], [0.0, 0.0, 1.0]])
+    }
+
     /// A point in marker coordinates, in camera coordinates.
     pub fn to_camera(&self, p: DVec3) -> DVec3 {
         self.r * p + self.t

@@ -1,0 +1,281 @@
+//! The CPU reference scorer. Geometry in f64; per direction the work is proportional to the
+//! rows the shadow covers, not to the image: the shadow polygon is built in the plane, clipped
+//! to the camera's view, and each covered row is counted with two prefix-sum lookups.
+
+use glam::{DMat3, DVec2, DVec3};
+use rayon::prelude::*;
+
+use super::raster::{clip_to_image, convex_hull, dehomogenize, scan_convex, RowBounds};
+use super::{Counts, Scorer};
+use crate::scene::camera::Camera;
+use crate::scene::mesh::Mesh;
+
+/// How the object's shadow outline is formed.
+#[derive(Debug, Clone)]
+enum Silhouette {
+    /// Convex mesh: the shadow is the convex hull of the projected vertices.
+    ConvexHull { vertices: Vec<DVec3> },
+    /// Any other mesh: the union of the projected triangles. For a closed, consistently
+    /// oriented mesh only the triangles facing the light are needed (their shadows already
+    /// cover the whole shadow), so `normals` holds outward normals for culling.
+    TriangleUnion { triangles: Vec<[DVec3; 3]>, normals: Option<Vec<DVec3>> },
+}
+
+/// Scratch buffers of one worker thread, reused across directions.
+#[derive(Default)]
+struct Scratch {
+    ground: Vec<DVec2>,
+    hull: Vec<DVec2>,
+    poly: Vec<DVec3>,
+    clip: Vec<DVec3>,
+    pixels: Vec<DVec2>,
+    bounds: RowBounds,
+    spans: Vec<(u32, u32, u32)>,
+}
+
+/// Scores directions against one mask M for one camera and object.
+pub struct CpuScorer {
+    width: u32,
+    height: u32,
+    /// Plane point (x, y, w) → homogeneous mask pixel: K [r1 r2 t].
+    homography: DMat3,
+    silhouette: Silhouette,
+    /// Per row, `width + 1` running counts of pixels not covered by the object's own image.
+    prefix_visible: Vec<u32>,
+    /// Per row, running counts of mask pixels not covered by the object's own image.
+    prefix_hit: Vec<u32>,
+    mask_pixels: u32,
+    object_image: Vec<bool>,
+}
+
+impl CpuScorer {
+    /// Prepares everything that does not depend on the light: the object's own image (which
+    /// hides its shadow), and the prefix sums of M and of the visible area. `camera` must be in
+    /// the mask's pixels (see `Camera::cropped`) and `mask` row-major `width × height`.
+    pub fn new(camera: &Camera, mesh: &Mesh, mask: &[bool]) -> CpuScorer {
+        let (width, height) = (camera.width, camera.height);
+        assert_eq!(mask.len(), (width * height) as usize, "mask and camera sizes differ");
+        let object_image = object_image(camera, mesh);
+        let stride = width as usize + 1;
+        let mut prefix_visible = vec![0u32; stride * height as usize];
+        let mut prefix_hit = vec![0u32; stride * height as usize];
+        for y in 0..height as usize {
+            let (mut vis, mut hit) = (0u32, 0u32);
+            for x in 0..width as usize {
+                let i = y * width as usize + x;
+                if !object_image[i] {
+                    vis += 1;
+                    hit += mask[i] as u32;
+                }
+                prefix_visible[y * stride + x + 1] = vis;
+                prefix_hit[y * stride + x + 1] = hit;
+            }
+        }
+        let silhouette = if mesh.is_convex() {
+            Silhouette::ConvexHull { vertices: mesh.vertices.clone() }
+        } else {
+            let triangles: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.triangle(t)).collect();
+            let normals = outward_normals(mesh);
+            Silhouette::TriangleUnion { triangles, normals }
+        };
+        CpuScorer {
+            width,
+            height,
+            homography: camera.plane_homography(),
+            silhouette,
+            prefix_visible,
+            prefix_hit,
+            mask_pixels: mask.iter().filter(|&&m| m).count() as u32,
+            object_image,
+        }
+    }
+
+    /// Number of shadow pixels in M.
+    pub fn mask_pixels(&self) -> u32 {
+        self.mask_pixels
+    }
+
+    /// The object's own image (row-major), where its shadow is hidden.
+    pub fn object_image(&self) -> &[bool] {
+        &self.object_image
+    }
+
+    /// Counts for one direction.
+    pub fn score(&self, light: DVec3) -> Counts {
+        self.score_with(light, &mut Scratch::default())
+    }
+
+    /// The visible shadow S(v) as a row-major bitmap (for overlays, synthetic masks, tests).
+    pub fn visible_shadow(&self, light: DVec3) -> Vec<bool> {
+        let w = self.width as usize;
+        let mut out = vec![false; w * self.height as usize];
+        self.shadow_spans(light, &mut Scratch::default(), |row, x0, x1| {
+            for x in x0 as usize..x1 as usize {
+                let i = row * w + x;
+                out[i] = !self.object_image[i];
+            }
+        });
+        out
+    }
+
+    fn score_with(&self, light: DVec3, scratch: &mut Scratch) -> Counts {
+        let stride = self.width as usize + 1;
+        let (mut tp, mut visible) = (0u32, 0u32);
+        self.shadow_spans(light, scratch, |row, x0, x1| {
+            let base = row * stride;
+            tp += self.prefix_hit[base + x1 as usize] - self.prefix_hit[base + x0 as usize];
+            visible += self.prefix_visible[base + x1 as usize] - self.prefix_visible[base + x0 as usize];
+        });
+        Counts {
+            tp,
+            fp: visible - tp,
+            fn_: self.mask_pixels - tp,
+        }
+    }
+
+    /// Emits disjoint row spans (row, x0, x1) covering the shadow's image on the plane,
+    /// before the object's own image is taken out.
+    fn shadow_spans(&self, light: DVec3, s: &mut Scratch, mut emit: impl FnMut(usize, u32, u32)) {
+        // Below ~1e-12 the shadow is a sliver at the horizon; no shadow on the upper side at all
+        // for z ≤ 0. Non-finite input never reaches the geometry.
+        if !(light.z > 1e-12) || !light.is_finite() {
+            return;
+        }
+        let light = light.normalize();
+        match &self.silhouette {
+            Silhouette::ConvexHull { vertices } => {
+                s.ground.clear();
+                s.ground.extend(vertices.iter().map(|p| scaled_shadow_point(*p, light)));
+                convex_hull(&mut s.ground, &mut s.hull);
+                let hull = std::mem::take(&mut s.hull);
+                self.rasterize_ground_polygon(&hull, light.z, s, &mut emit);
+                s.hull = hull;
+            }
+            Silhouette::TriangleUnion { triangles, normals } => {
+                s.spans.clear();
+                let mut tri = [DVec2::ZERO; 3];
+                for (t, corners) in triangles.iter().enumerate() {
+                    if let Some(normals) = normals {
+                        if normals[t].dot(light) <= 0.0 {
+                            continue; // faces away from the light: covered by the front faces
+                        }
+                    }
+                    for (k, p) in corners.iter().enumerate() {
+                        tri[k] = scaled_shadow_point(*p, light);
+                    }
+                    let mut spans = std::mem::take(&mut s.spans);
+                    self.rasterize_ground_polygon(&tri, light.z, s, &mut |row, x0, x1| {
+                        spans.push((row as u32, x0, x1))
+                    });
+                    s.spans = spans;
+                }
+                merge_spans(&mut s.spans, &mut emit);
+            }
+        }
+    }
+
+    /// Rasterizes a convex polygon of the plane given in homogeneous plane coordinates
+    /// (x, y, w) with the same w for every vertex.
+    fn rasterize_ground_polygon(
+        &self,
+        ground: &[DVec2],
+        w: f64,
+        s: &mut Scratch,
+        emit: &mut impl FnMut(usize, u32, u32),
+    ) {
+        s.poly.clear();
+        s.poly.extend(ground.iter().map(|g| self.homography * DVec3::new(g.x, g.y, w)));
+        clip_to_image(&mut s.poly, &mut s.clip, self.width as f64, self.height as f64);
+        dehomogenize(&s.poly, &mut s.pixels);
+        scan_convex(&s.pixels, self.width, self.height, &mut s.bounds, |r, a, b| emit(r, a, b));
+    }
+}
+
+impl Scorer for CpuScorer {
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+
+    fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts> {
+        let mut out = Vec::with_capacity(directions.len());
+        directions
+            .par_iter()
+            .with_min_len(64)
+            .map_init(Scratch::default, |s, v| self.score_with(*v, s))
+            .collect_into_vec(&mut out);
+        out
+    }
+}
+
+/// The shadow of `p` on the plane z = 0 along −light, scaled by light.z so it stays O(1) for
+/// grazing light: (light.z · p.xy − p.z · light.xy), to be read with homogeneous weight light.z.
+fn scaled_shadow_point(p: DVec3, light: DVec3) -> DVec2 {
+    DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)
+}
+
+/// Sorts spans by row and start, and emits their union as disjoint spans.
+fn merge_spans(spans: &mut [(u32, u32, u32)], emit: &mut impl FnMut(usize, u32, u32)) {
+    spans.sort_unstable();
+    let mut current: Option<(u32, u32, u32)> = None;
+    for &(row, x0, x1) in spans.iter() {
+        match current {
+            Some((r, a, b)) if r == row && x0 <= b => current = Some((r, a, b.max(x1))),
+            Some((r, a, b)) => {
+                emit(r as usize, a, b);
+                current = Some((row, x0, x1));
+            }
+            None => current = Some((row, x0, x1)),
+        }
+    }
+    if let Some((r, a, b)) = current {
+        emit(r as usize, a, b);
+    }
+}
+
+/// The object's own image: the union of its projected triangles, each clipped to the view.
+fn object_image(camera: &Camera, mesh: &Mesh) -> Vec<bool> {
+    let (w, h) = (camera.width, camera.height);
+    let mut image = vec![false; (w * h) as usize];
+    let mut s = Scratch::default();
+    for t in 0..mesh.triangles.len() {
+        s.poly.clear();
+        s.poly.extend(mesh.triangle(t).iter().map(|p| camera.k * camera.to_camera(*p)));
+        clip_to_image(&mut s.poly, &mut s.clip, w as f64, h as f64);
+        dehomogenize(&s.poly, &mut s.pixels);
+        scan_convex(&s.pixels, w, h, &mut s.bounds, |row, x0, x1| {
+            image[row * w as usize + x0 as usize..row * w as usize + x1 as usize].fill(true);
+        });
+    }
+    image
+}
+
+/// Outward unit normals when the mesh is closed and consistently oriented (every directed edge
+/// appears once and its reverse once); `None` otherwise, and then no triangle is culled.
+fn outward_normals(mesh: &Mesh) -> Option<Vec<DVec3>> {
+    use std::collections::HashMap;
+    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+    for tri in &mesh.triangles {
+        for k in 0..3 {
+            *edges.entry((tri[k], tri[(k + 1) % 3])).or_default() += 1;
+        }
+    }
+    let closed = edges.iter().all(|(&(a, b), &count)| count == 1 && edges.get(&(b, a)) == Some(&1));
+    if !closed {
+        return None;
+    }
+    let normals: Vec<DVec3> = (0..mesh.triangles.len())
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            (b - a).cross(c - a)
+        })
+        .collect();
+    // Signed volume tells whether the consistent orientation points outward.
+    let volume: f64 = (0..mesh.triangles.len())
+        .map(|t| {
+            let [a, b, c] = mesh.triangle(t);
+            a.dot(b.cross(c))
+        })
+        .sum();
+    let sign = if volume < 0.0 { -1.0 } else { 1.0 };
+    Some(normals.into_iter().map(|n| n * sign).collect())
+}
