@@ -1,0 +1,59 @@
+//! Stage 4: the search for the light. Candidates from object and shadow points give the
+//! initial estimate; the cap refinement improves it. Every step is reported as a
+//! `SearchEvent`, which the CLI writes to a trace, the app draws live and tests inspect.
+
+pub mod candidates;
+pub mod cap;
+mod thesis;
+
+pub use thesis::{estimate_thesis, CapReport, Estimate, ScoredLight};
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::shadow::Counts;
+
+/// The search parameters (DESIGN.md). α in degrees here, as in files and the UI.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SearchParams {
+    pub alpha_deg: f64,
+    /// Cap samplings (0 = initial estimate only).
+    pub r: u32,
+    /// Subdivision levels of the sector descent per sampling (0 behaves as 1).
+    pub s: u32,
+    /// Rings (φ samples) per cap.
+    pub m: u32,
+    /// Columns (θ samples) per cap.
+    pub n: u32,
+}
+
+impl Default for SearchParams {
+    fn default() -> Self {
+        SearchParams { alpha_deg: 30.0, r: 3, s: 3, m: 129, n: 513 }
+    }
+}
+
+impl SearchParams {
+    /// Directions the search will score after the candidates.
+    pub fn refine_evaluations(&self) -> u64 {
+        self.r as u64 * self.m as u64 * self.n as u64
+    }
+}
+
+/// What the search reports as it goes. Borrowed data: an observer that keeps it clones.
+#[derive(Debug)]
+pub enum SearchEvent<'a> {
+    /// Object points A and shadow points B.
+    Points { a: &'a [DVec3], b: &'a [DVec3] },
+    /// Every candidate direction scored; `best` indexes the initial estimate.
+    Candidates { directions: &'a [DVec3], counts: &'a [Counts], best: usize },
+    /// A cap sampled and scored.
+    CapScored { cap: usize, center: DVec3, alpha_rad: f64, m: usize, n: usize, samples: &'a [DVec3], counts: &'a [Counts], best: usize },
+    /// One level of the sector descent in a cap.
+    SectorChosen { cap: usize, level: usize, sector: cap::ChosenSector },
+    /// Directions scored so far out of the total planned.
+    Progress { done: u64, total: u64 },
+}
+
+/// Receives search events; `|_| {}` ignores them.
+pub type Observer<'o> = dyn FnMut(&SearchEvent) + 'o;
