@@ -7,7 +7,9 @@
 //! file, trace, overlay).
 
 pub mod error;
+pub mod mask;
 pub mod scene;
 
 pub use error::{Error, Result};
 pub mod shadow;
+pub mod search;

@@ -136,11 +136,15 @@ fn next_cap_covers_the_chosen_sector() {
     let (m, n) = (17, 33);
     let samples = cap_samples(center, 0.4, m, n);
     let sector = Sector { phi: (4, 12), theta: (8, 20) };
-    let (c, alpha) = next_cap(&samples, n, sector);
-    assert_eq!(c, samples[8 * n + 14]);
+    let (c, alpha) = next_cap(&samples, center, 0.4, m, n, sector);
+    assert_eq!(c, samples[7 * n + 13]); // middle of samples 4..=11 and 8..=19
     for a in sector.phi.0..sector.phi.1 {
         for b in sector.theta.0..sector.theta.1 {
             assert!(angle_between(c, samples[a * n + b]) <= alpha + 1e-12);
         }
     }
+    // A sector from ring 0 reaches the cap's center, which is not a sample.
+    let inner = Sector { phi: (0, 4), theta: (0, 8) };
+    let (c, alpha) = next_cap(&samples, center, 0.4, m, n, inner);
+    assert!(angle_between(c, center) <= alpha + 1e-12);
 }

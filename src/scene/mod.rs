@@ -1,4 +1,349 @@
-//! Stage 0: the scene file. Parses and validates `scene.toml` (DESIGN.md) into a `Scene`.
+//! Stage 0: the scene file. Parses and validates `scene.toml` (DESIGN.md) into a `Scene`: the
+//! camera, the marker, the object's mesh placed in the marker frame, the input images, the
+//! optional true light and the search parameters.
+//!
+//! Validation happens here, once, so later stages can trust a `Scene`: every failure is an
+//! `Error::Input` that names the scene file and the TOML path of the field at fault.
 
 pub mod camera;
+pub mod file;
 pub mod mesh;
+pub mod object;
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+pub use object::{ObjectSpec, Shape};
+
+/// A loaded, validated scene.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// The scene file.
+    pub path: PathBuf,
+    /// The folder relative paths in the scene file start from.
+    pub dir: PathBuf,
+    pub camera: camera::Camera,
+    pub marker: Marker,
+    /// The object as the file specifies it.
+    pub object: ObjectSpec,
+    /// The object's mesh, placed in the marker frame.
+    pub mesh: mesh::Mesh,
+    pub inputs: Inputs,
+    pub truth: Option<Truth>,
+    pub search: SearchSection,
+}
+
+/// `[marker]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Marker {
+    /// Side of the outer black square, scene units.
+    pub size: f64,
+    pub family: Option<String>,
+    pub id: Option<u32>,
+    /// Four clicked corners, pixel coordinates in umbra's convention.
+    pub corners: Option<Vec<[f64; 2]>>,
+}
+
+/// `[inputs]`, paths resolved relative to the scene file's folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Inputs {
+    /// The mask an estimate uses by default.
+    pub mask: PathBuf,
+    /// Other masks of the same view, ordered by name.
+    pub masks: Vec<(String, PathBuf)>,
+    /// Frame rectangle [x, y, w, h] the mask covers; `None`: the whole image.
+    pub mask_region: Option<[f64; 4]>,
+    /// True when black marks the shadow (`mask_polarity = "black"`).
+    pub mask_black: bool,
+    pub frame: Option<PathBuf>,
+    pub frame_with_object: Option<PathBuf>,
+}
+
+/// How the true light is known.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TruthKind {
+    /// Known (synthetic scenes, measured light).
+    Gt,
+    /// Estimated ground truth, annotated by hand.
+    Egt,
+}
+
+impl TruthKind {
+    /// The name used in scene and result files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TruthKind::Gt => "gt",
+            TruthKind::Egt => "egt",
+        }
+    }
+}
+
+/// `[truth]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Truth {
+    /// Unit vector in the marker frame toward the light, z > 0.
+    pub light: DVec3,
+    pub kind: TruthKind,
+}
+
+/// `[search]` as the file gives it; `None` takes the default of the search stage.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SearchSection {
+    pub method: Option<String>,
+    pub alpha_deg: Option<f64>,
+    pub r: Option<u32>,
+    pub s: Option<u32>,
+    pub m: Option<u32>,
+    pub n: Option<u32>,
+}
+
+/// Methods `[search] method` may name.
+pub const KNOWN_METHODS: &[&str] = &["thesis"];
+
+impl Scene {
+    /// Reads and validates the scene file at `path`.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
+        Scene::from_toml_str(&text, path)
+    }
+
+    /// Validates scene text as if read from `path`: `path` is named in errors, and relative
+    /// paths (masks, frames, the glTF file, which is loaded now) start from its folder.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene> {
+        let table = file::parse(text, path)?;
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+            _ => PathBuf::from("."),
+        };
+        let missing = |section: &str| Error::input(path, section, format!("missing [{section}] section"));
+
+        let camera = validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path)?;
+        let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
+        let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
+        let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
+        let truth = table.truth.as_ref().map(|t| validate_truth(t, path)).transpose()?;
+        let search = validate_search(table.search.as_ref(), path)?;
+        let mesh = object.build_mesh(path)?;
+
+        Ok(Scene { path: path.to_path_buf(), dir, camera, marker, object, mesh, inputs, truth, search })
+    }
+
+    /// The mask chosen with `--mask`: `None` is `[inputs] mask`; a name listed in
+    /// `[inputs.masks]` is that mask; anything else is a path relative to the current folder,
+    /// which must exist. Returns the name to show (and write in results) and the path.
+    pub fn mask_path(&self, name_or_path: Option<&str>) -> Result<(String, PathBuf)> {
+        let Some(wanted) = name_or_path else {
+            let name = self
+                .inputs
+                .masks
+                .iter()
+                .find(|(_, p)| *p == self.inputs.mask)
+                .map_or("mask".to_string(), |(n, _)| n.clone());
+            return Ok((name, self.inputs.mask.clone()));
+        };
+        if let Some((name, path)) = self.inputs.masks.iter().find(|(n, _)| n == wanted) {
+            return Ok((name.clone(), path.clone()));
+        }
+        let path = PathBuf::from(wanted);
+        if path.is_file() {
+            return Ok((wanted.to_string(), path));
+        }
+        let known: Vec<&str> = self.inputs.masks.iter().map(|(n, _)| n.as_str()).collect();
+        let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+        Err(Error::input(
+            &self.path,
+            "--mask",
+            format!("no mask named {wanted} in [inputs.masks] (known: {known}) and no such file"),
+        ))
+    }
+}
+
+/// Largest entry of |RᵀR − I| a rotation read from a file may have (DESIGN.md).
+const ROTATION_TOLERANCE: f64 = 1e-3;
+
+fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera> {
+    let err = |field: &str, message: String| Error::input(path, format!("camera.{field}"), message);
+
+    // Calibration files and distortion come with the marker work; refusing them beats
+    // estimating with a camera the scene does not describe.
+    if t.calibration.is_some() {
+        return Err(err("calibration", "calibration files are not supported yet; give K or fov_y_deg".into()));
+    }
+    if t.distortion.is_some() {
+        return Err(err("distortion", "lens distortion is not supported yet".into()));
+    }
+
+    let [w, h] = t.image_size.ok_or_else(|| err("image_size", "missing ([width, height] in pixels)".into()))?;
+    let size_ok = |v: i64| v > 0 && v <= i64::from(u32::MAX);
+    if !(size_ok(w) && size_ok(h)) {
+        return Err(err("image_size", format!("must be two positive integers, not [{w}, {h}]")));
+    }
+    let (width, height) = (w as u32, h as u32);
+
+    let k = match (t.k, t.fov_y_deg) {
+        (Some(_), Some(_)) => return Err(err("K", "give either K or fov_y_deg, not both".into())),
+        (None, None) => return Err(err("K", "missing: give K or fov_y_deg".into())),
+        (Some(rows), None) => {
+            if rows.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(err("K", "entries must be finite".into()));
+            }
+            let [fx, fy] = [rows[0][0], rows[1][1]];
+            if !(fx > 0.0 && fy > 0.0) {
+                return Err(err("K", format!("fx and fy must be positive, not {fx} and {fy}")));
+            }
+            if rows[1][0].abs() > 1e-9 {
+                return Err(err("K", "row 2 must be [0, fy, cy]".into()));
+            }
+            let bottom = rows[2];
+            if (bottom[0].abs() > 1e-9) || (bottom[1].abs() > 1e-9) || ((bottom[2] - 1.0).abs() > 1e-9) {
+                return Err(err("K", format!("the last row must be [0, 0, 1], not {bottom:?}")));
+            }
+            camera::mat3_from_rows(rows)
+        }
+        (None, Some(fov)) => {
+            if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
+                return Err(err("fov_y_deg", format!("must lie strictly between 0 and 180 degrees, not {fov}")));
+            }
+            let (cx, cy) = (f64::from(width) / 2.0, f64::from(height) / 2.0);
+            let f = cy / (fov.to_radians() / 2.0).tan();
+            camera::mat3_from_rows([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+        }
+    };
+
+    let (rows, tv) = match (t.r, t.t) {
+        (Some(r), Some(t)) => (r, t),
+        (None, None) => {
+            return Err(err("R", "no camera pose: R and t are required until marker detection is implemented".into()))
+        }
+        (None, Some(_)) => return Err(err("R", "missing: R and t must be given together".into())),
+        (Some(_), None) => return Err(err("t", "missing: R and t must be given together".into())),
+    };
+    if rows.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(err("R", "entries must be finite".into()));
+    }
+    let r = camera::mat3_from_rows(rows);
+    let off = (r.transpose() * r - glam::DMat3::IDENTITY)
+        .to_cols_array()
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    if off > ROTATION_TOLERANCE {
+        return Err(err("R", format!("not a rotation: |RᵀR − I| = {off:.3e} > {ROTATION_TOLERANCE:e}")));
+    }
+    if r.determinant() <= 0.0 {
+        return Err(err("R", "not a rotation: det R must be positive (R is a reflection)".into()));
+    }
+    let r = camera::orthonormalize(r);
+    if tv.iter().any(|v| !v.is_finite()) {
+        return Err(err("t", "entries must be finite".into()));
+    }
+    let camera = camera::Camera { k, width, height, r, t: DVec3::from_array(tv) };
+
+    // The method needs the camera above the plane, looking at its upper side, with the marker
+    // in front of it. (R and t are finite here, so plain comparisons suffice.)
+    let center = camera.center();
+    if center.z <= 0.0 {
+        return Err(err("t", format!("the camera is not above the marker plane (its center is at z = {:.6})", center.z)));
+    }
+    if camera.t.z <= 0.0 {
+        return Err(err("t", "the marker center is behind the camera (t.z must be positive)".into()));
+    }
+    Ok(camera)
+}
+
+fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
+    let err = |field: &str, message: String| Error::input(path, format!("marker.{field}"), message);
+    let size = t.size.ok_or_else(|| err("size", "missing (side of the marker's outer black square)".into()))?;
+    if !(size.is_finite() && size > 0.0) {
+        return Err(err("size", format!("must be a positive finite number, not {size}")));
+    }
+    if let Some(corners) = &t.corners {
+        if corners.len() != 4 {
+            return Err(err("corners", format!("must be four [x, y] points, not {}", corners.len())));
+        }
+        if corners.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(err("corners", "coordinates must be finite".into()));
+        }
+    }
+    Ok(Marker { size, family: t.family.clone(), id: t.id, corners: t.corners.clone() })
+}
+
+fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inputs> {
+    let err = |field: &str, message: String| Error::input(path, format!("inputs.{field}"), message);
+    let resolve = |field: &str, p: &str| -> Result<PathBuf> {
+        if p.trim().is_empty() {
+            return Err(err(field, "is an empty path".into()));
+        }
+        Ok(dir.join(p))
+    };
+    let mask = resolve("mask", t.mask.as_deref().ok_or_else(|| err("mask", "missing (the shadow mask image)".into()))?)?;
+    let masks = t
+        .masks
+        .iter()
+        .flatten()
+        .map(|(name, p)| Ok((name.clone(), resolve(&format!("masks.{name}"), p)?)))
+        .collect::<Result<Vec<_>>>()?;
+    if let Some([x, y, w, h]) = t.mask_region {
+        if [x, y, w, h].iter().any(|v| !v.is_finite()) {
+            return Err(err("mask_region", "must be four finite numbers [x, y, w, h]".into()));
+        }
+        if !(w > 0.0 && h > 0.0) {
+            return Err(err("mask_region", format!("width and height must be positive, not {w} and {h}")));
+        }
+    }
+    Ok(Inputs {
+        mask,
+        masks,
+        mask_region: t.mask_region,
+        mask_black: t.mask_polarity == Some(file::MaskPolarityField::Black),
+        frame: t.frame.as_deref().map(|p| resolve("frame", p)).transpose()?,
+        frame_with_object: t.frame_with_object.as_deref().map(|p| resolve("frame_with_object", p)).transpose()?,
+    })
+}
+
+fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {
+    let err = |field: &str, message: String| Error::input(path, format!("truth.{field}"), message);
+    let light = DVec3::from_array(t.light.ok_or_else(|| err("light", "missing (marker frame, toward the light)".into()))?);
+    if !light.is_finite() {
+        return Err(err("light", "entries must be finite".into()));
+    }
+    let length = light.length();
+    if length <= 1e-12 {
+        return Err(err("light", "must not be the zero vector".into()));
+    }
+    let light = light / length;
+    if light.z <= 0.0 {
+        return Err(err("light", "below the marker plane (z must be positive: it points toward the light)".into()));
+    }
+    let kind = match t.kind {
+        Some(file::TruthKindField::Gt) => TruthKind::Gt,
+        Some(file::TruthKindField::Egt) => TruthKind::Egt,
+        None => return Err(err("kind", "missing (\"gt\" or \"egt\")".into())),
+    };
+    Ok(Truth { light, kind })
+}
+
+fn validate_search(t: Option<&file::SearchTable>, path: &Path) -> Result<SearchSection> {
+    let Some(t) = t else { return Ok(SearchSection::default()) };
+    let err = |field: &str, message: String| Error::input(path, format!("search.{field}"), message);
+    if let Some(method) = &t.method {
+        if !KNOWN_METHODS.contains(&method.as_str()) {
+            return Err(err("method", format!("unknown method {method:?} (known: {})", KNOWN_METHODS.join(", "))));
+        }
+    }
+    if let Some(alpha) = t.alpha_deg {
+        if !(alpha.is_finite() && alpha > 0.0 && alpha <= 180.0) {
+            return Err(err("alpha_deg", format!("must be greater than 0 and at most 180 degrees, not {alpha}")));
+        }
+    }
+    for (field, value) in [("m", t.m), ("n", t.n)] {
+        if value == Some(0) {
+            return Err(err(field, "must be at least 1".into()));
+        }
+    }
+    Ok(SearchSection { method: t.method.clone(), alpha_deg: t.alpha_deg, r: t.r, s: t.s, m: t.m, n: t.n })
+}
+
+#[cfg(test)]
+mod tests;

@@ -54,9 +54,10 @@ impl Sector {
     pub fn area(&self) -> usize {
         (self.phi.1 - self.phi.0) * (self.theta.1 - self.theta.0)
     }
-    /// The sample at the sector's center, (floor((φ1+φ2)/2), floor((θ1+θ2)/2)) as in Algorithm 4.
+    /// The sample at the sector's center, floor of the mean of its first and last sample
+    /// indices (Algorithm 4's floor((φ1+φ2)/2)); exact for the odd counts of 2^k + 1 grids.
     pub fn center(&self) -> (usize, usize) {
-        ((self.phi.0 + self.phi.1) / 2, (self.theta.0 + self.theta.1) / 2)
+        ((self.phi.0 + self.phi.1 - 1) / 2, (self.theta.0 + self.theta.1 - 1) / 2)
     }
 }
 
@@ -121,22 +122,24 @@ pub struct ChosenSector {
     pub mean_iou: f64,
 }
 
-/// Algorithm 4: `levels` times, split the current index range in halves of both φ and θ and
+/// Algorithm 4: `splits` times, split the current sample range in halves of both φ and θ and
 /// keep the quadrant with the highest mean IoU (each quadrant's sum over its own sample count:
 /// the printed algorithm divides every quadrant by the first one's area). Ties go to the first
-/// quadrant in the order b0, b1, b2, b3. Empty quadrants (a range of one sample split in two)
-/// are skipped, so levels deeper than the grid allows leave the sector as it is.
-pub fn descend(table: &IntegralImage, levels: usize) -> Vec<ChosenSector> {
+/// quadrant in the order b0, b1, b2, b3. A range of one sample splits into itself, so splits
+/// deeper than the grid allows leave the sector as it is.
+pub fn descend(table: &IntegralImage, splits: usize) -> Vec<ChosenSector> {
     let (m, n) = table.dims();
     let mut current = Sector { phi: (0, m), theta: (0, n) };
-    let mut chosen = Vec::with_capacity(levels);
-    for _ in 0..levels {
-        let pm = (current.phi.0 + current.phi.1) / 2;
-        let tm = (current.theta.0 + current.theta.1) / 2;
+    let mut chosen = Vec::with_capacity(splits);
+    for _ in 0..splits {
+        // Halves share their middle sample, so with 2^k + 1 samples every sector has an odd
+        // count and its center is a sample, as the thesis chose m × n for (section 5.2.1).
+        let pm = (current.phi.0 + current.phi.1 - 1) / 2;
+        let tm = (current.theta.0 + current.theta.1 - 1) / 2;
         let quadrants = [
-            Sector { phi: (current.phi.0, pm), theta: (current.theta.0, tm) },
-            Sector { phi: (pm, current.phi.1), theta: (current.theta.0, tm) },
-            Sector { phi: (current.phi.0, pm), theta: (tm, current.theta.1) },
+            Sector { phi: (current.phi.0, pm + 1), theta: (current.theta.0, tm + 1) },
+            Sector { phi: (pm, current.phi.1), theta: (current.theta.0, tm + 1) },
+            Sector { phi: (current.phi.0, pm + 1), theta: (tm, current.theta.1) },
             Sector { phi: (pm, current.phi.1), theta: (tm, current.theta.1) },
         ];
         let mut best: Option<ChosenSector> = None;
@@ -158,20 +161,31 @@ pub fn descend(table: &IntegralImage, levels: usize) -> Vec<ChosenSector> {
     chosen
 }
 
+/// The direction at angles (φ, θ) of the cap around `center` (θ from the frame's i toward j).
+pub fn cap_direction(center: DVec3, phi: f64, theta: f64) -> DVec3 {
+    let (i, j, k) = cap_frame(center);
+    let (sp, cp) = phi.sin_cos();
+    let (st, ct) = theta.sin_cos();
+    i * (sp * ct) + j * (sp * st) + k * cp
+}
+
 /// The next cap from the chosen sector (thesis 4.3.2): centered at the sector's center sample,
-/// with radius the largest angle from it to the sector's corner samples.
-pub fn next_cap(samples: &[DVec3], n: usize, sector: Sector) -> (DVec3, f64) {
+/// with radius α' the largest angle from it to the sector's vertices, "so the new cap
+/// encompasses the previous section". The vertices are the sector's boundaries in the
+/// thesis's indexing, where boundary index b means φ = b·α/m and θ = 2π·b/n (Algorithm 1's
+/// row 0 is the cap center): a sector that starts at ring 0 reaches to the center, which no
+/// sample covers, and its next cap must too. Using the corner samples instead would leave a
+/// light that lies within α/m of the center outside every later cap.
+pub fn next_cap(samples: &[DVec3], cap_center: DVec3, alpha: f64, m: usize, n: usize, sector: Sector) -> (DVec3, f64) {
     let (ca, cb) = sector.center();
     let center = samples[ca * n + cb];
-    let corners = [
-        (sector.phi.0, sector.theta.0),
-        (sector.phi.0, sector.theta.1 - 1),
-        (sector.phi.1 - 1, sector.theta.0),
-        (sector.phi.1 - 1, sector.theta.1 - 1),
-    ];
-    let alpha = corners
-        .iter()
-        .map(|&(a, b)| angle_between(center, samples[a * n + b]))
-        .fold(0.0, f64::max);
-    (center, alpha)
+    let phi = |b: usize| alpha * b as f64 / m as f64;
+    let theta = |b: usize| std::f64::consts::TAU * b as f64 / n as f64;
+    let mut radius: f64 = 0.0;
+    for pb in [sector.phi.0, sector.phi.1] {
+        for tb in [sector.theta.0, sector.theta.1] {
+            radius = radius.max(angle_between(center, cap_direction(cap_center, phi(pb), theta(tb))));
+        }
+    }
+    (center, radius)
 }

@@ -6,7 +6,7 @@ pub mod candidates;
 pub mod cap;
 mod thesis;
 
-pub use thesis::{estimate_thesis, CapReport, Estimate, ScoredLight};
+pub use thesis::{descent_splits, estimate_thesis, CapReport, Estimate, ScoredLight};
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

@@ -49,6 +49,16 @@ pub struct Estimate {
     pub seconds_refine: f64,
 }
 
+/// Quadrant splits per descent. The thesis text: "We partition the cap in sectors and pick the
+/// one whose IoU integration per unit area is the highest. The sector is subdivided a number of
+/// times equal to parameter s" — the partition, then s subdivision levels, at least one
+/// (s = 0 behaves as s = 1, DESIGN.md). Measured on exact masks (tests/recovery.rs) this
+/// reading reproduces Table 4 (mean 0.39° against the thesis's 0.407°, max 1.40° against
+/// 1.404°); s splits in all gave a mean of 0.55° and a max of 2.0°.
+pub fn descent_splits(s: u32) -> usize {
+    1 + s.max(1) as usize
+}
+
 /// Scores `directions` in batches, reporting progress and honoring `cancel` between batches.
 fn score_all(
     scorer: &dyn Scorer,
@@ -95,7 +105,7 @@ pub fn estimate_thesis(
 
     let refine_started = Instant::now();
     let (m, n) = (params.m as usize, params.n as usize);
-    let levels = params.s.max(1) as usize; // s = 0 behaves as s = 1 (thesis reference code)
+    let splits = descent_splits(params.s);
     let mut center = initial.light;
     let mut alpha = params.alpha_deg.to_radians();
     let mut result = initial;
@@ -109,12 +119,12 @@ pub fn estimate_thesis(
         observe(&SearchEvent::CapScored { cap, center, alpha_rad: alpha, m, n, samples: &samples, counts: &counts, best });
         let ious: Vec<f64> = counts.iter().map(Counts::iou).collect();
         let table = IntegralImage::new(&ious, m, n);
-        let sectors = descend(&table, levels);
+        let sectors = descend(&table, splits);
         for (level, sector) in sectors.iter().enumerate() {
             observe(&SearchEvent::SectorChosen { cap, level, sector: *sector });
         }
         let last = sectors.last().map(|c| c.sector).unwrap_or(super::cap::Sector { phi: (0, m), theta: (0, n) });
-        let (next_center, next_alpha) = next_cap(&samples, n, last);
+        let (next_center, next_alpha) = next_cap(&samples, center, alpha, m, n, last);
         // The result is the best sample of the last cap, even when it scores below the
         // initial estimate (thesis text and tables); the early stop is off.
         result = ScoredLight { light: samples[best], counts: counts[best] };

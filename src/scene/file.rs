@@ -1,0 +1,200 @@
+//! The scene file as written: serde structs that mirror `scene.toml` (DESIGN.md, "Scene files")
+//! key for key, before any validation.
+//!
+//! Every field is optional here and every table denies unknown keys. Optional, because a missing
+//! field is reported by the validation in `scene` with its full TOML path ("object.radius"),
+//! which serde's own "missing field" message cannot do; denying unknown keys, because a typo
+//! ("alpha = 30" for "alpha_deg = 30") must not silently fall back to a default.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
+
+use crate::error::{Error, Result};
+
+/// The whole file: one optional table per section.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneTable {
+    pub camera: Option<CameraTable>,
+    pub marker: Option<MarkerTable>,
+    pub object: Option<ObjectTable>,
+    pub inputs: Option<InputsTable>,
+    pub truth: Option<TruthTable>,
+    pub search: Option<SearchTable>,
+}
+
+/// `[camera]`: intrinsics (K, fov_y_deg or a calibration file) and the pose R, t.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraTable {
+    /// Width and height of the image that K refers to.
+    pub image_size: Option<[i64; 2]>,
+    /// Intrinsics, row by row.
+    #[serde(rename = "K")]
+    pub k: Option<[[f64; 3]; 3]>,
+    /// Vertical field of view, instead of K.
+    pub fov_y_deg: Option<f64>,
+    /// An OpenCV calibration file, instead of K (not supported yet).
+    pub calibration: Option<String>,
+    /// Rotation marker → camera, row by row.
+    #[serde(rename = "R")]
+    pub r: Option<[[f64; 3]; 3]>,
+    /// Translation marker → camera.
+    pub t: Option<[f64; 3]>,
+    /// Lens distortion [k1, k2, p1, p2, k3] (not supported yet).
+    pub distortion: Option<Vec<f64>>,
+}
+
+/// `[marker]`: the fiducial the object stands on.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MarkerTable {
+    pub size: Option<f64>,
+    pub family: Option<String>,
+    pub id: Option<u32>,
+    pub corners: Option<Vec<[f64; 2]>>,
+}
+
+/// The kinds of object a scene can hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ObjectKindField {
+    Box,
+    Cylinder,
+    Sphere,
+    Gltf,
+}
+
+/// `[object]`: the known virtual object standing on the marker.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectTable {
+    pub kind: Option<ObjectKindField>,
+    pub size: Option<[f64; 3]>,
+    pub radius: Option<f64>,
+    pub height: Option<f64>,
+    pub path: Option<String>,
+    pub position: Option<[f64; 2]>,
+    pub yaw_deg: Option<f64>,
+}
+
+/// Which mask value marks the shadow. Kept local to the scene file; the mask stage gets a plain
+/// `is_black` flag.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MaskPolarityField {
+    White,
+    Black,
+}
+
+/// `[inputs]`: the images of the view.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InputsTable {
+    pub mask: Option<String>,
+    /// Other masks of the same view, by name (BTreeMap: ordered by name).
+    pub masks: Option<BTreeMap<String, String>>,
+    pub mask_region: Option<[f64; 4]>,
+    pub mask_polarity: Option<MaskPolarityField>,
+    pub frame: Option<String>,
+    pub frame_with_object: Option<String>,
+}
+
+/// How the true light of a scene is known.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TruthKindField {
+    Gt,
+    Egt,
+}
+
+/// `[truth]`: the light the estimate is compared with.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TruthTable {
+    pub light: Option<[f64; 3]>,
+    pub kind: Option<TruthKindField>,
+}
+
+/// `[search]`: parameters of the search; what is missing takes the defaults (DESIGN.md).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchTable {
+    pub method: Option<String>,
+    pub alpha_deg: Option<f64>,
+    pub r: Option<u32>,
+    pub s: Option<u32>,
+    pub m: Option<u32>,
+    pub n: Option<u32>,
+}
+
+/// Parses the text of a scene file. `file` is only used in error messages.
+///
+/// Two steps, so that every error names its field: first the TOML syntax (toml's message with
+/// line and column, field "toml"), then the types. serde's errors on a parsed value do not say
+/// where they happened, so when the typed pass fails each key is tried on its own to find the
+/// one at fault.
+pub fn parse(text: &str, file: &Path) -> Result<SceneTable> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        let at = e.span().map(|s| line_column(text, s.start)).map(|(l, c)| format!("line {l}, column {c}: "));
+        let message = e.message().trim_end().replace('\n', "; ");
+        Error::input(file, "toml", format!("{}{message}", at.unwrap_or_default()))
+    })?;
+    match toml::Value::Table(table.clone()).try_into::<SceneTable>() {
+        Ok(scene) => Ok(scene),
+        Err(whole) => Err(locate_error(&table, file).unwrap_or_else(|| {
+            Error::input(file, "toml", whole.message().trim_end().to_string())
+        })),
+    }
+}
+
+/// Finds the first key of `table` whose value does not deserialize, as an input error on
+/// "section.key" (or "section" for an unknown section or a section that is not a table).
+fn locate_error(table: &toml::Table, file: &Path) -> Option<Error> {
+    for (section, value) in table {
+        let found = match section.as_str() {
+            "camera" => probe::<CameraTable>(section, value),
+            "marker" => probe::<MarkerTable>(section, value),
+            "object" => probe::<ObjectTable>(section, value),
+            "inputs" => probe::<InputsTable>(section, value),
+            "truth" => probe::<TruthTable>(section, value),
+            "search" => probe::<SearchTable>(section, value),
+            _ => Some((
+                section.clone(),
+                "unknown section (known: camera, marker, object, inputs, truth, search)".to_string(),
+            )),
+        };
+        if let Some((field, message)) = found {
+            return Some(Error::input(file, field, message));
+        }
+    }
+    None
+}
+
+/// Deserializes a section one key at a time (all fields are optional, so a single key is a
+/// valid table) and returns the path and message of the first key that fails.
+fn probe<T: DeserializeOwned>(section: &str, value: &toml::Value) -> Option<(String, String)> {
+    let Some(keys) = value.as_table() else {
+        return Some((section.to_string(), format!("expected a table [{section}]")));
+    };
+    keys.iter().find_map(|(key, item)| {
+        let mut one = toml::Table::new();
+        one.insert(key.clone(), item.clone());
+        toml::Value::Table(one)
+            .try_into::<T>()
+            .err()
+            .map(|e| (format!("{section}.{key}"), e.message().trim_end().to_string()))
+    })
+}
+
+/// One-based line and column (in characters) of byte offset `at` in `text`.
+fn line_column(text: &str, at: usize) -> (usize, usize) {
+    let at = at.min(text.len());
+    let before = text.get(..at).unwrap_or(text);
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}

@@ -1,0 +1,487 @@
+//! The object standing on the marker: its specification as the scene file gives it, and the
+//! triangle mesh placed in the marker frame (z up, standing on the plane z = 0).
+//!
+//! Primitives are built standing on the plane around the origin; glTF meshes are converted from
+//! glTF's Y-up axes, welded and set on the plane. Then every kind is turned by `yaw_deg` about
+//! +z and moved to `position`. All meshes have outward, counter-clockwise winding, so the
+//! signed volume is positive and face normals point out (the scorer and the app rely on it).
+
+use std::collections::{HashMap, HashSet};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DMat4, DVec2, DVec3};
+
+use super::file::{ObjectKindField, ObjectTable};
+use super::mesh::Mesh;
+use crate::error::{Error, Result};
+
+/// Segments around a cylinder.
+pub const CYLINDER_SEGMENTS: u32 = 48;
+/// Segments around a sphere (meridians).
+pub const SPHERE_SEGMENTS: u32 = 32;
+/// Latitude bands of a sphere, pole to pole.
+pub const SPHERE_RINGS: u32 = 16;
+
+/// The shape of the object, with the measurements its kind needs.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    /// Extents along x, y, z.
+    Box { size: DVec3 },
+    Cylinder { radius: f64, height: f64 },
+    Sphere { radius: f64 },
+    /// A glTF file (.gltf or .glb), resolved relative to the scene file's folder.
+    Gltf { path: PathBuf },
+}
+
+/// What `[object]` says, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObjectSpec {
+    pub shape: Shape,
+    /// Base center on the plane (default: the marker center).
+    pub position: DVec2,
+    /// Turn about +z, degrees, counter-clockwise seen from above.
+    pub yaw_deg: f64,
+}
+
+impl ObjectSpec {
+    /// Validates `[object]` of scene file `file`; relative paths are taken from `dir`.
+    pub fn from_table(table: &ObjectTable, file: &Path, dir: &Path) -> Result<ObjectSpec> {
+        let err = |field: &str, message: String| Error::input(file, format!("object.{field}"), message);
+        let positive = |field: &str, value: Option<f64>| -> Result<f64> {
+            match value {
+                None => Err(err(field, format!("missing (a {} object needs it)", kind_name(table.kind)))),
+                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
+                Some(v) => Err(err(field, format!("must be a positive finite number, not {v}"))),
+            }
+        };
+        let kind = table
+            .kind
+            .ok_or_else(|| err("kind", "missing (box, cylinder, sphere or gltf)".to_string()))?;
+
+        // Fields another kind uses are refused, so that a scene edited from one kind to another
+        // does not keep a measurement that silently means nothing.
+        let used: &[&str] = match kind {
+            ObjectKindField::Box => &["size"],
+            ObjectKindField::Cylinder => &["radius", "height"],
+            ObjectKindField::Sphere => &["radius"],
+            ObjectKindField::Gltf => &["path"],
+        };
+        let given = [
+            ("size", table.size.is_some()),
+            ("radius", table.radius.is_some()),
+            ("height", table.height.is_some()),
+            ("path", table.path.is_some()),
+        ];
+        if let Some((field, _)) = given.iter().find(|(f, is_given)| *is_given && !used.contains(f)) {
+            return Err(err(field, format!("not used by a {} object", kind_name(Some(kind)))));
+        }
+
+        let shape = match kind {
+            ObjectKindField::Box => {
+                let size = table
+                    .size
+                    .ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
+                if let Some(bad) = size.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+                    return Err(err("size", format!("extents must be positive finite numbers, not {bad}")));
+                }
+                Shape::Box { size: DVec3::from_array(size) }
+            }
+            ObjectKindField::Cylinder => Shape::Cylinder {
+                radius: positive("radius", table.radius)?,
+                height: positive("height", table.height)?,
+            },
+            ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius)? },
+            ObjectKindField::Gltf => {
+                let path = table
+                    .path
+                    .as_deref()
+                    .ok_or_else(|| err("path", "missing (a gltf object needs it)".to_string()))?;
+                if path.trim().is_empty() {
+                    return Err(err("path", "is empty".to_string()));
+                }
+                Shape::Gltf { path: dir.join(path) }
+            }
+        };
+
+        let position = table.position.unwrap_or([0.0, 0.0]);
+        if position.iter().any(|v| !v.is_finite()) {
+            return Err(err("position", "must be two finite numbers".to_string()));
+        }
+        let yaw_deg = table.yaw_deg.unwrap_or(0.0);
+        if !yaw_deg.is_finite() {
+            return Err(err("yaw_deg", "must be a finite number".to_string()));
+        }
+        Ok(ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg })
+    }
+
+    /// The mesh of the object placed in the marker frame. `file` (the scene file) is named in
+    /// errors about the glTF file.
+    pub fn build_mesh(&self, file: &Path) -> Result<Mesh> {
+        let standing = match &self.shape {
+            Shape::Box { size } => box_mesh(*size),
+            Shape::Cylinder { radius, height } => cylinder_mesh(*radius, *height),
+            Shape::Sphere { radius } => sphere_mesh(*radius),
+            Shape::Gltf { path } => {
+                let mesh = load_gltf(path).map_err(|message| {
+                    Error::input(file, "object.path", format!("{}: {message}", path.display()))
+                })?;
+                set_on_plane(mesh)
+            }
+        };
+        Ok(turn_and_move(standing, self.yaw_deg, self.position))
+    }
+}
+
+fn kind_name(kind: Option<ObjectKindField>) -> &'static str {
+    match kind {
+        Some(ObjectKindField::Box) => "box",
+        Some(ObjectKindField::Cylinder) => "cylinder",
+        Some(ObjectKindField::Sphere) => "sphere",
+        Some(ObjectKindField::Gltf) => "gltf",
+        None => "this",
+    }
+}
+
+/// A box with extents `size`, standing on z = 0, centered on the z axis: 8 vertices and
+/// 12 triangles (two per face), so its object points are the thesis's 38.
+pub fn box_mesh(size: DVec3) -> Mesh {
+    let h = size * 0.5;
+    // Vertex i has x bit 0, y bit 1, z bit 2.
+    let vertices = (0..8u32)
+        .map(|i| {
+            DVec3::new(
+                if i & 1 == 0 { -h.x } else { h.x },
+                if i & 2 == 0 { -h.y } else { h.y },
+                if i & 4 == 0 { 0.0 } else { size.z },
+            )
+        })
+        .collect();
+    // Each face's corners counter-clockwise seen from outside.
+    let faces = [
+        [0, 2, 3, 1], // bottom, -z
+        [4, 5, 7, 6], // top, +z
+        [0, 1, 5, 4], // -y
+        [2, 6, 7, 3], // +y
+        [0, 4, 6, 2], // -x
+        [1, 3, 7, 5], // +x
+    ];
+    let triangles = faces.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
+    Mesh { vertices, triangles }
+}
+
+/// Triangles of the side band between two rims of `segments` vertices starting at `lower` and
+/// `upper`, both counter-clockwise seen from above.
+fn band(lower: u32, upper: u32, segments: u32, triangles: &mut Vec<[u32; 3]>) {
+    for j in 0..segments {
+        let k = (j + 1) % segments;
+        let (a, b, c, d) = (lower + j, lower + k, upper + k, upper + j);
+        triangles.push([a, b, c]);
+        triangles.push([a, c, d]);
+    }
+}
+
+/// The rim of `segments` vertices of radius `radius` at height `z`, counter-clockwise from +x.
+fn rim(radius: f64, z: f64, segments: u32) -> impl Iterator<Item = DVec3> {
+    (0..segments).map(move |j| {
+        let theta = 2.0 * PI * j as f64 / segments as f64;
+        DVec3::new(radius * theta.cos(), radius * theta.sin(), z)
+    })
+}
+
+/// A cylinder of `radius` and `height` standing on z = 0 around the z axis, 48 segments. The
+/// caps are triangle fans from the first rim vertex (no center vertex: the object points stay
+/// those of the surface the thesis uses).
+pub fn cylinder_mesh(radius: f64, height: f64) -> Mesh {
+    let n = CYLINDER_SEGMENTS;
+    let vertices: Vec<DVec3> = rim(radius, 0.0, n).chain(rim(radius, height, n)).collect();
+    let mut triangles = Vec::new();
+    band(0, n, n, &mut triangles);
+    for j in 1..n - 1 {
+        triangles.push([0, j + 1, j]); // bottom, facing -z
+        triangles.push([n, n + j, n + j + 1]); // top, facing +z
+    }
+    Mesh { vertices, triangles }
+}
+
+/// A UV sphere of `radius` resting on z = 0 (center at z = radius): 32 segments × 16 rings,
+/// the poles single vertices.
+pub fn sphere_mesh(radius: f64) -> Mesh {
+    let (n, rings) = (SPHERE_SEGMENTS, SPHERE_RINGS);
+    let mut vertices = vec![DVec3::ZERO]; // the lowest point, on the plane
+    for i in 1..rings {
+        // Polar angle from the bottom pole.
+        let phi = PI * i as f64 / rings as f64;
+        vertices.extend(rim(radius * phi.sin(), radius * (1.0 - phi.cos()), n));
+    }
+    let top = vertices.len() as u32;
+    vertices.push(DVec3::new(0.0, 0.0, 2.0 * radius));
+
+    let ring = |i: u32| 1 + (i - 1) * n; // first vertex of ring i = 1..rings-1
+    let mut triangles = Vec::new();
+    for j in 0..n {
+        let k = (j + 1) % n;
+        triangles.push([0, ring(1) + k, ring(1) + j]);
+    }
+    for i in 1..rings - 1 {
+        band(ring(i), ring(i + 1), n, &mut triangles);
+    }
+    let last = ring(rings - 1);
+    for j in 0..n {
+        let k = (j + 1) % n;
+        triangles.push([top, last + j, last + k]);
+    }
+    Mesh { vertices, triangles }
+}
+
+/// glTF (x, y, z) → marker frame (x, −z, y): glTF is Y-up, the marker frame is Z-up. A proper
+/// rotation, so windings keep their sense.
+fn gltf_to_marker(p: DVec3) -> DVec3 {
+    DVec3::new(p.x, -p.z, p.y)
+}
+
+/// Marker frame (x, y, z) → glTF (x, z, −y), the inverse of `gltf_to_marker`.
+fn marker_to_gltf(p: DVec3) -> DVec3 {
+    DVec3::new(p.x, p.z, -p.y)
+}
+
+/// Reads every triangle of a glTF file (.gltf or .glb) into the marker frame, welded, not yet
+/// placed. The error is a plain message; the caller names the file and field.
+///
+/// Walks the default scene (else the first scene, else every mesh untransformed) applying node
+/// transforms. Only primitives in Triangles mode count; points, lines, strips and fans are
+/// skipped. The gltf crate reads accessors from untrusted offsets; a panic inside it is caught
+/// and reported like any other malformed file.
+pub fn load_gltf(path: &Path) -> std::result::Result<Mesh, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read: {e}"))?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let read = std::panic::catch_unwind(|| read_gltf_triangles(&bytes, base));
+    let (vertices, triangles) = read.unwrap_or_else(|_| Err("malformed glTF data".to_string()))?;
+    let mesh = weld(Mesh { vertices, triangles });
+    if mesh.triangles.is_empty() {
+        return Err("contains no triangles".to_string());
+    }
+    Ok(mesh)
+}
+
+type Triangles = (Vec<DVec3>, Vec<[u32; 3]>);
+
+fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangles, String> {
+    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF file: {e}"))?;
+    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
+        .map_err(|e| format!("cannot load its buffers: {e}"))?;
+    let document = &gltf.document;
+
+    // (mesh, world transform) pairs.
+    let mut instances: Vec<(gltf::Mesh, DMat4)> = Vec::new();
+    match document.default_scene().or_else(|| document.scenes().next()) {
+        Some(scene) => {
+            // Iterative walk; `seen` guards against a node listed twice or a cycle in a broken
+            // file (which would otherwise never end).
+            let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect();
+            let mut seen = HashSet::new();
+            while let Some((node, parent)) = stack.pop() {
+                if !seen.insert(node.index()) {
+                    continue;
+                }
+                let local = DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+                let world = parent * local;
+                if let Some(mesh) = node.mesh() {
+                    instances.push((mesh, world));
+                }
+                stack.extend(node.children().map(|c| (c, world)));
+            }
+        }
+        None => instances.extend(document.meshes().map(|m| (m, DMat4::IDENTITY))),
+    }
+
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    for (mesh, world) in instances {
+        // A mirroring transform turns windings around; swap two corners to keep them outward.
+        let mirrored = DMat3::from_mat4(world).determinant() < 0.0;
+        for primitive in mesh.primitives() {
+            if primitive.mode() != gltf::mesh::Mode::Triangles {
+                continue;
+            }
+            let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+            let Some(positions) = reader.read_positions() else { continue };
+            let first = vertices.len();
+            for p in positions {
+                let p = world.transform_point3(DVec3::from_array(p.map(f64::from)));
+                if !p.is_finite() {
+                    return Err(format!("mesh {} has a non-finite vertex", mesh.index()));
+                }
+                vertices.push(gltf_to_marker(p));
+            }
+            let count = vertices.len() - first;
+            let indices: Vec<u32> = match reader.read_indices() {
+                Some(indices) => indices.into_u32().collect(),
+                None => (0..count as u32).collect(),
+            };
+            for corner in indices.chunks_exact(3) {
+                if let Some(bad) = corner.iter().find(|&&i| i as usize >= count) {
+                    return Err(format!("mesh {} has index {bad} past its {count} vertices", mesh.index()));
+                }
+                let [a, b, c] = [corner[0], corner[1], corner[2]].map(|i| (first + i as usize) as u32);
+                triangles.push(if mirrored { [a, c, b] } else { [a, b, c] });
+            }
+        }
+    }
+    Ok((vertices, triangles))
+}
+
+/// Merges vertices that coincide within 1e-9 of the mesh's size, so triangles of different
+/// primitives (or files that repeat vertices per face) share edges, and drops triangles that
+/// collapse. Vertices keep the order of their first occurrence.
+pub fn weld(mesh: Mesh) -> Mesh {
+    let Some((lo, hi)) = mesh.bounds() else { return mesh };
+    let tol = (1e-9 * (hi - lo).length()).max(1e-300);
+    // A grid of cells of side `tol`: equal points lie in the same or a neighbouring cell.
+    let cell = |p: DVec3| {
+        let q = ((p - lo) / tol).floor();
+        (q.x as i64, q.y as i64, q.z as i64)
+    };
+    let mut grid: HashMap<(i64, i64, i64), Vec<u32>> = HashMap::new();
+    let mut vertices: Vec<DVec3> = Vec::new();
+    let remap: Vec<u32> = mesh
+        .vertices
+        .iter()
+        .map(|&p| {
+            let (x, y, z) = cell(p);
+            let near = (-1..=1)
+                .flat_map(|dx| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dz| (x + dx, y + dy, z + dz))))
+                .filter_map(|key| grid.get(&key))
+                .flatten()
+                .copied()
+                .find(|&i| (vertices[i as usize] - p).abs().max_element() <= tol);
+            near.unwrap_or_else(|| {
+                let i = vertices.len() as u32;
+                vertices.push(p);
+                grid.entry((x, y, z)).or_default().push(i);
+                i
+            })
+        })
+        .collect();
+    let triangles = mesh
+        .triangles
+        .iter()
+        .map(|t| t.map(|i| remap[i as usize]))
+        .filter(|[a, b, c]| a != b && b != c && a != c)
+        .collect();
+    Mesh { vertices, triangles }
+}
+
+/// Moves a mesh so that its lowest point is on the plane and its bounding box is centered
+/// over the origin.
+pub fn set_on_plane(mut mesh: Mesh) -> Mesh {
+    if let Some((lo, hi)) = mesh.bounds() {
+        let shift = DVec3::new(-(lo.x + hi.x) * 0.5, -(lo.y + hi.y) * 0.5, -lo.z);
+        for v in &mut mesh.vertices {
+            *v += shift;
+        }
+    }
+    mesh
+}
+
+/// Turns a mesh standing around the origin by `yaw_deg` about +z, then moves it to `position`.
+pub fn turn_and_move(mut mesh: Mesh, yaw_deg: f64, position: DVec2) -> Mesh {
+    let turn = DMat3::from_rotation_z(yaw_deg.to_radians());
+    let shift = position.extend(0.0);
+    for v in &mut mesh.vertices {
+        *v = turn * *v + shift;
+    }
+    mesh
+}
+
+/// Writes `mesh` (marker frame) as a self-contained .gltf file: JSON with the buffer embedded
+/// as a base64 data URI, positions converted to glTF's Y-up axes (marker (x, y, z) → glTF
+/// (x, z, −y)) and stored as f32, indices as u32. Used to make assets and test fixtures; the
+/// file is written atomically.
+pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
+    let invalid = |message: &str| Error::input(path, "mesh", message.to_string());
+    if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
+        return Err(invalid("a mesh without triangles cannot be written as glTF"));
+    }
+    if mesh.triangles.iter().flatten().any(|&i| i as usize >= mesh.vertices.len()) {
+        return Err(invalid("a triangle indexes past the vertices"));
+    }
+    let positions: Vec<[f32; 3]> = mesh
+        .vertices
+        .iter()
+        .map(|&v| marker_to_gltf(v).as_vec3().to_array())
+        .collect();
+    let (lo, hi) = positions.iter().fold(
+        ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
+        |(lo, hi), p| (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k]))),
+    );
+
+    let mut data: Vec<u8> = Vec::new();
+    for p in &positions {
+        for c in p {
+            data.extend_from_slice(&c.to_le_bytes());
+        }
+    }
+    let position_bytes = data.len();
+    for i in mesh.triangles.iter().flatten() {
+        data.extend_from_slice(&i.to_le_bytes());
+    }
+    let index_bytes = data.len() - position_bytes;
+
+    let json = serde_json::json!({
+        "asset": { "version": "2.0", "generator": "umbra" },
+        "scene": 0,
+        "scenes": [{ "nodes": [0] }],
+        "nodes": [{ "mesh": 0 }],
+        "meshes": [{ "primitives": [{ "attributes": { "POSITION": 0 }, "indices": 1, "mode": 4 }] }],
+        "buffers": [{
+            "byteLength": data.len(),
+            "uri": format!("data:application/octet-stream;base64,{}", base64(&data)),
+        }],
+        "bufferViews": [
+            { "buffer": 0, "byteOffset": 0, "byteLength": position_bytes, "target": 34962 },
+            { "buffer": 0, "byteOffset": position_bytes, "byteLength": index_bytes, "target": 34963 },
+        ],
+        "accessors": [
+            { "bufferView": 0, "componentType": 5126, "count": positions.len(), "type": "VEC3",
+              "min": lo, "max": hi },
+            { "bufferView": 1, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR" },
+        ],
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| invalid(&e.to_string()))?;
+    write_atomically(path, text.as_bytes())
+}
+
+/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, so a reader
+/// never sees half a file.
+fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let failed = |source| Error::Write { path: path.to_path_buf(), source };
+    std::fs::write(&temp, bytes).map_err(failed)?;
+    std::fs::rename(&temp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&temp);
+        failed(e)
+    })
+}
+
+/// Standard base64 with padding (RFC 4648), for glTF data URIs.
+pub(crate) fn base64(data: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(data.len().div_ceil(3) * 4);
+    for chunk in data.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests;
