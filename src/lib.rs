@@ -13,3 +13,6 @@ pub mod scene;
 pub use error::{Error, Result};
 pub mod shadow;
 pub mod search;
+pub mod pipeline;
+pub mod render;
+pub mod report;

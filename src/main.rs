@@ -1,1 +1,23 @@
-fn main() {}
+//! The `umbra` binary: parses the command line and maps errors to exit statuses
+//! (2 for bad input, 130 when cancelled, 1 otherwise).
+
+mod cli;
+
+use clap::Parser;
+
+fn main() {
+    let args = cli::Cli::parse();
+    let outcome = match args.command {
+        cli::Command::Estimate(a) => cli::estimate::run(a),
+        cli::Command::MakeDemo(a) => cli::demo::run(a),
+    };
+    if let Err(err) = outcome {
+        eprintln!("umbra: error: {err:#}");
+        let status = match err.downcast_ref::<umbra::Error>() {
+            Some(e) if e.is_input_error() => 2,
+            Some(umbra::Error::Cancelled) => 130,
+            _ => 1,
+        };
+        std::process::exit(status);
+    }
+}

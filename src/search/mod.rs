@@ -33,7 +33,29 @@ impl Default for SearchParams {
     }
 }
 
+/// Most directions one cap may hold: beyond this a cap would not fit in memory comfortably
+/// (each sample keeps a direction and its counts, about 40 bytes).
+pub const MAX_CAP_SAMPLES: u64 = 50_000_000;
+
 impl SearchParams {
+    /// Checks the ranges of DESIGN.md; the field names are the CLI's and the scene file's.
+    pub fn validate(&self) -> crate::Result<()> {
+        let bad = |field: &str, message: String| crate::Error::input("command line", field, message);
+        if !(self.alpha_deg.is_finite() && self.alpha_deg > 0.0 && self.alpha_deg <= 180.0) {
+            return Err(bad("--alpha-deg", format!("must be in (0°, 180°], got {}", self.alpha_deg)));
+        }
+        if self.m == 0 {
+            return Err(bad("--m", "must be at least 1".into()));
+        }
+        if self.n == 0 {
+            return Err(bad("--n", "must be at least 1".into()));
+        }
+        if self.m as u64 * self.n as u64 > MAX_CAP_SAMPLES {
+            return Err(bad("--m", format!("m × n = {} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap", self.m as u64 * self.n as u64)));
+        }
+        Ok(())
+    }
+
     /// Directions the search will score after the candidates.
     pub fn refine_evaluations(&self) -> u64 {
         self.r as u64 * self.m as u64 * self.n as u64

@@ -118,6 +118,17 @@ impl CpuScorer {
         out
     }
 
+    /// The shadow cast on the plane as the camera would see it without the object in the way
+    /// (S(v) plus the part the object hides), row-major.
+    pub fn cast_shadow(&self, light: DVec3) -> Vec<bool> {
+        let w = self.width as usize;
+        let mut out = vec![false; w * self.height as usize];
+        self.shadow_spans(light, &mut Scratch::default(), |row, x0, x1| {
+            out[row * w + x0 as usize..row * w + x1 as usize].fill(true);
+        });
+        out
+    }
+
     fn score_with(&self, light: DVec3, scratch: &mut Scratch) -> Counts {
         let stride = self.width as usize + 1;
         let (mut tp, mut visible) = (0u32, 0u32);

@@ -1,0 +1,168 @@
+//! `umbra estimate SCENE`: run the method on one scene, print a summary, write the result,
+//! trace and overlay files on request.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use umbra::pipeline::{self, Method};
+use umbra::report::overlay::{background, overlay, png_bytes};
+use umbra::report::result::ResultFile;
+use umbra::report::trace::TraceRecorder;
+use umbra::report::{azimuth_elevation_deg, write_atomic};
+use umbra::scene::Scene;
+use umbra::search::{SearchEvent, SearchParams};
+use umbra::Error;
+
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    /// The scene file (scene.toml).
+    pub scene: PathBuf,
+    /// The method: "thesis" (the thesis's method exactly).
+    #[arg(long)]
+    pub method: Option<String>,
+    /// A mask named in [inputs.masks], or a mask file.
+    #[arg(long)]
+    pub mask: Option<String>,
+    /// Cap opening α in degrees (default 30).
+    #[arg(long = "alpha-deg")]
+    pub alpha_deg: Option<f64>,
+    /// Cap samplings (default 3).
+    #[arg(long)]
+    pub r: Option<u32>,
+    /// Subdivision levels of the sector descent (default 3).
+    #[arg(long)]
+    pub s: Option<u32>,
+    /// Rings per cap (default 129).
+    #[arg(long)]
+    pub m: Option<u32>,
+    /// Columns per cap (default 513).
+    #[arg(long)]
+    pub n: Option<u32>,
+    /// The scorer: cpu or auto (auto picks the CPU scorer until a GPU scorer exists).
+    #[arg(long, default_value = "auto")]
+    pub scorer: String,
+    /// Write the result file (DESIGN.md format).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the trace of every stage.
+    #[arg(long)]
+    pub trace: Option<PathBuf>,
+    /// Write an overlay PNG (TP red, FN green, FP blue) over the frame.
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
+}
+
+/// Search parameters: the defaults, then the scene's [search], then the command line.
+pub fn resolve_params(scene: &Scene, args: &EstimateArgs) -> SearchParams {
+    let d = SearchParams::default();
+    let s = &scene.search;
+    SearchParams {
+        alpha_deg: args.alpha_deg.or(s.alpha_deg).unwrap_or(d.alpha_deg),
+        r: args.r.or(s.r).unwrap_or(d.r),
+        s: args.s.or(s.s).unwrap_or(d.s),
+        m: args.m.or(s.m).unwrap_or(d.m),
+        n: args.n.or(s.n).unwrap_or(d.n),
+    }
+}
+
+fn fmt_vec(v: glam::DVec3) -> String {
+    format!("[{:.6}, {:.6}, {:.6}]", v.x, v.y, v.z)
+}
+
+pub fn run(args: EstimateArgs) -> Result<()> {
+    let started = Instant::now();
+    let cancel = super::cancel_flag();
+    let scene = Scene::load(&args.scene)?;
+    let method_name = args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| "thesis".into());
+    let method = Method::parse(&method_name)
+        .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {method_name:?} (known: thesis)")))?;
+    match args.scorer.as_str() {
+        "cpu" | "auto" => {}
+        "gpu" => return Err(Error::input("command line", "--scorer", "the GPU scorer is not built yet; use cpu or auto").into()),
+        other => return Err(Error::input("command line", "--scorer", format!("unknown scorer {other:?} (known: cpu, gpu, auto)")).into()),
+    }
+    let params = resolve_params(&scene, &args);
+    params.validate()?;
+    let prepared = pipeline::prepare(scene, args.mask.as_deref())?;
+
+    let total = prepared.a.len() as u64 * prepared.b.len() as u64 + params.refine_evaluations();
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:10} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message("candidates");
+    let mut recorder = args.trace.as_ref().map(|_| {
+        TraceRecorder::new(
+            &prepared.scene.path.display().to_string(),
+            &prepared.mask_path.display().to_string(),
+            method.name(),
+            params,
+        )
+    });
+    let estimate = pipeline::run(&prepared, method, &params, cancel, &mut |event: &SearchEvent| {
+        match event {
+            SearchEvent::Progress { done, total } => {
+                bar.set_length(*total);
+                bar.set_position(*done);
+            }
+            SearchEvent::Candidates { .. } => bar.set_message("refine"),
+            _ => {}
+        }
+        if let Some(r) = recorder.as_mut() {
+            r.observe(event);
+        }
+    });
+    bar.finish_and_clear();
+    let estimate = estimate?;
+    let result = ResultFile::new(&prepared, method, &params, "cpu", &estimate, started.elapsed().as_secs_f64());
+
+    // Outputs are built in memory first so a failure leaves nothing half written.
+    let overlay_png = match &args.overlay {
+        Some(_) => Some(png_bytes(&overlay(&prepared, estimate.result.light, background(&prepared)?))?),
+        None => None,
+    };
+    if let (Some(path), Some(bytes)) = (&args.overlay, &overlay_png) {
+        write_atomic(path, bytes)?;
+    }
+    if let (Some(path), Some(mut r)) = (&args.trace, recorder) {
+        r.trace.preprocess = Some(prepared.preprocess.clone());
+        r.trace.result_light = Some(estimate.result.light.to_array());
+        r.trace.seconds = Some(result.seconds.clone());
+        write_atomic(path, &serde_json::to_vec(&r.trace)?)?;
+    }
+    // The result's total time includes writing the other files.
+    let mut result = result;
+    result.seconds.total = started.elapsed().as_secs_f64();
+    if let Some(path) = &args.json {
+        write_atomic(path, &serde_json::to_vec_pretty(&result)?)?;
+    }
+    print_summary(&prepared, &params, &estimate, &result);
+    Ok(())
+}
+
+fn print_summary(prepared: &pipeline::Prepared, params: &SearchParams, est: &umbra::search::Estimate, result: &ResultFile) {
+    let (az, el) = azimuth_elevation_deg(est.result.light);
+    let (iaz, iel) = azimuth_elevation_deg(est.initial.light);
+    println!("scene        {}", prepared.scene.path.display());
+    println!("mask         {} ({}), {} × {}, {} shadow pixels after preprocessing (Otsu level {}, {} contours)",
+        prepared.mask_name, prepared.mask_path.display(), prepared.mask.width, prepared.mask.height,
+        prepared.mask.count(), prepared.preprocess.otsu_level, prepared.preprocess.contours);
+    println!("method       {} (α {}°, r {}, s {}, m × n {} × {}, scorer {})", result.method, params.alpha_deg, params.r, params.s, params.m, params.n, result.params.scorer);
+    println!("points       A {}, B {} → {} candidates", prepared.a.len(), prepared.b.len(), est.candidates);
+    println!("initial      {}  azimuth {:.3}°  elevation {:.3}°  IoU {:.5}", fmt_vec(est.initial.light), iaz, iel, est.initial.counts.iou());
+    println!("light        {}  azimuth {:.3}°  elevation {:.3}°", fmt_vec(est.result.light), az, el);
+    let c = est.result.counts;
+    println!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_);
+    if let (Some(t), Some(angle), Some(initial_angle)) = (&prepared.scene.truth, result.angle_to_truth_deg, result.initial_angle_to_truth_deg) {
+        println!("truth        {} ({})  angle {:.4}° (initial {:.4}°)", fmt_vec(t.light), t.kind.as_str(), angle, initial_angle);
+    }
+    let s = &result.seconds;
+    println!("evaluations  {} in {:.3} s ({:.0} directions/s)", result.evaluations, s.total, result.evaluations as f64 / s.total.max(1e-9));
+    println!("stages       preprocess {:.3} s, candidates {:.3} s, refine {:.3} s", s.preprocess, s.candidates, s.refine);
+}

@@ -1,0 +1,32 @@
+//! The command line: a thin client of the library. Each subcommand is one file.
+
+pub mod demo;
+pub mod estimate;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(name = "umbra", version, about = "Recover the main directional light of a scene from a marker, a known object and a shadow mask")]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Estimate the light of one scene and report it.
+    Estimate(estimate::EstimateArgs),
+    /// Write the bundled demo scene (frame, mask, truth) into a folder.
+    #[command(hide = true)]
+    MakeDemo(demo::MakeDemoArgs),
+}
+
+/// Ctrl-C sets this; long work checks it between batches.
+pub fn cancel_flag() -> &'static std::sync::atomic::AtomicBool {
+    static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    static INSTALLED: std::sync::Once = std::sync::Once::new();
+    INSTALLED.call_once(|| {
+        let _ = ctrlc::set_handler(|| CANCEL.store(true, std::sync::atomic::Ordering::Relaxed));
+    });
+    &CANCEL
+}

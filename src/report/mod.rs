@@ -1,0 +1,40 @@
+//! Stage 5: what an estimate leaves behind: the result file (DESIGN.md), the trace of every
+//! stage, and the overlay PNG. All files are written atomically.
+
+pub mod overlay;
+pub mod result;
+pub mod trace;
+
+use std::io::Write;
+use std::path::Path;
+
+use crate::{Error, Result};
+
+/// Writes `bytes` to `path` atomically: a temporary file in the same folder, flushed to disk,
+/// then renamed over the target, so a crash never leaves a torn file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let err = |source| Error::Write { path: path.to_path_buf(), source };
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.map_err(err)
+}
+
+/// Azimuth in [0°, 360°) from +x toward +y, and elevation above the plane (DESIGN.md).
+pub fn azimuth_elevation_deg(v: glam::DVec3) -> (f64, f64) {
+    let az = v.y.atan2(v.x).to_degrees().rem_euclid(360.0);
+    let el = v.z.atan2(v.x.hypot(v.y)).to_degrees();
+    (if az >= 360.0 { 0.0 } else { az }, el)
+}
