@@ -97,7 +97,7 @@ pub fn estimate_thesis(
     let counts = score_all(scorer, &directions, &mut done, total, cancel, observe)?;
     let Some(best) = best_index(&counts) else {
         // No candidate points up: B is empty or the object has no point above the plane.
-        return Err(Error::input("", "inputs.mask", "no candidate light direction: the mask's shadow points and the object give no direction above the plane"));
+        return Err(Error::input("object", "object", "no candidate light direction: no object point lies above a shadow point"));
     };
     observe(&SearchEvent::Candidates { directions: &directions, counts: &counts, best });
     let initial = ScoredLight { light: directions[best], counts: counts[best] };
