@@ -6,6 +6,7 @@
 //! visible-shadow scorer) → `search` (candidates and the cap refinement) → `report` (result
 //! file, trace, overlay).
 
+pub mod bench;
 pub mod error;
 pub mod mask;
 pub mod scene;

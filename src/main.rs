@@ -9,6 +9,7 @@ fn main() {
     let args = cli::Cli::parse();
     let outcome = match args.command {
         cli::Command::Estimate(a) => cli::estimate::run(a),
+        cli::Command::Bench(a) => cli::bench::run(a),
         cli::Command::MakeDemo(a) => cli::demo::run(a),
     };
     if let Err(err) = outcome {

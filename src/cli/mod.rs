@@ -1,5 +1,6 @@
 //! The command line: a thin client of the library. Each subcommand is one file.
 
+pub mod bench;
 pub mod demo;
 pub mod estimate;
 
@@ -16,6 +17,8 @@ pub struct Cli {
 pub enum Command {
     /// Estimate the light of one scene and report it.
     Estimate(estimate::EstimateArgs),
+    /// Measure the scorers' speed beside the thesis's Table 6.
+    Bench(bench::BenchArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.
     #[command(hide = true)]
     MakeDemo(demo::MakeDemoArgs),

@@ -30,7 +30,49 @@ struct Scratch {
     clip: Vec<DVec3>,
     pixels: Vec<DVec2>,
     bounds: RowBounds,
-    spans: Vec<(u32, u32, u32)>,
+    coverage: Coverage,
+}
+
+/// The union of a non-convex shadow's triangles as a bitmap, one bit per pixel, with the words
+/// each row touched, so clearing and counting cost only what the shadow covers.
+#[derive(Default)]
+struct Coverage {
+    bits: Vec<u64>,
+    /// Per row, the touched word range [lo, hi); lo > hi-ish sentinel when untouched.
+    word_lo: Vec<u32>,
+    word_hi: Vec<u32>,
+    rows: Vec<u32>,
+}
+
+impl Coverage {
+    fn ensure(&mut self, words_per_row: usize, height: usize) {
+        if self.bits.len() != words_per_row * height {
+            self.bits = vec![0; words_per_row * height];
+            self.word_lo = vec![u32::MAX; height];
+            self.word_hi = vec![0; height];
+            self.rows.clear();
+        }
+    }
+
+    /// Sets the bits of pixels x0..x1 of `row`.
+    fn set_span(&mut self, words_per_row: usize, row: usize, x0: u32, x1: u32) {
+        let (w0, w1) = ((x0 / 64) as usize, ((x1 - 1) / 64) as usize);
+        if self.word_lo[row] == u32::MAX {
+            self.rows.push(row as u32);
+        }
+        self.word_lo[row] = self.word_lo[row].min(w0 as u32);
+        self.word_hi[row] = self.word_hi[row].max(w1 as u32 + 1);
+        let base = row * words_per_row;
+        let first = !0u64 << (x0 % 64);
+        let last = !0u64 >> (63 - (x1 - 1) % 64);
+        if w0 == w1 {
+            self.bits[base + w0] |= first & last;
+        } else {
+            self.bits[base + w0] |= first;
+            self.bits[base + w0 + 1..base + w1].fill(!0);
+            self.bits[base + w1] |= last;
+        }
+    }
 }
 
 /// Scores directions against one mask M for one camera and object.
@@ -46,6 +88,10 @@ pub struct CpuScorer {
     prefix_hit: Vec<u32>,
     mask_pixels: u32,
     object_image: Vec<bool>,
+    /// Bitsets (64 pixels a word, rows padded to whole words) of M ∧ ¬object and of ¬object,
+    /// for the non-convex scorer's popcounts.
+    hit_bits: Vec<u64>,
+    visible_bits: Vec<u64>,
 }
 
 impl CpuScorer {
@@ -71,6 +117,21 @@ impl CpuScorer {
                 prefix_hit[y * stride + x + 1] = hit;
             }
         }
+        let wpr = (width as usize).div_ceil(64);
+        let mut hit_bits = vec![0u64; wpr * height as usize];
+        let mut visible_bits = vec![0u64; wpr * height as usize];
+        for y in 0..height as usize {
+            for x in 0..width as usize {
+                let i = y * width as usize + x;
+                let bit = 1u64 << (x % 64);
+                if !object_image[i] {
+                    visible_bits[y * wpr + x / 64] |= bit;
+                    if mask[i] {
+                        hit_bits[y * wpr + x / 64] |= bit;
+                    }
+                }
+            }
+        }
         let silhouette = if mesh.is_convex() {
             Silhouette::ConvexHull { vertices: mesh.vertices.clone() }
         } else {
@@ -87,6 +148,8 @@ impl CpuScorer {
             prefix_hit,
             mask_pixels: mask.iter().filter(|&&m| m).count() as u32,
             object_image,
+            hit_bits,
+            visible_bits,
         }
     }
 
@@ -130,6 +193,9 @@ impl CpuScorer {
     }
 
     fn score_with(&self, light: DVec3, scratch: &mut Scratch) -> Counts {
+        if matches!(self.silhouette, Silhouette::TriangleUnion { .. }) {
+            return self.score_union(light, scratch);
+        }
         let stride = self.width as usize + 1;
         let (mut tp, mut visible) = (0u32, 0u32);
         self.shadow_spans(light, scratch, |row, x0, x1| {
@@ -162,27 +228,93 @@ impl CpuScorer {
                 self.rasterize_ground_polygon(&hull, light.z, s, &mut emit);
                 s.hull = hull;
             }
-            Silhouette::TriangleUnion { triangles, normals } => {
-                s.spans.clear();
-                let mut tri = [DVec2::ZERO; 3];
-                for (t, corners) in triangles.iter().enumerate() {
-                    if let Some(normals) = normals {
-                        if normals[t].dot(light) <= 0.0 {
-                            continue; // faces away from the light: covered by the front faces
+            Silhouette::TriangleUnion { .. } => {
+                self.union_coverage(light, s);
+                let wpr = self.words_per_row();
+                let cov = &mut s.coverage;
+                cov.rows.sort_unstable();
+                for &row in &cov.rows {
+                    let row = row as usize;
+                    let (lo, hi) = (cov.word_lo[row] as usize, cov.word_hi[row] as usize);
+                    let words = &mut cov.bits[row * wpr + lo..row * wpr + hi];
+                    // Runs of set bits become spans.
+                    let mut run: Option<u32> = None;
+                    for (k, word) in words.iter_mut().enumerate() {
+                        for bit in 0..64 {
+                            let x = ((lo + k) * 64 + bit) as u32;
+                            let on = *word >> bit & 1 == 1;
+                            match (on, run) {
+                                (true, None) => run = Some(x),
+                                (false, Some(start)) => {
+                                    emit(row, start, x);
+                                    run = None;
+                                }
+                                _ => {}
+                            }
                         }
+                        *word = 0;
                     }
-                    for (k, p) in corners.iter().enumerate() {
-                        tri[k] = scaled_shadow_point(*p, light);
+                    if let Some(start) = run {
+                        emit(row, start, ((hi * 64) as u32).min(self.width));
                     }
-                    let mut spans = std::mem::take(&mut s.spans);
-                    self.rasterize_ground_polygon(&tri, light.z, s, &mut |row, x0, x1| {
-                        spans.push((row as u32, x0, x1))
-                    });
-                    s.spans = spans;
+                    cov.word_lo[row] = u32::MAX;
+                    cov.word_hi[row] = 0;
                 }
-                merge_spans(&mut s.spans, &mut emit);
+                cov.rows.clear();
             }
         }
+    }
+
+    fn words_per_row(&self) -> usize {
+        (self.width as usize).div_ceil(64)
+    }
+
+    /// Fills `s.coverage` with the union of the light-facing triangles' shadows.
+    fn union_coverage(&self, light: DVec3, s: &mut Scratch) {
+        let Silhouette::TriangleUnion { triangles, normals } = &self.silhouette else { return };
+        let wpr = self.words_per_row();
+        s.coverage.ensure(wpr, self.height as usize);
+        if !(light.z > 1e-12) || !light.is_finite() {
+            return;
+        }
+        let light = light.normalize();
+        let mut tri = [DVec2::ZERO; 3];
+        let mut coverage = std::mem::take(&mut s.coverage);
+        for (t, corners) in triangles.iter().enumerate() {
+            if let Some(normals) = normals {
+                if normals[t].dot(light) <= 0.0 {
+                    continue; // faces away from the light: covered by the front faces
+                }
+            }
+            for (k, p) in corners.iter().enumerate() {
+                tri[k] = scaled_shadow_point(*p, light);
+            }
+            self.rasterize_ground_polygon(&tri, light.z, s, &mut |row, x0, x1| coverage.set_span(wpr, row, x0, x1));
+        }
+        s.coverage = coverage;
+    }
+
+    /// Counts for a non-convex shadow: popcounts of the union bitmap against bitsets of M and
+    /// of the visible area, clearing the bitmap as it goes.
+    fn score_union(&self, light: DVec3, s: &mut Scratch) -> Counts {
+        self.union_coverage(light, s);
+        let wpr = self.words_per_row();
+        let cov = &mut s.coverage;
+        let (mut tp, mut visible) = (0u32, 0u32);
+        for &row in &cov.rows {
+            let row = row as usize;
+            let (lo, hi) = (row * wpr + cov.word_lo[row] as usize, row * wpr + cov.word_hi[row] as usize);
+            for i in lo..hi {
+                let c = cov.bits[i];
+                tp += (c & self.hit_bits[i]).count_ones();
+                visible += (c & self.visible_bits[i]).count_ones();
+                cov.bits[i] = 0;
+            }
+            cov.word_lo[row] = u32::MAX;
+            cov.word_hi[row] = 0;
+        }
+        cov.rows.clear();
+        Counts { tp, fp: visible - tp, fn_: self.mask_pixels - tp }
     }
 
     /// Rasterizes a convex polygon of the plane given in homogeneous plane coordinates
@@ -222,25 +354,6 @@ impl Scorer for CpuScorer {
 /// grazing light: (light.z · p.xy − p.z · light.xy), to be read with homogeneous weight light.z.
 fn scaled_shadow_point(p: DVec3, light: DVec3) -> DVec2 {
     DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)
-}
-
-/// Sorts spans by row and start, and emits their union as disjoint spans.
-fn merge_spans(spans: &mut [(u32, u32, u32)], emit: &mut impl FnMut(usize, u32, u32)) {
-    spans.sort_unstable();
-    let mut current: Option<(u32, u32, u32)> = None;
-    for &(row, x0, x1) in spans.iter() {
-        match current {
-            Some((r, a, b)) if r == row && x0 <= b => current = Some((r, a, b.max(x1))),
-            Some((r, a, b)) => {
-                emit(r as usize, a, b);
-                current = Some((row, x0, x1));
-            }
-            None => current = Some((row, x0, x1)),
-        }
-    }
-    if let Some((r, a, b)) = current {
-        emit(r as usize, a, b);
-    }
 }
 
 /// The object's own image: the union of its projected triangles, each clipped to the view.

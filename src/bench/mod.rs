@@ -1,0 +1,234 @@
+//! `umbra bench`: how fast each scorer is, on scenes built here so every machine measures the
+//! same work: a unit cube and a non-convex L-shaped block, with 256 × 256 masks (the thesis's
+//! setting) and 1280 × 960 masks. Beside it, the thesis's Table 6 (one rendered frame per
+//! direction, about 5 ms each).
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+use glam::{DVec2, DVec3};
+use serde::Serialize;
+
+use crate::scene::camera::Camera;
+use crate::scene::mesh::Mesh;
+use crate::scene::object::box_mesh;
+use crate::search::cap::cap_samples;
+use crate::search::{candidates::shadow_points, estimate_thesis, SearchParams};
+use crate::shadow::{CpuScorer, Scorer};
+use crate::Result;
+
+/// The thesis's Table 6: m × n, rendered frames, average time of one loop (seconds).
+pub const THESIS_TABLE6: [(u32, u32, u64, f64); 5] = [
+    (10, 36, 360, 2.0),
+    (97, 449, 43_553, 228.0),
+    (129, 513, 66_177, 337.0),
+    (161, 577, 92_897, 487.0),
+    (257, 1025, 263_425, 1447.0),
+];
+
+/// The objects benchmarked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BenchObject {
+    Cube,
+    NonConvex,
+}
+
+impl BenchObject {
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchObject::Cube => "cube",
+            BenchObject::NonConvex => "non-convex",
+        }
+    }
+
+    pub fn mesh(self) -> Mesh {
+        match self {
+            BenchObject::Cube => box_mesh(DVec3::ONE),
+            BenchObject::NonConvex => l_block(),
+        }
+    }
+}
+
+/// An L-shaped block (a unit square footprint with one quarter cut away), one unit high: the
+/// simplest closed non-convex solid, whose shadow is the union of its triangles' shadows.
+pub fn l_block() -> Mesh {
+    let outline = [
+        DVec2::new(0.0, 0.0), // the inner corner first: a fan from it covers the L exactly
+        DVec2::new(0.5, 0.0),
+        DVec2::new(0.5, -0.5),
+        DVec2::new(-0.5, -0.5),
+        DVec2::new(-0.5, 0.5),
+        DVec2::new(0.0, 0.5),
+    ];
+    let n = outline.len() as u32;
+    let mut vertices: Vec<DVec3> = outline.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect();
+    vertices.extend(outline.iter().map(|p| DVec3::new(p.x, p.y, 1.0)));
+    let mut triangles = Vec::new();
+    for k in 1..n - 1 {
+        triangles.push([0, k + 1, k]);
+        triangles.push([n, n + k, n + k + 1]);
+    }
+    for k in 0..n {
+        let j = (k + 1) % n;
+        triangles.push([k, j, n + j]);
+        triangles.push([k, n + j, n + k]);
+    }
+    Mesh { vertices, triangles }
+}
+
+/// A benchmark scene: the thesis's viewing setup (camera about 10 units away, 35° up, a field
+/// of view that shows the 1-unit object at about 50 pixels in 256 × 256), scaled to the size.
+pub struct BenchScene {
+    pub object: BenchObject,
+    pub camera: Camera,
+    pub mesh: Mesh,
+    pub light: DVec3,
+    pub mask: Vec<bool>,
+}
+
+pub fn bench_scene(object: BenchObject, width: u32, height: u32) -> BenchScene {
+    // The thesis's K: f = 483.149 for 256 pixels, the same field of view at every size.
+    let fov_y = 2.0 * (128.0f64 / 483.149).atan().to_degrees();
+    let k = Camera::k_from_fov_y(fov_y, width, height);
+    let (ce, ca) = (35f64.to_radians(), 250f64.to_radians());
+    let eye = DVec3::new(ce.cos() * ca.cos(), ce.cos() * ca.sin(), ce.sin()) * 10.0;
+    let camera = Camera::look_at(eye, DVec3::new(0.3, 0.3, 0.0), k, width, height);
+    let (le, la) = (50f64.to_radians(), 20f64.to_radians());
+    let light = DVec3::new(le.cos() * la.cos(), le.cos() * la.sin(), le.sin());
+    let mesh = object.mesh();
+    let mask = CpuScorer::new(&camera, &mesh, &vec![false; (width * height) as usize]).visible_shadow(light);
+    BenchScene { object, camera, mesh, light, mask }
+}
+
+/// One scorer on one scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub scorer: String,
+    pub object: &'static str,
+    pub width: u32,
+    pub height: u32,
+    pub mask_pixels: usize,
+    pub directions_per_second: f64,
+    pub seconds_per_cap_129x513: f64,
+    pub default_search_seconds: f64,
+    pub default_search_evaluations: u64,
+    pub peak_memory_mib: f64,
+}
+
+/// Peak resident memory of this process so far (Linux), MiB.
+pub fn peak_memory_mib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+/// Best of `repeats` wall times of `f`.
+fn best_time(repeats: usize, mut f: impl FnMut()) -> f64 {
+    (0..repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Measures `scorer` on `scene`: a 129 × 513 cap around a direction 3° off the truth (the
+/// realistic load of a refinement), and the default search end to end (candidates included).
+pub fn measure(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Result<BenchRow> {
+    let off = (scene.light + DVec3::new(0.04, -0.03, 0.0)).normalize();
+    let cap = cap_samples(off, 30f64.to_radians(), 129, 513);
+    let cap_seconds = best_time(repeats, || {
+        std::hint::black_box(scorer.score_batch(&cap));
+    });
+    let a = scene.mesh.object_points();
+    let b = shadow_points(&scene.camera, &scene.mask);
+    let params = SearchParams::default();
+    let mut evaluations = 0;
+    let mut failure = None;
+    let search_seconds = best_time(repeats, || {
+        match estimate_thesis(scorer, &a, &b, &params, &AtomicBool::new(false), &mut |_| {}) {
+            Ok(e) => evaluations = e.evaluations,
+            Err(e) => failure = Some(e),
+        }
+    });
+    if let Some(e) = failure {
+        return Err(e);
+    }
+    Ok(BenchRow {
+        scorer: scorer.name().to_string(),
+        object: scene.object.name(),
+        width: scene.camera.width,
+        height: scene.camera.height,
+        mask_pixels: scene.mask.iter().filter(|&&m| m).count(),
+        directions_per_second: cap.len() as f64 / cap_seconds,
+        seconds_per_cap_129x513: cap_seconds,
+        default_search_seconds: search_seconds,
+        default_search_evaluations: evaluations,
+        peak_memory_mib: peak_memory_mib(),
+    })
+}
+
+/// One row of the comparison with Table 6: one cap of m × n scored (r = 1, s = 0, as the
+/// thesis timed it).
+#[derive(Debug, Clone, Serialize)]
+pub struct Table6Row {
+    pub m: u32,
+    pub n: u32,
+    pub frames: u64,
+    pub thesis_seconds: f64,
+    pub umbra_seconds: f64,
+    pub speedup: f64,
+}
+
+pub fn table6(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Vec<Table6Row> {
+    THESIS_TABLE6
+        .iter()
+        .map(|&(m, n, frames, thesis_seconds)| {
+            let cap = cap_samples(scene.light, 30f64.to_radians(), m as usize, n as usize);
+            let umbra_seconds = best_time(repeats, || {
+                std::hint::black_box(scorer.score_batch(&cap));
+            });
+            Table6Row { m, n, frames, thesis_seconds, umbra_seconds, speedup: thesis_seconds / umbra_seconds }
+        })
+        .collect()
+}
+
+/// Times `umbra estimate`'s whole work on a scene written to `dir` (loading included), as
+/// `evaluations / seconds.total` reads it.
+pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
+    use crate::report::write_atomic;
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png)
+        .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), source: std::io::Error::other(e) })?;
+    write_atomic(&dir.join("mask.png"), png.get_ref())?;
+    let rows = crate::scene::camera::mat3_rows;
+    let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);
+    let (k, r) = (rows(scene.camera.k), rows(scene.camera.r));
+    let toml = format!(
+        "[camera]\nimage_size = [{w}, {h}]\nK = [{}, {}, {}]\nR = [{}, {}, {}]\nt = {}\n\n[marker]\nsize = 1.0\n\n[object]\nkind = \"box\"\nsize = [1.0, 1.0, 1.0]\n\n[inputs]\nmask = \"mask.png\"\n",
+        fmt(k[0]), fmt(k[1]), fmt(k[2]), fmt(r[0]), fmt(r[1]), fmt(r[2]), fmt(scene.camera.t.to_array())
+    );
+    let path = dir.join("scene.toml");
+    write_atomic(&path, toml.as_bytes())?;
+    let started = Instant::now();
+    let loaded = crate::scene::Scene::load(&path)?;
+    let prepared = crate::pipeline::prepare(loaded, None)?;
+    let estimate = crate::pipeline::run(
+        &prepared,
+        crate::pipeline::Method::Thesis,
+        &SearchParams::default(),
+        &AtomicBool::new(false),
+        &mut |_| {},
+    )?;
+    Ok((estimate.evaluations, started.elapsed().as_secs_f64()))
+}

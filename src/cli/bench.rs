@@ -1,0 +1,161 @@
+//! `umbra bench [SCENE…] [--json PATH]`: directions per second, time per 129 × 513 cap, time
+//! of the default search and peak memory for each scorer, on built-in scenes (cube and
+//! non-convex block, 256 × 256 and 1280 × 960) and any scene files given; and the thesis's
+//! Table 6 side by side with umbra's times.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+
+use umbra::bench::{bench_scene, measure, table6, whole_command, BenchObject, BenchRow, BenchScene, Table6Row};
+use umbra::report::write_atomic;
+use umbra::shadow::{CpuScorer, Scorer};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Scene files to measure besides the built-in scenes.
+    pub scenes: Vec<PathBuf>,
+    /// Write the figures as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write the Markdown report to a file as well as stdout.
+    #[arg(long)]
+    pub markdown: Option<PathBuf>,
+    /// Timed repetitions per figure (the best is kept).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Skip the 1280 × 960 scenes.
+    #[arg(long)]
+    pub quick: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct BenchReport {
+    machine: String,
+    rows: Vec<BenchRow>,
+    table6: Vec<Table6Row>,
+    whole_command: WholeCommand,
+}
+
+#[derive(Debug, Serialize)]
+struct WholeCommand {
+    description: &'static str,
+    evaluations: u64,
+    seconds_total: f64,
+    directions_per_second: f64,
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .unwrap_or_else(|| "unknown CPU".into());
+    format!("{cpu}, {} threads", rayon::current_num_threads())
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let cancel = super::cancel_flag();
+    let mut sizes = vec![(256, 256)];
+    if !args.quick {
+        sizes.push((1280, 960));
+    }
+    let mut rows = Vec::new();
+    let mut cube_256: Option<BenchScene> = None;
+    for &(w, h) in &sizes {
+        for object in [BenchObject::Cube, BenchObject::NonConvex] {
+            if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+                return Err(umbra::Error::Cancelled.into());
+            }
+            eprintln!("bench: {} {w} × {h} …", object.name());
+            let scene = bench_scene(object, w, h);
+            let cpu = CpuScorer::new(&scene.camera, &scene.mesh, &scene.mask);
+            rows.push(measure(&cpu, &scene, args.repeats)?);
+            if object == BenchObject::Cube && w == 256 {
+                cube_256 = Some(scene);
+            }
+        }
+    }
+    for path in &args.scenes {
+        eprintln!("bench: {} …", path.display());
+        let scene = umbra::scene::Scene::load(path)?;
+        let prepared = umbra::pipeline::prepare(scene, None)?;
+        let s = BenchScene {
+            object: BenchObject::Cube,
+            camera: prepared.camera,
+            mesh: prepared.scene.mesh.clone(),
+            light: prepared.scene.truth.as_ref().map_or(glam::DVec3::new(0.3, 0.3, 0.9).normalize(), |t| t.light),
+            mask: prepared.mask.pixels.clone(),
+        };
+        let mut row = measure(&prepared.scorer, &s, args.repeats)?;
+        row.object = "scene file";
+        rows.push(row);
+    }
+    let cube = cube_256.unwrap_or_else(|| bench_scene(BenchObject::Cube, 256, 256));
+    let cpu = CpuScorer::new(&cube.camera, &cube.mesh, &cube.mask);
+    let t6 = table6(&cpu, &cube, args.repeats);
+    let dir = tempfile_dir()?;
+    let (evaluations, seconds_total) = (0..args.repeats.max(1))
+        .map(|_| whole_command(&dir, &cube))
+        .collect::<umbra::Result<Vec<_>>>()?
+        .into_iter()
+        .fold((0, f64::INFINITY), |best, r| if r.1 < best.1 { r } else { best });
+    let _ = std::fs::remove_dir_all(&dir);
+    let report = BenchReport {
+        machine: machine(),
+        rows,
+        table6: t6,
+        whole_command: WholeCommand {
+            description: "cube, 256 × 256 exact mask, --method thesis, default parameters, from the scene file (loading included)",
+            evaluations,
+            seconds_total,
+            directions_per_second: evaluations as f64 / seconds_total,
+        },
+    };
+    let md = markdown(&report, cpu.name());
+    print!("{md}");
+    if let Some(path) = &args.markdown {
+        write_atomic(path, md.as_bytes())?;
+    }
+    if let Some(path) = &args.json {
+        write_atomic(path, &serde_json::to_vec_pretty(&report)?)?;
+    }
+    Ok(())
+}
+
+fn tempfile_dir() -> Result<PathBuf> {
+    let dir = std::env::temp_dir().join(format!("umbra-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir)?;
+    Ok(dir)
+}
+
+fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# umbra bench\n\nMachine: {}\n", r.machine);
+    let _ = writeln!(s, "| scorer | object | mask | shadow px | directions/s | 129 × 513 cap | default search (evaluations) | peak memory |");
+    let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---:|");
+    for row in &r.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} × {} | {} | {:.0} | {:.1} ms | {:.3} s ({}) | {:.0} MiB |",
+            row.scorer, row.object, row.width, row.height, row.mask_pixels, row.directions_per_second,
+            row.seconds_per_cap_129x513 * 1e3, row.default_search_seconds, row.default_search_evaluations, row.peak_memory_mib
+        );
+    }
+    let w = &r.whole_command;
+    let _ = writeln!(
+        s,
+        "\nWhole command ({}): {} evaluations in {:.3} s = {:.0} directions/s.\n",
+        w.description, w.evaluations, w.seconds_total, w.directions_per_second
+    );
+    let _ = writeln!(s, "## Thesis Table 6 beside umbra ({table6_scorer} scorer, cube, 256 × 256, one cap as the thesis timed it)\n");
+    let _ = writeln!(s, "| m × n | frames | thesis | umbra | speed-up |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    for t in &r.table6 {
+        let thesis = format!("{:02}:{:02}", (t.thesis_seconds / 60.0) as u64, (t.thesis_seconds % 60.0) as u64);
+        let _ = writeln!(s, "| {} × {} | {} | {} | {:.2} ms | {:.0}× |", t.m, t.n, t.frames, thesis, t.umbra_seconds * 1e3, t.speedup);
+    }
+    s
+}
