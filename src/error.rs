@@ -12,20 +12,13 @@ pub enum Error {
         field: String,
         message: String,
     },
-    /// An input file could not be read.
-    #[error("{}: cannot read: {source}", path.display())]
-    Read {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    /// An input file could not be read. (The I/O error is part of the message, not a
+    /// separate source, so it is printed once.)
+    #[error("{}: cannot read: {error}", path.display())]
+    Read { path: PathBuf, error: std::io::Error },
     /// An output file could not be written.
-    #[error("{}: cannot write: {source}", path.display())]
-    Write {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("{}: cannot write: {error}", path.display())]
+    Write { path: PathBuf, error: std::io::Error },
     /// The user cancelled long work (Ctrl-C in the CLI, Cancel in the app).
     #[error("cancelled")]
     Cancelled,

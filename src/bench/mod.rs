@@ -209,7 +209,7 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
     let mut png = std::io::Cursor::new(Vec::new());
     img.write_to(&mut png, image::ImageFormat::Png)
-        .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), source: std::io::Error::other(e) })?;
+        .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), error: std::io::Error::other(e) })?;
     write_atomic(&dir.join("mask.png"), png.get_ref())?;
     let rows = crate::scene::camera::mat3_rows;
     let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);

@@ -18,10 +18,8 @@ use crate::error::{Error, Result};
 /// still loads. `field` is the scene field the path came from (e.g. `inputs.mask` or
 /// `inputs.masks.rotated`); errors name the file path and that field.
 pub fn load_gray(path: &Path, field: &str) -> Result<GrayImage> {
-    let read_err = |source: std::io::Error| Error::Read {
-        path: path.to_path_buf(),
-        source,
-    };
+    // Named by field too: a missing mask is a scene error as much as an I/O one.
+    let read_err = |source: std::io::Error| Error::input(path, field, format!("cannot read: {source}"));
     let reader = ImageReader::open(path)
         .map_err(read_err)?
         .with_guessed_format()

@@ -443,8 +443,12 @@ fn load_errors_name_the_file_and_field() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("nope.png");
     match load_gray(&missing, FIELD) {
-        Err(Error::Read { path, .. }) => assert_eq!(path, missing),
-        other => panic!("expected a read error, got {other:?}"),
+        Err(Error::Input { file, field, message }) => {
+            assert_eq!(file, missing);
+            assert_eq!(field, FIELD);
+            assert!(message.contains("cannot read"), "{message}");
+        }
+        other => panic!("expected an input error naming the field, got {other:?}"),
     }
 
     let junk = dir.path().join("junk.png");

@@ -69,6 +69,6 @@ pub fn overlay(prepared: &Prepared, light: DVec3, mut background: RgbImage) -> R
 pub fn png_bytes(img: &RgbImage) -> Result<Vec<u8>> {
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, image::ImageFormat::Png)
-        .map_err(|e| Error::Write { path: "overlay.png".into(), source: std::io::Error::other(e) })?;
+        .map_err(|e| Error::Write { path: "overlay.png".into(), error: std::io::Error::other(e) })?;
     Ok(out.into_inner())
 }

@@ -105,7 +105,7 @@ pub const KNOWN_METHODS: &[&str] = &["thesis"];
 impl Scene {
     /// Reads and validates the scene file at `path`.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), source })?;
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), error: source })?;
         Scene::from_toml_str(&text, path)
     }
 

@@ -457,7 +457,7 @@ pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
 fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let failed = |source| Error::Write { path: path.to_path_buf(), source };
+    let failed = |source| Error::Write { path: path.to_path_buf(), error: source };
     std::fs::write(&temp, bytes).map_err(failed)?;
     std::fs::rename(&temp, path).map_err(|e| {
         let _ = std::fs::remove_file(&temp);

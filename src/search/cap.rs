@@ -132,15 +132,13 @@ pub fn descend(table: &IntegralImage, splits: usize) -> Vec<ChosenSector> {
     let mut current = Sector { phi: (0, m), theta: (0, n) };
     let mut chosen = Vec::with_capacity(splits);
     for _ in 0..splits {
-        // Halves share their middle sample, so with 2^k + 1 samples every sector has an odd
-        // count and its center is a sample, as the thesis chose m × n for (section 5.2.1).
-        let pm = (current.phi.0 + current.phi.1 - 1) / 2;
-        let tm = (current.theta.0 + current.theta.1 - 1) / 2;
+        let (phi_lo, phi_hi) = halves(current.phi);
+        let (theta_lo, theta_hi) = halves(current.theta);
         let quadrants = [
-            Sector { phi: (current.phi.0, pm + 1), theta: (current.theta.0, tm + 1) },
-            Sector { phi: (pm, current.phi.1), theta: (current.theta.0, tm + 1) },
-            Sector { phi: (current.phi.0, pm + 1), theta: (tm, current.theta.1) },
-            Sector { phi: (pm, current.phi.1), theta: (tm, current.theta.1) },
+            Sector { phi: phi_lo, theta: theta_lo },
+            Sector { phi: phi_hi, theta: theta_lo },
+            Sector { phi: phi_lo, theta: theta_hi },
+            Sector { phi: phi_hi, theta: theta_hi },
         ];
         let mut best: Option<ChosenSector> = None;
         for q in quadrants {
@@ -167,6 +165,22 @@ pub fn cap_direction(center: DVec3, phi: f64, theta: f64) -> DVec3 {
     let (sp, cp) = phi.sin_cos();
     let (st, ct) = theta.sin_cos();
     i * (sp * ct) + j * (sp * st) + k * cp
+}
+
+/// The two halves of a sample range. An odd count (the 2^k + 1 grids the thesis chose) shares
+/// its middle sample, so every sector keeps an odd count and its center is a sample (thesis
+/// 5.2.1); an even count splits in two disjoint halves; a single sample is its own half.
+fn halves((lo, hi): (usize, usize)) -> ((usize, usize), (usize, usize)) {
+    let count = hi - lo;
+    if count <= 1 {
+        ((lo, hi), (lo, hi))
+    } else if count % 2 == 1 {
+        let mid = lo + count / 2;
+        ((lo, mid + 1), (mid, hi))
+    } else {
+        let mid = lo + count / 2;
+        ((lo, mid), (mid, hi))
+    }
 }
 
 /// The next cap from the chosen sector (thesis 4.3.2): centered at the sector's center sample,

@@ -59,6 +59,17 @@ pub fn descent_splits(s: u32) -> usize {
     1 + s.max(1) as usize
 }
 
+/// The best sample with z > 0 (highest IoU, first in scan order on ties).
+fn best_above_plane(samples: &[DVec3], counts: &[Counts]) -> Option<usize> {
+    let mut best: Option<usize> = None;
+    for (i, c) in counts.iter().enumerate() {
+        if samples[i].z > 0.0 && best.is_none_or(|b| c.beats(&counts[b])) {
+            best = Some(i);
+        }
+    }
+    best
+}
+
 /// Scores `directions` in batches, reporting progress and honoring `cancel` between batches.
 fn score_all(
     scorer: &dyn Scorer,
@@ -115,8 +126,10 @@ pub fn estimate_thesis(
     for cap in 0..params.r as usize {
         let samples = cap_samples(center, alpha, m, n);
         let counts = score_all(scorer, &samples, &mut done, total, cancel, observe)?;
-        let best = best_index(&counts).unwrap_or(0);
-        observe(&SearchEvent::CapScored { cap, center, alpha_rad: alpha, m, n, samples: &samples, counts: &counts, best });
+        // Samples at or below the horizon cast no shadow and are no light; a cap wide enough to
+        // hold only such samples keeps the previous result.
+        let best = best_above_plane(&samples, &counts);
+        observe(&SearchEvent::CapScored { cap, center, alpha_rad: alpha, m, n, samples: &samples, counts: &counts, best: best.unwrap_or(0) });
         let ious: Vec<f64> = counts.iter().map(Counts::iou).collect();
         let table = IntegralImage::new(&ious, m, n);
         let sectors = descend(&table, splits);
@@ -127,7 +140,9 @@ pub fn estimate_thesis(
         let (next_center, next_alpha) = next_cap(&samples, center, alpha, m, n, last);
         // The result is the best sample of the last cap, even when it scores below the
         // initial estimate (thesis text and tables); the early stop is off.
-        result = ScoredLight { light: samples[best], counts: counts[best] };
+        if let Some(best) = best {
+            result = ScoredLight { light: samples[best], counts: counts[best] };
+        }
         caps.push(CapReport {
             center,
             alpha_deg: alpha.to_degrees(),
