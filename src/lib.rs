@@ -17,3 +17,5 @@ pub mod search;
 pub mod pipeline;
 pub mod render;
 pub mod report;
+pub mod experiments;
+pub mod synth;

@@ -11,6 +11,11 @@ fn main() {
         cli::Command::Estimate(a) => cli::estimate::run(a),
         cli::Command::Bench(a) => cli::bench::run(a),
         cli::Command::MakeDemo(a) => cli::demo::run(a),
+        cli::Command::Eval(a) => cli::eval::run(a),
+        cli::Command::Ablate(a) => cli::ablate::run(a),
+        cli::Command::Tradeoff(a) => cli::tradeoff::run(a),
+        cli::Command::Merge(a) => cli::merge::run(a),
+        cli::Command::Synth(a) => cli::synth::run(a),
     };
     if let Err(err) = outcome {
         eprintln!("umbra: error: {err:#}");

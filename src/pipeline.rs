@@ -12,7 +12,7 @@ use crate::scene::camera::Camera;
 use crate::scene::Scene;
 use crate::search::candidates::shadow_points;
 use crate::search::{estimate_thesis, Estimate, Observer, SearchParams};
-use crate::shadow::{CpuScorer, Scorer};
+use crate::shadow::{CpuScorer, GpuScorer, Scorer};
 use crate::{Error, Result};
 
 /// Methods `--method` accepts.
@@ -36,6 +36,32 @@ impl Method {
     }
 }
 
+/// Which scorer scores the directions (`--scorer`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ScorerChoice {
+    Cpu,
+    Gpu,
+    /// A hardware GPU when there is one and the job repays its start-up, else the CPU.
+    #[default]
+    Auto,
+}
+
+impl ScorerChoice {
+    pub fn parse(name: &str) -> Option<ScorerChoice> {
+        match name {
+            "cpu" => Some(ScorerChoice::Cpu),
+            "gpu" => Some(ScorerChoice::Gpu),
+            "auto" => Some(ScorerChoice::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// Below this many directions `--scorer auto` stays on the CPU: the CPU scores about a million
+/// directions a second on two cores, and finding and opening a GPU (loading the Vulkan drivers,
+/// compiling the shader) costs 0.1–0.3 s, so a smaller job would finish later on the GPU.
+pub const AUTO_GPU_MIN_DIRECTIONS: u64 = 2_000_000;
+
 /// Everything an estimate needs that does not depend on the search parameters.
 pub struct Prepared {
     pub scene: Scene,
@@ -49,8 +75,41 @@ pub struct Prepared {
     /// Object points A and shadow points B.
     pub a: Vec<DVec3>,
     pub b: Vec<DVec3>,
+    /// The CPU reference scorer (always there: overlays and bitmaps come from it).
     pub scorer: CpuScorer,
+    /// The GPU scorer, when chosen with `use_scorer`.
+    pub gpu: Option<GpuScorer>,
     pub seconds_preprocess: f64,
+}
+
+impl Prepared {
+    /// Selects the scorer the search uses for a job of `directions` directions. `Gpu` takes
+    /// any adapter (software ones too) and fails when there is none; `Auto` takes a hardware
+    /// GPU when there is one and the job has at least `AUTO_GPU_MIN_DIRECTIONS`, else the CPU.
+    /// Returns the chosen scorer's name, for the result's `params.scorer`.
+    pub fn use_scorer(&mut self, choice: ScorerChoice, directions: u64) -> Result<&'static str> {
+        let choice = match choice {
+            ScorerChoice::Auto if directions < AUTO_GPU_MIN_DIRECTIONS => ScorerChoice::Cpu,
+            other => other,
+        };
+        self.gpu = match choice {
+            ScorerChoice::Cpu => None,
+            ScorerChoice::Gpu => Some(
+                GpuScorer::new(&self.camera, &self.scene.mesh, &self.mask.pixels, false)
+                    .map_err(|e| Error::input("command line", "--scorer", format!("gpu: {e}")))?,
+            ),
+            ScorerChoice::Auto => GpuScorer::new(&self.camera, &self.scene.mesh, &self.mask.pixels, true).ok(),
+        };
+        Ok(self.search_scorer().name())
+    }
+
+    /// The scorer the search uses.
+    pub fn search_scorer(&self) -> &dyn Scorer {
+        match &self.gpu {
+            Some(g) => g,
+            None => &self.scorer,
+        }
+    }
 }
 
 /// Loads the mask chosen by `mask_choice` (see `Scene::mask_path`), preprocesses it, and
@@ -100,6 +159,7 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
         a,
         b,
         scorer,
+        gpu: None,
         seconds_preprocess: started.elapsed().as_secs_f64(),
     })
 }
@@ -113,7 +173,7 @@ pub fn run(
     observe: &mut Observer,
 ) -> Result<Estimate> {
     params.validate()?;
-    let scorer: &dyn Scorer = &prepared.scorer;
+    let scorer = prepared.search_scorer();
     match method {
         Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe),
     }

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use umbra::bench::{bench_scene, measure, table6, whole_command, BenchObject, BenchRow, BenchScene, Table6Row};
 use umbra::report::write_atomic;
-use umbra::shadow::{CpuScorer, Scorer};
+use umbra::shadow::{CpuScorer, GpuScorer, Scorer};
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -30,6 +30,10 @@ pub struct BenchArgs {
     /// Skip the 1280 × 960 scenes.
     #[arg(long)]
     pub quick: bool,
+    /// Scorers to measure: cpu, gpu (any adapter, software ones too), or auto (the CPU, and
+    /// the GPU when it is a hardware one).
+    #[arg(long, default_value = "auto")]
+    pub scorer: String,
 }
 
 #[derive(Debug, Serialize)]
@@ -56,8 +60,21 @@ fn machine() -> String {
     format!("{cpu}, {} threads", rayon::current_num_threads())
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum GpuWanted {
+    No,
+    Yes,
+    HardwareOnly,
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
     let cancel = super::cancel_flag();
+    let (want_cpu, want_gpu) = match args.scorer.as_str() {
+        "cpu" => (true, GpuWanted::No),
+        "gpu" => (false, GpuWanted::Yes),
+        "auto" => (true, GpuWanted::HardwareOnly),
+        other => return Err(umbra::Error::input("command line", "--scorer", format!("unknown scorer {other:?} (known: cpu, gpu, auto)")).into()),
+    };
     let mut sizes = vec![(256, 256)];
     if !args.quick {
         sizes.push((1280, 960));
@@ -71,8 +88,21 @@ pub fn run(args: BenchArgs) -> Result<()> {
             }
             eprintln!("bench: {} {w} × {h} …", object.name());
             let scene = bench_scene(object, w, h);
-            let cpu = CpuScorer::new(&scene.camera, &scene.mesh, &scene.mask);
-            rows.push(measure(&cpu, &scene, args.repeats)?);
+            if want_cpu {
+                let cpu = CpuScorer::new(&scene.camera, &scene.mesh, &scene.mask);
+                rows.push(measure(&cpu, &scene, args.repeats)?);
+            }
+            if want_gpu != GpuWanted::No {
+                match GpuScorer::new(&scene.camera, &scene.mesh, &scene.mask, want_gpu == GpuWanted::HardwareOnly) {
+                    Ok(gpu) => {
+                        let mut row = measure(&gpu, &scene, args.repeats)?;
+                        row.scorer = format!("gpu: {}", gpu.adapter_name());
+                        rows.push(row);
+                    }
+                    Err(e) if want_gpu == GpuWanted::Yes => return Err(e.into()),
+                    Err(e) => eprintln!("bench: no GPU row ({e})"),
+                }
+            }
             if object == BenchObject::Cube && w == 256 {
                 cube_256 = Some(scene);
             }

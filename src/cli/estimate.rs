@@ -27,6 +27,10 @@ pub struct EstimateArgs {
     /// A mask named in [inputs.masks], or a mask file.
     #[arg(long)]
     pub mask: Option<String>,
+    /// Parameter preset: fast, default or precise (see `umbra tradeoff`); the flags below
+    /// override its values, and it overrides the scene's [search].
+    #[arg(long, value_parser = umbra::search::presets::PRESET_NAMES)]
+    pub preset: Option<String>,
     /// Cap opening α in degrees (default 30).
     #[arg(long = "alpha-deg")]
     pub alpha_deg: Option<f64>,
@@ -42,7 +46,8 @@ pub struct EstimateArgs {
     /// Columns per cap (default 513).
     #[arg(long)]
     pub n: Option<u32>,
-    /// The scorer: cpu or auto (auto picks the CPU scorer until a GPU scorer exists).
+    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
+    /// one and the job has over 2 million directions, else the CPU).
     #[arg(long, default_value = "auto")]
     pub scorer: String,
     /// Write the result file (DESIGN.md format).
@@ -56,16 +61,18 @@ pub struct EstimateArgs {
     pub overlay: Option<PathBuf>,
 }
 
-/// Search parameters: the defaults, then the scene's [search], then the command line.
+/// Search parameters: the defaults, then the scene's [search], then `--preset` (a command-line
+/// choice beats the file), then the other flags.
 pub fn resolve_params(scene: &Scene, args: &EstimateArgs) -> SearchParams {
     let d = SearchParams::default();
     let s = &scene.search;
+    let p = args.preset.as_deref().and_then(umbra::search::presets::by_name).map(|p| p.params);
     SearchParams {
-        alpha_deg: args.alpha_deg.or(s.alpha_deg).unwrap_or(d.alpha_deg),
-        r: args.r.or(s.r).unwrap_or(d.r),
-        s: args.s.or(s.s).unwrap_or(d.s),
-        m: args.m.or(s.m).unwrap_or(d.m),
-        n: args.n.or(s.n).unwrap_or(d.n),
+        alpha_deg: args.alpha_deg.or(p.map(|p| p.alpha_deg)).or(s.alpha_deg).unwrap_or(d.alpha_deg),
+        r: args.r.or(p.map(|p| p.r)).or(s.r).unwrap_or(d.r),
+        s: args.s.or(p.map(|p| p.s)).or(s.s).unwrap_or(d.s),
+        m: args.m.or(p.map(|p| p.m)).or(s.m).unwrap_or(d.m),
+        n: args.n.or(p.map(|p| p.n)).or(s.n).unwrap_or(d.n),
     }
 }
 
@@ -80,16 +87,15 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     let method_name = args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| "thesis".into());
     let method = Method::parse(&method_name)
         .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {method_name:?} (known: thesis)")))?;
-    match args.scorer.as_str() {
-        "cpu" | "auto" => {}
-        "gpu" => return Err(Error::input("command line", "--scorer", "the GPU scorer is not built yet; use cpu or auto").into()),
-        other => return Err(Error::input("command line", "--scorer", format!("unknown scorer {other:?} (known: cpu, gpu, auto)")).into()),
-    }
+    let scorer_choice = pipeline::ScorerChoice::parse(&args.scorer).ok_or_else(|| {
+        Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", args.scorer))
+    })?;
     let params = resolve_params(&scene, &args);
     params.validate()?;
-    let prepared = pipeline::prepare(scene, args.mask.as_deref())?;
-
+    let mut prepared = pipeline::prepare(scene, args.mask.as_deref())?;
     let total = prepared.a.len() as u64 * prepared.b.len() as u64 + params.refine_evaluations();
+    let scorer_name = prepared.use_scorer(scorer_choice, total)?;
+
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg:10} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}, {eta} left")
@@ -120,7 +126,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     });
     bar.finish_and_clear();
     let estimate = estimate?;
-    let result = ResultFile::new(&prepared, method, &params, "cpu", &estimate, started.elapsed().as_secs_f64());
+    let result = ResultFile::new(&prepared, method, &params, scorer_name, &estimate, started.elapsed().as_secs_f64());
 
     // Outputs are built in memory first so a failure leaves nothing half written.
     let overlay_png = match &args.overlay {

@@ -1,8 +1,13 @@
 //! The command line: a thin client of the library. Each subcommand is one file.
 
 pub mod bench;
+pub mod ablate;
 pub mod demo;
 pub mod estimate;
+pub mod eval;
+pub mod merge;
+pub mod tradeoff;
+pub mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -19,6 +24,16 @@ pub enum Command {
     Estimate(estimate::EstimateArgs),
     /// Measure the scorers' speed beside the thesis's Table 6.
     Bench(bench::BenchArgs),
+    /// Write a synthetic scene set: scenes with frames, ground-truth and estimated masks.
+    Synth(synth::SynthArgs),
+    /// Evaluate a scene set: initial and final IoU and angle per scene, summary beside thesis Tables 4/5.
+    Eval(eval::EvalArgs),
+    /// Ablate a scene set over α, r, s (thesis Table 2, appendix A) and resolution (Table 3).
+    Ablate(ablate::AblateArgs),
+    /// Sweep m × n, α, r, s: time against accuracy, the Pareto front, the presets.
+    Tradeoff(tradeoff::TradeoffArgs),
+    /// Combine the outputs of `--shard K/N` runs of eval, ablate or tradeoff.
+    Merge(merge::MergeArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.
     #[command(hide = true)]
     MakeDemo(demo::MakeDemoArgs),

@@ -1,10 +1,16 @@
 //! Synthetic frames: a small ray caster that draws the ground, the marker, and optionally the
 //! object shaded by a light with the shadow it casts. It shares no code with the scorer (the
 //! shadow here is a ray cast toward the light), so frames it renders are an independent check
-//! of the overlays. Used for the demo scene and, later, synthetic scene sets.
+//! of the overlays. Used for the demo scene (`render_frame`) and synthetic scene sets
+//! (`render_frame_with`, which takes the ground, marker and colors from a [`Scenery`]).
+//!
+//! Rows are rendered in parallel, and rays are tested against the mesh only when they meet its
+//! bounding sphere, so meshes of hundreds of triangles (spheres, cylinders) stay fast; neither
+//! changes a pixel.
 
 use glam::{DVec2, DVec3};
-use image::{Rgb, RgbImage};
+use image::RgbImage;
+use rayon::prelude::*;
 
 use crate::scene::camera::Camera;
 use crate::scene::mesh::Mesh;
@@ -18,6 +24,20 @@ pub struct FrameStyle {
     pub marker_size: f64,
     /// The directional light (toward the light).
     pub light: DVec3,
+}
+
+/// How the world looks, for `render_frame_with`: the ground (marker included) as a color
+/// function of the plane point, the object's base color, and how dark shadows are.
+pub struct Scenery<'a> {
+    /// Linear RGB in [0, 1] of the ground at a plane point (x, y) of the marker frame; the
+    /// marker is part of the ground.
+    pub ground: &'a (dyn Fn(DVec2) -> [f64; 3] + Sync),
+    /// Base color of the object, shaded by 0.3 + 0.7 · max(n · light, 0).
+    pub object_color: [f64; 3],
+    /// Factor applied to the ground in shadow (0 black, 1 no visible shadow).
+    pub shadow_factor: f64,
+    /// Color of rays that meet no ground (above the horizon).
+    pub sky: [f64; 3],
 }
 
 /// A fixed 6 × 6 bit pattern inside the marker's black border, asymmetric so the marker's
@@ -47,10 +67,48 @@ fn hit_triangle(origin: DVec3, dir: DVec3, [a, b, c]: [DVec3; 3]) -> Option<f64>
     (t > 1e-9).then_some(t)
 }
 
-fn nearest_hit(mesh: &Mesh, origin: DVec3, dir: DVec3) -> Option<(f64, usize)> {
-    (0..mesh.triangles.len())
-        .filter_map(|t| hit_triangle(origin, dir, mesh.triangle(t)).map(|d| (d, t)))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
+/// A mesh with a bounding sphere: rays that miss the sphere miss every triangle.
+struct Target<'a> {
+    mesh: &'a Mesh,
+    center: DVec3,
+    radius_sq: f64,
+}
+
+impl<'a> Target<'a> {
+    fn new(mesh: &'a Mesh) -> Target<'a> {
+        let (lo, hi) = mesh.bounds().unwrap_or((DVec3::ZERO, DVec3::ZERO));
+        let center = (lo + hi) * 0.5;
+        let radius = mesh.vertices.iter().map(|v| v.distance(center)).fold(0.0, f64::max);
+        // Inflated so rounding never drops a ray that meets a triangle: every triangle lies
+        // inside the sphere (it is convex), so every hit point does too.
+        let radius = radius * (1.0 + 1e-9) + 1e-12;
+        Target { mesh, center, radius_sq: radius * radius }
+    }
+
+    /// Whether the ray origin + t·dir (t > 0, `dir` of unit length) meets the bounding sphere.
+    fn may_hit(&self, origin: DVec3, dir: DVec3) -> bool {
+        let oc = origin - self.center;
+        let b = oc.dot(dir);
+        let c = oc.length_squared() - self.radius_sq;
+        if c <= 0.0 {
+            return true; // the origin is inside the sphere
+        }
+        b < 0.0 && b * b >= c
+    }
+
+    fn nearest_hit(&self, origin: DVec3, dir: DVec3) -> Option<(f64, usize)> {
+        if !self.may_hit(origin, dir) {
+            return None;
+        }
+        (0..self.mesh.triangles.len())
+            .filter_map(|t| hit_triangle(origin, dir, self.mesh.triangle(t)).map(|d| (d, t)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    fn any_hit(&self, origin: DVec3, dir: DVec3) -> bool {
+        self.may_hit(origin, dir)
+            && (0..self.mesh.triangles.len()).any(|t| hit_triangle(origin, dir, self.mesh.triangle(t)).is_some())
+    }
 }
 
 /// Ground color at plane point `q`: a light floor with the marker at the origin.
@@ -60,11 +118,8 @@ fn ground_color(q: DVec2, marker_size: f64) -> [f64; 3] {
         // 8 × 8 cells: a black border of one cell and 6 × 6 bits.
         let cell = |v: f64| (((v + half) / marker_size * 8.0).floor() as i64).clamp(0, 7) as usize;
         let (cx, cy) = (cell(q.x), 7 - cell(q.y));
-        let black = if cx == 0 || cx == 7 || cy == 0 || cy == 7 {
-            true
-        } else {
-            MARKER_BITS[cy - 1] >> (cx - 1) & 1 == 0
-        };
+        let black =
+            if cx == 0 || cx == 7 || cy == 0 || cy == 7 { true } else { MARKER_BITS[cy - 1] >> (cx - 1) & 1 == 0 };
         return if black { [0.05, 0.05, 0.05] } else { [0.95, 0.95, 0.95] };
     }
     // A white margin around the marker, then a wooden-looking floor.
@@ -75,19 +130,31 @@ fn ground_color(q: DVec2, marker_size: f64) -> [f64; 3] {
     [0.62 + grain, 0.52 + grain, 0.40 + grain]
 }
 
-/// Renders the camera's view with 2 × 2 supersampling.
+/// Renders the camera's view with 2 × 2 supersampling: the demo's look (a wooden floor, a fixed
+/// 6 × 6 pattern in the marker, an orange object).
 pub fn render_frame(camera: &Camera, mesh: &Mesh, style: FrameStyle) -> RgbImage {
+    let marker_size = style.marker_size;
+    let ground = move |q: DVec2| ground_color(q, marker_size);
+    let scenery =
+        Scenery { ground: &ground, object_color: [0.85, 0.55, 0.25], shadow_factor: 0.45, sky: [0.55, 0.6, 0.7] };
+    render_frame_with(camera, mesh, style, &scenery)
+}
+
+/// Renders the camera's view with 2 × 2 supersampling, the ground, marker and colors taken from
+/// `scenery` (`style.marker_size` is not used: the marker is part of `scenery.ground`).
+pub fn render_frame_with(camera: &Camera, mesh: &Mesh, style: FrameStyle, scenery: &Scenery) -> RgbImage {
     let light = style.light.normalize();
     let k_inv = camera.k.inverse();
     let r_t = camera.r.transpose();
     let origin = camera.center();
-    let mut img = RgbImage::new(camera.width, camera.height);
-    for (x, y, px) in img.enumerate_pixels_mut() {
+    let target = Target::new(mesh);
+    let (w, h) = (camera.width, camera.height);
+    let sample = |x: u32, y: u32| -> [u8; 3] {
         let mut sum = [0.0; 3];
         for (ox, oy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
             let dir = (r_t * (k_inv * DVec3::new(x as f64 + ox, y as f64 + oy, 1.0))).normalize();
             let plane_t = if dir.z < 0.0 { -origin.z / dir.z } else { f64::INFINITY };
-            let object = if style.with_object { nearest_hit(mesh, origin, dir) } else { None };
+            let object = if style.with_object { target.nearest_hit(origin, dir) } else { None };
             let color = match object {
                 Some((t, tri)) if t < plane_t => {
                     let [a, b, c] = mesh.triangle(tri);
@@ -96,24 +163,31 @@ pub fn render_frame(camera: &Camera, mesh: &Mesh, style: FrameStyle) -> RgbImage
                         n = -n;
                     }
                     let shade = 0.3 + 0.7 * n.dot(light).max(0.0);
-                    [0.85 * shade, 0.55 * shade, 0.25 * shade]
+                    scenery.object_color.map(|c| c * shade)
                 }
                 _ if plane_t.is_finite() => {
                     let q = origin + dir * plane_t;
-                    let mut c = ground_color(DVec2::new(q.x, q.y), style.marker_size);
-                    let lit = light.z > 0.0
-                        && !(style.with_object && nearest_hit(mesh, DVec3::new(q.x, q.y, 0.0), light).is_some());
-                    let f = if lit { 1.0 } else { 0.45 };
+                    let mut c = (scenery.ground)(DVec2::new(q.x, q.y));
+                    let lit = light.z > 0.0 && !(style.with_object && target.any_hit(DVec3::new(q.x, q.y, 0.0), light));
+                    let f = if lit { 1.0 } else { scenery.shadow_factor };
                     c.iter_mut().for_each(|v| *v *= f);
                     c
                 }
-                _ => [0.55, 0.6, 0.7], // above the horizon
+                _ => scenery.sky,
             };
             for i in 0..3 {
                 sum[i] += color[i] / 4.0;
             }
         }
-        *px = Rgb(sum.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8));
-    }
-    img
+        sum.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)
+    };
+    let mut raw = vec![0u8; w as usize * h as usize * 3];
+    raw.par_chunks_mut((w as usize * 3).max(1)).enumerate().for_each(|(y, row)| {
+        for x in 0..w {
+            let px = sample(x, y as u32);
+            row[x as usize * 3..x as usize * 3 + 3].copy_from_slice(&px);
+        }
+    });
+    // The buffer has exactly w × h × 3 bytes by construction.
+    RgbImage::from_raw(w, h, raw).unwrap_or_else(|| RgbImage::new(w, h))
 }

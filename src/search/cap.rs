@@ -146,7 +146,7 @@ pub fn descend(table: &IntegralImage, splits: usize) -> Vec<ChosenSector> {
                 continue;
             }
             let mean = table.sum(q) / q.area() as f64;
-            if best.map_or(true, |b| mean > b.mean_iou) {
+            if best.is_none_or(|b| mean > b.mean_iou) {
                 best = Some(ChosenSector { sector: q, mean_iou: mean });
             }
         }

@@ -4,6 +4,7 @@
 
 pub mod candidates;
 pub mod cap;
+pub mod presets;
 mod thesis;
 
 pub use thesis::{descent_splits, estimate_thesis, CapReport, Estimate, ScoredLight};

@@ -12,13 +12,30 @@ use crate::scene::mesh::Mesh;
 
 /// How the object's shadow outline is formed.
 #[derive(Debug, Clone)]
-enum Silhouette {
+pub(super) enum Silhouette {
     /// Convex mesh: the shadow is the convex hull of the projected vertices.
     ConvexHull { vertices: Vec<DVec3> },
     /// Any other mesh: the union of the projected triangles. For a closed, consistently
     /// oriented mesh only the triangles facing the light are needed (their shadows already
     /// cover the whole shadow), so `normals` holds outward normals for culling.
     TriangleUnion { triangles: Vec<[DVec3; 3]>, normals: Option<Vec<DVec3>> },
+}
+
+/// An edge of a closed mesh between triangle `left`, where it runs a → b, and `right`, where
+/// it runs b → a. It is on the shadow's outline when exactly one of them faces the light.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct MeshEdge {
+    a: u32,
+    b: u32,
+    left: u32,
+    right: u32,
+}
+
+/// The outline of a closed mesh's shadow, for the fast non-convex path.
+#[derive(Debug, Clone)]
+pub(super) struct Outline {
+    vertices: Vec<DVec3>,
+    edges: Vec<MeshEdge>,
 }
 
 /// Scratch buffers of one worker thread, reused across directions.
@@ -31,6 +48,9 @@ struct Scratch {
     pixels: Vec<DVec2>,
     bounds: RowBounds,
     coverage: Coverage,
+    facing: Vec<bool>,
+    projected: Vec<DVec2>,
+    crossings: Vec<(u32, f64, i32)>,
 }
 
 /// The union of a non-convex shadow's triangles as a bitmap, one bit per pixel, with the words
@@ -77,21 +97,23 @@ impl Coverage {
 
 /// Scores directions against one mask M for one camera and object.
 pub struct CpuScorer {
-    width: u32,
-    height: u32,
+    pub(super) width: u32,
+    pub(super) height: u32,
     /// Plane point (x, y, w) → homogeneous mask pixel: K [r1 r2 t].
-    homography: DMat3,
-    silhouette: Silhouette,
+    pub(super) homography: DMat3,
+    pub(super) silhouette: Silhouette,
     /// Per row, `width + 1` running counts of pixels not covered by the object's own image.
-    prefix_visible: Vec<u32>,
+    pub(super) prefix_visible: Vec<u32>,
     /// Per row, running counts of mask pixels not covered by the object's own image.
-    prefix_hit: Vec<u32>,
-    mask_pixels: u32,
-    object_image: Vec<bool>,
+    pub(super) prefix_hit: Vec<u32>,
+    pub(super) mask_pixels: u32,
+    pub(super) object_image: Vec<bool>,
     /// Bitsets (64 pixels a word, rows padded to whole words) of M ∧ ¬object and of ¬object,
     /// for the non-convex scorer's popcounts.
-    hit_bits: Vec<u64>,
-    visible_bits: Vec<u64>,
+    /// Closed non-convex meshes: the mesh's edges, for scanning the shadow's outline.
+    pub(super) outline: Option<Outline>,
+    pub(super) hit_bits: Vec<u64>,
+    pub(super) visible_bits: Vec<u64>,
 }
 
 impl CpuScorer {
@@ -139,6 +161,10 @@ impl CpuScorer {
             let normals = outward_normals(mesh);
             Silhouette::TriangleUnion { triangles, normals }
         };
+        let outline = match &silhouette {
+            Silhouette::TriangleUnion { normals: Some(_), .. } => mesh_edges(mesh).map(|edges| Outline { vertices: mesh.vertices.clone(), edges }),
+            _ => None,
+        };
         CpuScorer {
             width,
             height,
@@ -148,6 +174,7 @@ impl CpuScorer {
             prefix_hit,
             mask_pixels: mask.iter().filter(|&&m| m).count() as u32,
             object_image,
+            outline,
             hit_bits,
             visible_bits,
         }
@@ -193,16 +220,20 @@ impl CpuScorer {
     }
 
     fn score_with(&self, light: DVec3, scratch: &mut Scratch) -> Counts {
-        if matches!(self.silhouette, Silhouette::TriangleUnion { .. }) {
-            return self.score_union(light, scratch);
-        }
         let stride = self.width as usize + 1;
         let (mut tp, mut visible) = (0u32, 0u32);
-        self.shadow_spans(light, scratch, |row, x0, x1| {
+        let mut count = |row: usize, x0: u32, x1: u32| {
             let base = row * stride;
             tp += self.prefix_hit[base + x1 as usize] - self.prefix_hit[base + x0 as usize];
             visible += self.prefix_visible[base + x1 as usize] - self.prefix_visible[base + x0 as usize];
-        });
+        };
+        if matches!(self.silhouette, Silhouette::TriangleUnion { .. }) {
+            if !self.outline_spans(light, scratch, &mut count) {
+                return self.score_union(light, scratch);
+            }
+        } else {
+            self.shadow_spans(light, scratch, count);
+        }
         Counts {
             tp,
             fp: visible - tp,
@@ -215,7 +246,8 @@ impl CpuScorer {
     fn shadow_spans(&self, light: DVec3, s: &mut Scratch, mut emit: impl FnMut(usize, u32, u32)) {
         // Below ~1e-12 the shadow is a sliver at the horizon; no shadow on the upper side at all
         // for z ≤ 0. Non-finite input never reaches the geometry.
-        if !(light.z > 1e-12) || !light.is_finite() {
+        let casts_shadow = light.is_finite() && light.z > 1e-12;
+        if !casts_shadow {
             return;
         }
         let light = light.normalize();
@@ -229,6 +261,9 @@ impl CpuScorer {
                 s.hull = hull;
             }
             Silhouette::TriangleUnion { .. } => {
+                if self.outline_spans(light, s, &mut emit) {
+                    return;
+                }
                 self.union_coverage(light, s);
                 let wpr = self.words_per_row();
                 let cov = &mut s.coverage;
@@ -265,6 +300,83 @@ impl CpuScorer {
         }
     }
 
+    /// The fast non-convex path: for a closed mesh, the shadow is where the projected outline
+    /// (the edges between a light-facing and a back-facing triangle, oriented as in the facing
+    /// one) winds around a pixel center a nonzero number of times — the count of facing
+    /// triangles over it. Each row then costs a sort of its few crossings and prefix-sum
+    /// lookups. Returns false, having emitted nothing, when the mesh is not closed or part of
+    /// the shadow lies behind or beside the camera's view (the outline would need clipping);
+    /// the triangle union handles those.
+    fn outline_spans(&self, light: DVec3, s: &mut Scratch, emit: &mut impl FnMut(usize, u32, u32)) -> bool {
+        let (Some(outline), Silhouette::TriangleUnion { normals: Some(normals), .. }) = (&self.outline, &self.silhouette) else {
+            return false;
+        };
+        let casts_shadow = light.is_finite() && light.z > 1e-12;
+        if !casts_shadow {
+            return true; // no shadow: nothing to emit
+        }
+        let light = light.normalize();
+        // Projected coordinates this far out would lose the pixel's precision.
+        const FAR: f64 = 1e7;
+        s.projected.clear();
+        for p in &outline.vertices {
+            let g = scaled_shadow_point(*p, light);
+            let h = self.homography * DVec3::new(g.x, g.y, light.z);
+            if !(h.z > 0.0) {
+                return false;
+            }
+            let q = DVec2::new(h.x / h.z, h.y / h.z);
+            if !(q.x.abs() < FAR && q.y.abs() < FAR) {
+                return false;
+            }
+            s.projected.push(q);
+        }
+        s.facing.clear();
+        s.facing.extend(normals.iter().map(|n| n.dot(light) > 0.0));
+        s.crossings.clear();
+        let height = self.height as i64;
+        for e in &outline.edges {
+            let (fl, fr) = (s.facing[e.left as usize], s.facing[e.right as usize]);
+            if fl == fr {
+                continue;
+            }
+            // Oriented as in the facing triangle.
+            let (a, b) = if fl { (e.a, e.b) } else { (e.b, e.a) };
+            let (pa, pb) = (s.projected[a as usize], s.projected[b as usize]);
+            if pa.y == pb.y {
+                continue;
+            }
+            let (top, bottom, dir) = if pa.y < pb.y { (pa, pb, 1) } else { (pb, pa, -1) };
+            // Rows whose center yc satisfies top.y ≤ yc < bottom.y, as in `scan_convex`.
+            let first = ((top.y - 0.5).ceil() as i64).max(0);
+            let last = ((bottom.y - 0.5).ceil() as i64).min(height);
+            let slope = (bottom.x - top.x) / (bottom.y - top.y);
+            for row in first..last {
+                let yc = row as f64 + 0.5;
+                s.crossings.push((row as u32, top.x + (yc - top.y) * slope, dir));
+            }
+        }
+        s.crossings.sort_unstable_by(|p, q| p.0.cmp(&q.0).then(p.1.total_cmp(&q.1)));
+        let w = self.width as f64;
+        let mut winding = 0;
+        let mut start = 0.0;
+        for &(row, x, dir) in &s.crossings {
+            let before = winding;
+            winding += dir;
+            if before == 0 && winding != 0 {
+                start = x;
+            } else if before != 0 && winding == 0 {
+                // Columns whose centers satisfy start ≤ x + 0.5 < x_end.
+                let x0 = (start - 0.5).ceil().clamp(0.0, w) as u32;
+                let x1 = (x - 0.5).ceil().clamp(0.0, w) as u32;
+                if x1 > x0 {
+                    emit(row as usize, x0, x1);
+                }
+            }
+        }
+        true
+    }
+
     fn words_per_row(&self) -> usize {
         (self.width as usize).div_ceil(64)
     }
@@ -274,7 +386,8 @@ impl CpuScorer {
         let Silhouette::TriangleUnion { triangles, normals } = &self.silhouette else { return };
         let wpr = self.words_per_row();
         s.coverage.ensure(wpr, self.height as usize);
-        if !(light.z > 1e-12) || !light.is_finite() {
+        let casts_shadow = light.is_finite() && light.z > 1e-12;
+        if !casts_shadow {
             return;
         }
         let light = light.normalize();
@@ -371,6 +484,29 @@ fn object_image(camera: &Camera, mesh: &Mesh) -> Vec<bool> {
         });
     }
     image
+}
+
+/// Every undirected edge of a closed, consistently oriented mesh with its two triangles;
+/// `None` if an edge has other than one triangle on each side.
+fn mesh_edges(mesh: &Mesh) -> Option<Vec<MeshEdge>> {
+    use std::collections::HashMap;
+    let mut directed: HashMap<(u32, u32), u32> = HashMap::new();
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            if directed.insert((tri[k], tri[(k + 1) % 3]), t as u32).is_some() {
+                return None;
+            }
+        }
+    }
+    let mut edges = Vec::new();
+    for (&(a, b), &left) in &directed {
+        let right = *directed.get(&(b, a))?;
+        if a < b {
+            edges.push(MeshEdge { a, b, left, right });
+        }
+    }
+    edges.sort_unstable_by_key(|e| (e.a, e.b)); // deterministic order
+    Some(edges)
 }
 
 /// Outward unit normals when the mesh is closed and consistently oriented (every directed edge

@@ -7,8 +7,10 @@
 
 pub mod raster;
 mod cpu;
+mod gpu;
 
 pub use cpu::CpuScorer;
+pub use gpu::{GpuError, GpuScorer};
 
 use glam::DVec3;
 use serde::Serialize;

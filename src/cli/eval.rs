@@ -1,0 +1,198 @@
+//! `umbra eval SET --out DIR`: the thesis's Tables 4/5 on a set of scenes; also the progress
+//! display and the search options the other experiment commands share.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::Args;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
+use umbra::pipeline::Method;
+use umbra::search::presets::{self, PRESET_NAMES};
+use umbra::search::SearchParams;
+use umbra::Error;
+
+/// Search options of an experiment. Every scene runs with the same parameters: the defaults,
+/// then `--preset`, then the flags (a scene's `[search]` section is for `umbra estimate`).
+#[derive(Debug, Args)]
+pub struct SearchOptions {
+    /// The method: "thesis" (the thesis's method exactly).
+    #[arg(long, default_value = "thesis")]
+    pub method: String,
+    /// Parameter preset (see `umbra tradeoff`); the flags below override its values.
+    #[arg(long, value_parser = PRESET_NAMES)]
+    pub preset: Option<String>,
+    /// Cap opening α in degrees (default 30).
+    #[arg(long = "alpha-deg")]
+    pub alpha_deg: Option<f64>,
+    /// Cap samplings (default 3).
+    #[arg(long)]
+    pub r: Option<u32>,
+    /// Subdivision levels of the sector descent (default 3).
+    #[arg(long)]
+    pub s: Option<u32>,
+    /// Rings per cap (default 129).
+    #[arg(long)]
+    pub m: Option<u32>,
+    /// Columns per cap (default 513).
+    #[arg(long)]
+    pub n: Option<u32>,
+}
+
+impl SearchOptions {
+    pub fn method(&self) -> Result<Method> {
+        Ok(Method::parse(&self.method)
+            .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", self.method)))?)
+    }
+
+    pub fn params(&self) -> Result<SearchParams> {
+        let base = self.preset.as_deref().and_then(presets::by_name).map_or_else(SearchParams::default, |p| p.params);
+        let p = SearchParams {
+            alpha_deg: self.alpha_deg.unwrap_or(base.alpha_deg),
+            r: self.r.unwrap_or(base.r),
+            s: self.s.unwrap_or(base.s),
+            m: self.m.unwrap_or(base.m),
+            n: self.n.unwrap_or(base.n),
+        };
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    /// The scene set: a folder whose subfolders each hold a scene.toml (taken in sorted order).
+    pub set: PathBuf,
+    /// Output folder: scenes/NAME.json per scene as it finishes, overlays/ and heatmaps/, then
+    /// report.md, scenes.csv and summary.json. A re-run resumes: scenes already done with the
+    /// same inputs and parameters are skipped.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
+    #[arg(long)]
+    pub mask: Option<String>,
+    #[command(flatten)]
+    pub search: SearchOptions,
+    /// Run only part K of N of the scenes (for a cluster job array: `--shard $SLURM_ARRAY_TASK_ID/N`
+    /// with `--array=1-N`); combine the parts with `umbra merge`.
+    #[arg(long)]
+    pub shard: Option<Shard>,
+    /// Recompute every scene, even those already done.
+    #[arg(long)]
+    pub force: bool,
+    /// Skip the overlay and heatmap pictures.
+    #[arg(long = "no-pictures")]
+    pub no_pictures: bool,
+}
+
+pub fn run(args: EvalArgs) -> Result<()> {
+    let set = SceneSet::load(&args.set)?;
+    let mut plan = eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
+    plan.shard = args.shard;
+    let counts = run_with_progress(&plan, &set, &args.out, args.force)?;
+    if plan.shard.is_some() {
+        print_shard_done(&plan, &counts, &args.out);
+        return Ok(());
+    }
+    let s = eval::write_reports(&args.out, &plan)?;
+    let deg = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}°"));
+    println!("eval         {} scenes, {} failed ({} resumed)", s.scenes, s.failed, counts.resumed);
+    if s.with_truth > 0 {
+        println!(
+            "angle        mean {}, median {}, max {}; under 1° {:.0} %, under 5° {:.0} %  (thesis Table 4: mean 0.407°, median 0.267°, max 1.404°)",
+            deg(s.mean_angle_deg),
+            deg(s.median_angle_deg),
+            deg(s.max_angle_deg),
+            100.0 * s.share_under_1deg.unwrap_or(0.0),
+            100.0 * s.share_under_5deg.unwrap_or(0.0)
+        );
+    }
+    println!(
+        "IoU          mean {} (initial {})  (thesis Table 4: 0.888)",
+        s.mean_iou.map_or("–".into(), |v| format!("{v:.4}")),
+        s.mean_initial_iou.map_or("–".into(), |v| format!("{v:.4}"))
+    );
+    println!("time         {:.2} s per scene, {:.1} s in all", s.mean_seconds.unwrap_or(0.0), s.total_seconds);
+    for name in &s.preprocessing_flagged {
+        println!("note         {name}: preprocessing cannot keep the whole true shadow (see the report)");
+    }
+    for f in &s.failed_scenes {
+        println!("failed       {}: {}", f.scene, f.error);
+    }
+    println!("report       {}", args.out.join("report.md").display());
+    Ok(())
+}
+
+/// What a shard prints when it is done.
+pub fn print_shard_done(plan: &Plan, counts: &RunCounts, out: &Path) {
+    if let Some(shard) = plan.shard {
+        println!(
+            "shard {shard}: {} items ({} resumed, {} failed) in {}; when every shard is done: umbra merge --out DIR {} …",
+            counts.items,
+            counts.resumed,
+            counts.failed,
+            out.display(),
+            out.display()
+        );
+    }
+}
+
+/// Runs a plan with two progress bars (items; directions of the current item) and Ctrl-C:
+/// cancelling keeps every finished row and says how to resume.
+pub fn run_with_progress(plan: &Plan, set: &SceneSet, out: &Path, force: bool) -> Result<RunCounts> {
+    let cancel = super::cancel_flag();
+    let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+    let items = multi.add(ProgressBar::new(0));
+    items.set_style(
+        ProgressStyle::with_template("{prefix:9} [{bar:30}] {pos}/{len} items, {elapsed} ({eta} left)  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    items.set_prefix(plan.kind.name());
+    let dirs = multi.add(ProgressBar::new(0));
+    dirs.set_style(
+        ProgressStyle::with_template("{spinner:9} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut finished = 0usize;
+    let mut owned = 0usize;
+    let outcome = experiments::run_plan(plan, set, out, &RunOptions { force, cancel }, &mut |p: &Progress| match p {
+        Progress::Planned { items: n, resumed } => {
+            owned = *n;
+            finished = *resumed;
+            items.set_length((*n - *resumed) as u64);
+            if *resumed > 0 {
+                items.println(format!("resuming: {resumed} of {n} items already done in {}", out.display()));
+            }
+        }
+        Progress::Started { scene, config, .. } => {
+            items.set_message(format!("{scene} {config}"));
+            dirs.set_position(0);
+        }
+        Progress::Directions { done, total } => {
+            dirs.set_length(*total);
+            dirs.set_position(*done);
+        }
+        Progress::Finished { row } => {
+            finished += 1;
+            items.inc(1);
+            if let Some(e) = &row.error {
+                items.println(format!("{} {}: failed: {e}", row.scene, row.config));
+            }
+        }
+    });
+    dirs.finish_and_clear();
+    items.finish_and_clear();
+    match outcome {
+        Err(Error::Cancelled) => {
+            eprintln!(
+                "umbra: cancelled: {finished} of {owned} items complete in {}; run the same command again to resume",
+                out.display()
+            );
+            Err(Error::Cancelled.into())
+        }
+        other => Ok(other?),
+    }
+}

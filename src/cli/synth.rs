@@ -1,0 +1,126 @@
+//! `umbra synth OUT`: writes a synthetic scene set (see `umbra::synth`): one folder per scene
+//! with its scene.toml, frames, ground-truth and estimated masks, and set.json. A progress bar
+//! on stderr; Ctrl-C stops after the scene in progress (exit status 130), leaving the finished
+//! scenes and a set.json that lists them.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use umbra::synth::errors::ErrorKind;
+use umbra::synth::{generate_set, GroundChoice, ObjectKind, SynthOptions};
+use umbra::Error;
+
+#[derive(Debug, Args)]
+pub struct SynthArgs {
+    /// Folder to write the set into (created; must be empty unless --overwrite).
+    pub out: PathBuf,
+    /// Number of scenes.
+    #[arg(long, default_value_t = 32)]
+    pub count: usize,
+    /// Seed: the same seed and options give byte-identical files.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Frame size, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480")]
+    pub size: String,
+    /// The thesis's setting: masks of 256 × 256 at reduced scale, over the largest square of the
+    /// frame moved toward object and shadow (written as mask_region), instead of full-frame masks.
+    #[arg(long)]
+    pub crop256: bool,
+    /// Severities of the error models, comma-separated, each in [0, 1].
+    #[arg(long, default_value = "0.5,1")]
+    pub severity: String,
+    /// Error model families, comma-separated: rotated, scaled, soft, blobs, holes, missing
+    /// (or "none").
+    #[arg(long, default_value = "rotated,scaled,soft,blobs,holes,missing")]
+    pub models: String,
+    /// Objects, used in turn, comma-separated: cube, box, cylinder, sphere, gltf.
+    #[arg(long, default_value = "cube,box,cylinder,sphere,gltf")]
+    pub objects: String,
+    /// Ground: solid, textured, or both (solid and textured scenes alternate).
+    #[arg(long, default_value = "both")]
+    pub ground: String,
+    /// Replace the scenes and set.json of a folder that already holds a set.
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+fn list<T>(text: &str, flag: &str, known: &str, parse: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, Error> {
+    text.split(',')
+        .map(str::trim)
+        .filter(|s| !s.is_empty() && *s != "none")
+        .map(|s| parse(s).ok_or_else(|| Error::input("command line", flag, format!("unknown {s:?} (known: {known})"))))
+        .collect()
+}
+
+/// The options the flags describe.
+pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
+    let bad = |flag: &str, message: String| Error::input("command line", flag, message);
+    let (w, h) = args
+        .size
+        .split_once(['x', 'X', '×'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .ok_or_else(|| bad("--size", format!("expected WIDTHxHEIGHT, like 640x480, not {:?}", args.size)))?;
+    let severities = list(&args.severity, "--severity", "numbers in [0, 1]", |s| s.parse::<f64>().ok())?;
+    let models =
+        list(&args.models, "--models", "rotated, scaled, soft, blobs, holes, missing, none", ErrorKind::parse)?;
+    let objects = list(&args.objects, "--objects", "cube, box, cylinder, sphere, gltf", ObjectKind::parse)?;
+    let ground = match args.ground.as_str() {
+        "solid" => GroundChoice::Solid,
+        "textured" => GroundChoice::Textured,
+        "both" => GroundChoice::Both,
+        other => return Err(bad("--ground", format!("unknown {other:?} (known: solid, textured, both)"))),
+    };
+    let options = SynthOptions {
+        count: args.count,
+        seed: args.seed,
+        width: w,
+        height: h,
+        crop256: args.crop256,
+        severities,
+        models,
+        objects,
+        ground,
+    };
+    options.validate()?;
+    Ok(options)
+}
+
+pub fn run(args: SynthArgs) -> Result<()> {
+    let started = Instant::now();
+    let cancel = super::cancel_flag();
+    let options = options(&args)?;
+    let bar = ProgressBar::new(options.count as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:10} [{bar:30}] {pos}/{len} scenes, {per_sec}, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let outcome = generate_set(&args.out, &options, args.overwrite, cancel, &mut |record| {
+        bar.set_message(record.name.clone());
+        bar.inc(1);
+    });
+    bar.finish_and_clear();
+    let set = match outcome {
+        Ok(set) => set,
+        Err(Error::Cancelled) => {
+            eprintln!("umbra: cancelled; the finished scenes and set.json are in {}", args.out.display());
+            return Err(Error::Cancelled.into());
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let masks = set.scenes.first().map_or(0, |s| s.masks.len());
+    println!(
+        "wrote {} scenes ({} masks each) to {} (seed {}) in {:.2} s",
+        set.scenes.len(),
+        masks,
+        args.out.display(),
+        set.seed,
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
