@@ -107,3 +107,14 @@ fn the_object_hides_its_own_shadow() {
     assert!(seen.iter().filter(|&&b| b).count() > 100);
     assert!(seen.iter().zip(scorer.object_image()).all(|(&s, &o)| !(s && o)));
 }
+
+#[test]
+fn many_vertex_convex_meshes_equal_brute_force() {
+    // Spheres and cylinders take the outline path instead of a hull of every vertex.
+    let sphere = umbra::scene::object::sphere_mesh(0.5);
+    assert!(sphere.vertices.len() > 32 && sphere.is_convex());
+    compare(&sphere, |r| light(r.range(0.0, 360.0), r.range(10.0, 85.0)), 8, 4);
+    compare(&sphere, |r| light(r.range(0.0, 360.0), r.range(0.05, 3.0)), 9, 3);
+    let cylinder = umbra::scene::object::cylinder_mesh(0.4, 0.9);
+    compare(&cylinder, |r| light(r.range(0.0, 360.0), r.range(10.0, 85.0)), 10, 4);
+}

@@ -20,7 +20,10 @@ impl FromStr for Resolution {
     fn from_str(s: &str) -> Result<Resolution, String> {
         let bad = || format!("expected M×N such as 129x513, got {s:?}");
         let (m, n) = s.split_once(['x', 'X', '×']).ok_or_else(bad)?;
-        let (m, n): (u32, u32) = (m.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        let (m, n): (u32, u32) = (
+            m.trim().parse().map_err(|_| bad())?,
+            n.trim().parse().map_err(|_| bad())?,
+        );
         if m == 0 || n == 0 {
             return Err(bad());
         }
@@ -54,6 +57,10 @@ pub struct AblateArgs {
     /// Run only part K of N of the items (scene × configuration); combine with `umbra merge`.
     #[arg(long)]
     pub shard: Option<Shard>,
+    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
+    /// one and a scene's job has over 2 million directions, else the CPU).
+    #[arg(long, default_value = "auto")]
+    pub scorer: String,
     /// Recompute every item, even those already done.
     #[arg(long)]
     pub force: bool,
@@ -65,14 +72,23 @@ pub fn parse_resolutions(text: &str, flag: &str) -> Result<Vec<(u32, u32)>> {
         return Ok(Vec::new());
     }
     text.split(',')
-        .map(|t| t.parse::<Resolution>().map(|r| (r.0, r.1)).map_err(|e| Error::input("command line", flag, e).into()))
+        .map(|t| {
+            t.parse::<Resolution>()
+                .map(|r| (r.0, r.1))
+                .map_err(|e| Error::input("command line", flag, e).into())
+        })
         .collect()
 }
 
 pub fn run(args: AblateArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
-    let method = Method::parse(&args.method)
-        .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method)))?;
+    let method = Method::parse(&args.method).ok_or_else(|| {
+        Error::input(
+            "command line",
+            "--method",
+            format!("unknown method {:?} (known: thesis)", args.method),
+        )
+    })?;
     let spec = AblateSpec {
         alphas: ablate::ALPHAS.to_vec(),
         rs: ablate::RS.to_vec(),
@@ -85,14 +101,26 @@ pub fn run(args: AblateArgs) -> Result<()> {
         c.params.validate()?;
     }
     plan.shard = args.shard;
+    plan.scorer = args.scorer.clone();
+    plan.scorer_choice()?;
     let counts = super::eval::run_with_progress(&plan, &set, &args.out, args.force)?;
     if plan.shard.is_some() {
         super::eval::print_shard_done(&plan, &counts, &args.out);
         return Ok(());
     }
     let s = ablate::write_reports(&args.out, &plan)?;
-    println!("ablate       {} scenes ({} failed), {} configurations, {} resumed", s.scenes, s.failed, plan.configs.len(), counts.resumed);
-    if let Some((_, c)) = s.grid_average.iter().find(|(l, _)| l.alpha_deg == Some(30.0) && l.r == 3 && l.s == 3) {
+    println!(
+        "ablate       {} scenes ({} failed), {} configurations, {} resumed",
+        s.scenes,
+        s.failed,
+        plan.configs.len(),
+        counts.resumed
+    );
+    if let Some((_, c)) = s
+        .grid_average
+        .iter()
+        .find(|(l, _)| l.alpha_deg == Some(30.0) && l.r == 3 && l.s == 3)
+    {
         println!(
             "α 30 r 3 s 3 mean IoU {} ({:+.2} %), mean angle {}",
             c.iou.map_or("–".into(), |v| format!("{v:.4}")),

@@ -40,6 +40,10 @@ pub struct TradeoffArgs {
     /// Run only part K of N of the items (scene × configuration); combine with `umbra merge`.
     #[arg(long)]
     pub shard: Option<Shard>,
+    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
+    /// one and a scene's job has over 2 million directions, else the CPU).
+    #[arg(long, default_value = "auto")]
+    pub scorer: String,
     /// Recompute every item, even those already done.
     #[arg(long)]
     pub force: bool,
@@ -47,8 +51,13 @@ pub struct TradeoffArgs {
 
 pub fn run(args: TradeoffArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
-    let method = Method::parse(&args.method)
-        .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method)))?;
+    let method = Method::parse(&args.method).ok_or_else(|| {
+        Error::input(
+            "command line",
+            "--method",
+            format!("unknown method {:?} (known: thesis)", args.method),
+        )
+    })?;
     let d = tradeoff::default_spec();
     let spec = TradeoffSpec {
         resolutions: match &args.resolutions {
@@ -60,24 +69,54 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         ss: args.ss.clone().unwrap_or(d.ss),
     };
     if spec.resolutions.is_empty() || spec.alphas.is_empty() || spec.rs.is_empty() || spec.ss.is_empty() {
-        return Err(Error::input("command line", "--mn", "every axis of the sweep needs at least one value").into());
+        return Err(Error::input(
+            "command line",
+            "--mn",
+            "every axis of the sweep needs at least one value",
+        )
+        .into());
     }
     let mut plan = tradeoff::plan(&set, method, args.mask.as_deref(), spec);
     for c in &plan.configs {
         c.params.validate()?;
     }
     plan.shard = args.shard;
+    plan.scorer = args.scorer.clone();
+    plan.scorer_choice()?;
     let counts = super::eval::run_with_progress(&plan, &set, &args.out, args.force)?;
     if plan.shard.is_some() {
         super::eval::print_shard_done(&plan, &counts, &args.out);
         return Ok(());
     }
     let s = tradeoff::write_reports(&args.out, &plan)?;
-    println!("tradeoff     {} scenes, {} configurations, {} resumed", s.scenes, s.points.len(), counts.resumed);
-    let front = s.points.iter().filter(|p| if s.measure == "angle" { p.front_angle } else { p.front_iou }).count();
-    println!("front        {front} configurations on the Pareto front ({})", s.measure);
+    println!(
+        "tradeoff     {} scenes, {} configurations, {} resumed",
+        s.scenes,
+        s.points.len(),
+        counts.resumed
+    );
+    let front = s
+        .points
+        .iter()
+        .filter(|p| {
+            if s.measure == "angle" {
+                p.front_angle
+            } else {
+                p.front_iou
+            }
+        })
+        .count();
+    println!(
+        "front        {front} configurations on the Pareto front ({})",
+        s.measure
+    );
     for g in &s.suggestions {
-        println!("preset       {:8} shipped: {}; this run suggests: {}", g.preset, g.shipped, g.suggested.clone().unwrap_or_else(|| "–".into()));
+        println!(
+            "preset       {:8} shipped: {}; this run suggests: {}",
+            g.preset,
+            g.shipped,
+            g.suggested.clone().unwrap_or_else(|| "–".into())
+        );
     }
     println!("report       {}", args.out.join("tradeoff.md").display());
     Ok(())

@@ -139,13 +139,21 @@ pub fn summarize(plan: &Plan, rows: &[Row]) -> EvalSummary {
         total_seconds: secs.iter().sum(),
         preprocessing_flagged: rows
             .iter()
-            .filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some_and(|c| c.note.is_some()))
+            .filter(|r| {
+                r.outcome
+                    .as_ref()
+                    .and_then(|o| o.shadow_check.as_ref())
+                    .is_some_and(|c| c.note.is_some())
+            })
             .map(|r| r.scene.clone())
             .collect(),
         failed_scenes: rows
             .iter()
             .filter(|r| !r.ok())
-            .map(|r| FailedScene { scene: r.scene.clone(), error: r.error.clone().unwrap_or_default() })
+            .map(|r| FailedScene {
+                scene: r.scene.clone(),
+                error: r.error.clone().unwrap_or_default(),
+            })
             .collect(),
         thesis: ThesisFigures::default(),
     }
@@ -163,9 +171,32 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<EvalSummary> {
 
 /// The CSV columns, one row per scene in set order.
 pub const CSV_COLUMNS: [&str; 26] = [
-    "scene", "status", "mask", "iou_initial", "iou", "truth_iou", "angle_initial_deg", "angle_deg", "evaluations", "seconds",
-    "tp", "fp", "fn", "light_x", "light_y", "light_z", "truth_x", "truth_y", "truth_z", "truth_kind", "shadow_components",
-    "shadow_components_kept", "shadow_px_dropped", "preprocessing_note", "overlay", "error",
+    "scene",
+    "status",
+    "mask",
+    "iou_initial",
+    "iou",
+    "truth_iou",
+    "angle_initial_deg",
+    "angle_deg",
+    "evaluations",
+    "seconds",
+    "tp",
+    "fp",
+    "fn",
+    "light_x",
+    "light_y",
+    "light_z",
+    "truth_x",
+    "truth_y",
+    "truth_z",
+    "truth_kind",
+    "shadow_components",
+    "shadow_components_kept",
+    "shadow_px_dropped",
+    "preprocessing_note",
+    "overlay",
+    "error",
 ];
 
 fn csv(rows: &[Row]) -> Vec<u8> {
@@ -210,11 +241,24 @@ fn csv(rows: &[Row]) -> Vec<u8> {
 fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     let p = s.params;
     let mut md = String::new();
-    let mask = plan.mask.as_deref().map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`"));
+    let mask = plan
+        .mask
+        .as_deref()
+        .map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`"));
     md += &format!("# umbra eval: {}\n\n", plan.set);
     md += &format!(
-        "Method `{}`, mask {mask}; α {}°, r {}, s {}, m × n {} × {}; {} scenes, {} failed; umbra {}.\n\n",
-        plan.method, p.alpha_deg, p.r, p.s, p.m, p.n, s.scenes, s.failed, plan.umbra_version
+        "Method `{}`, mask {mask}; α {}°, r {}, s {}, m × n {} × {}; scorer `{}` ({}); {} scenes, {} failed; umbra {}.\n\n",
+        plan.method,
+        p.alpha_deg,
+        p.r,
+        p.s,
+        p.m,
+        p.n,
+        plan.scorer,
+        scorers_used(rows),
+        s.scenes,
+        s.failed,
+        plan.umbra_version
     );
     md += "Angles are to the scene's truth (gt or egt) where it has one; IoU is against the preprocessed mask M. \
            Time per scene is the estimate's wall time (loading, preprocessing, candidates, refinement).\n\n";
@@ -223,23 +267,92 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     md += "The thesis's Table 4 takes the ground-truth shadow as input, Table 5 ARShadowGAN's estimate \
            (a: solid, b: textured background); 16 synthetic scenes each, α 30°, r 3, s 3, 129 × 513. \
            Compare with Table 4 when the mask is the exact shadow (`gt`), with Table 5 for estimated masks.\n\n";
-    let mut t = Table::new(&["", ">umbra, this set", ">thesis Table 4 (GT shadow)", ">Table 5a (solid)", ">Table 5b (textured)"]);
+    let mut t = Table::new(&[
+        "",
+        ">umbra, this set",
+        ">thesis Table 4 (GT shadow)",
+        ">Table 5a (solid)",
+        ">Table 5b (textured)",
+    ]);
     let of16 = |k: usize| format!("{} % ({k}/16)", (100.0 * k as f64 / thesis::SCENES as f64).round());
-    t.row(vec!["scenes (with truth)".into(), format!("{} ({})", s.scenes - s.failed, s.with_truth), "16".into(), "16".into(), "16".into()]);
-    t.row(vec!["mean angle to truth".into(), deg(s.mean_angle_deg, 3), deg(Some(thesis::T4_MEAN_ANGLE), 3), deg(Some(thesis::T5A_MEAN_ANGLE), 1), deg(Some(thesis::T5B_MEAN_ANGLE), 1)]);
-    t.row(vec!["median angle".into(), deg(s.median_angle_deg, 3), deg(Some(thesis::T4_MEDIAN_ANGLE), 3), deg(Some(thesis::T5A_MEDIAN_ANGLE), 2), deg(Some(thesis::T5B_MEDIAN_ANGLE), 2)]);
-    t.row(vec!["max angle".into(), deg(s.max_angle_deg, 3), deg(Some(thesis::T4_MAX_ANGLE), 3), deg(Some(thesis::T5A_MAX_ANGLE), 3), deg(Some(thesis::T5B_MAX_ANGLE), 3)]);
-    t.row(vec!["under 1°".into(), pct(s.share_under_1deg), of16(thesis::T4_UNDER_1), of16(thesis::T5A_UNDER_1), of16(thesis::T5B_UNDER_1)]);
-    t.row(vec!["under 5°".into(), pct(s.share_under_5deg), of16(thesis::T4_UNDER_5), of16(thesis::T5A_UNDER_5), of16(thesis::T5B_UNDER_5)]);
-    t.row(vec!["mean IoU".into(), num(s.mean_iou, 4), num(Some(thesis::T4_MEAN_IOU), 3), num(Some(thesis::T5A_MEAN_IOU), 3), num(Some(thesis::T5B_MEAN_IOU), 3)]);
-    t.row(vec!["mean initial IoU → final".into(), format!("{} → {}", num(s.mean_initial_iou, 4), num(s.mean_iou, 4)), "–".into(), "–".into(), "–".into()]);
-    t.row(vec!["mean initial angle → final".into(), format!("{} → {}", deg(s.mean_initial_angle_deg, 3), deg(s.mean_angle_deg, 3)), "–".into(), "–".into(), "–".into()]);
-    t.row(vec!["mean IoU of the true light against M".into(), num(s.mean_truth_iou, 4), "–".into(), "–".into(), "–".into()]);
+    t.row(vec![
+        "scenes (with truth)".into(),
+        format!("{} ({})", s.scenes - s.failed, s.with_truth),
+        "16".into(),
+        "16".into(),
+        "16".into(),
+    ]);
+    t.row(vec![
+        "mean angle to truth".into(),
+        deg(s.mean_angle_deg, 3),
+        deg(Some(thesis::T4_MEAN_ANGLE), 3),
+        deg(Some(thesis::T5A_MEAN_ANGLE), 1),
+        deg(Some(thesis::T5B_MEAN_ANGLE), 1),
+    ]);
+    t.row(vec![
+        "median angle".into(),
+        deg(s.median_angle_deg, 3),
+        deg(Some(thesis::T4_MEDIAN_ANGLE), 3),
+        deg(Some(thesis::T5A_MEDIAN_ANGLE), 2),
+        deg(Some(thesis::T5B_MEDIAN_ANGLE), 2),
+    ]);
+    t.row(vec![
+        "max angle".into(),
+        deg(s.max_angle_deg, 3),
+        deg(Some(thesis::T4_MAX_ANGLE), 3),
+        deg(Some(thesis::T5A_MAX_ANGLE), 3),
+        deg(Some(thesis::T5B_MAX_ANGLE), 3),
+    ]);
+    t.row(vec![
+        "under 1°".into(),
+        pct(s.share_under_1deg),
+        of16(thesis::T4_UNDER_1),
+        of16(thesis::T5A_UNDER_1),
+        of16(thesis::T5B_UNDER_1),
+    ]);
+    t.row(vec![
+        "under 5°".into(),
+        pct(s.share_under_5deg),
+        of16(thesis::T4_UNDER_5),
+        of16(thesis::T5A_UNDER_5),
+        of16(thesis::T5B_UNDER_5),
+    ]);
+    t.row(vec![
+        "mean IoU".into(),
+        num(s.mean_iou, 4),
+        num(Some(thesis::T4_MEAN_IOU), 3),
+        num(Some(thesis::T5A_MEAN_IOU), 3),
+        num(Some(thesis::T5B_MEAN_IOU), 3),
+    ]);
+    t.row(vec![
+        "mean initial IoU → final".into(),
+        format!("{} → {}", num(s.mean_initial_iou, 4), num(s.mean_iou, 4)),
+        "–".into(),
+        "–".into(),
+        "–".into(),
+    ]);
+    t.row(vec![
+        "mean initial angle → final".into(),
+        format!("{} → {}", deg(s.mean_initial_angle_deg, 3), deg(s.mean_angle_deg, 3)),
+        "–".into(),
+        "–".into(),
+        "–".into(),
+    ]);
+    t.row(vec![
+        "mean IoU of the true light against M".into(),
+        num(s.mean_truth_iou, 4),
+        "–".into(),
+        "–".into(),
+        "–".into(),
+    ]);
     let thesis_time = thesis::T6_SECONDS_PER_CAP * p.r as f64 * (p.m as f64 * p.n as f64) / (129.0 * 513.0);
     t.row(vec![
         "time per scene".into(),
         seconds(s.mean_seconds),
-        format!("≈ {} for this run's caps at Table 6's rate (5 min 37 s per 129 × 513 cap, ≈ 5 ms a direction)", seconds(Some(thesis_time))),
+        format!(
+            "≈ {} for this run's caps at Table 6's rate (5 min 37 s per 129 × 513 cap, ≈ 5 ms a direction)",
+            seconds(Some(thesis_time))
+        ),
         "".into(),
         "".into(),
     ]);
@@ -247,7 +360,17 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     md += "\n";
 
     md += "## Per scene (as the thesis's Tables 4 and 5)\n\n";
-    let mut t = Table::new(&["Scene", ">IoU initial", ">IoU", ">IoU of truth", ">Angle initial", ">Angle to truth", ">Evaluations", ">Time", "Notes"]);
+    let mut t = Table::new(&[
+        "Scene",
+        ">IoU initial",
+        ">IoU",
+        ">IoU of truth",
+        ">Angle initial",
+        ">Angle to truth",
+        ">Evaluations",
+        ">Time",
+        "Notes",
+    ]);
     for r in rows {
         match &r.outcome {
             Some(o) => t.row(vec![
@@ -261,7 +384,17 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
                 seconds(Some(o.seconds)),
                 o.shadow_check.as_ref().and_then(|c| c.note.clone()).unwrap_or_default(),
             ]),
-            None => t.row(vec![r.scene.clone(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into(), format!("failed: {}", r.error.clone().unwrap_or_default())]),
+            None => t.row(vec![
+                r.scene.clone(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                "–".into(),
+                format!("failed: {}", r.error.clone().unwrap_or_default()),
+            ]),
         }
     }
     md += &t.render();
@@ -273,10 +406,24 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
            object's own image), that cannot represent it: the search then matches the kept piece only, and even the \
            true light scores below 1 against M. Checked against each scene's `gt` mask, or the truth's visible shadow \
            where a scene lists no `gt` mask.\n\n";
-    let flagged: Vec<&Row> = rows.iter().filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some_and(|c| c.note.is_some())).collect();
+    let flagged: Vec<&Row> = rows
+        .iter()
+        .filter(|r| {
+            r.outcome
+                .as_ref()
+                .and_then(|o| o.shadow_check.as_ref())
+                .is_some_and(|c| c.note.is_some())
+        })
+        .collect();
     if flagged.is_empty() {
-        let checked = rows.iter().filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some()).count();
-        md += &format!("Preprocessing keeps the whole true shadow in every checked scene ({checked} of {}).\n\n", rows.len());
+        let checked = rows
+            .iter()
+            .filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some())
+            .count();
+        md += &format!(
+            "Preprocessing keeps the whole true shadow in every checked scene ({checked} of {}).\n\n",
+            rows.len()
+        );
     } else {
         for r in flagged {
             if let Some((o, c)) = r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref().map(|c| (o, c))) {
@@ -324,6 +471,18 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     md
 }
 
+/// The scorers the rows ran on, for the report ("cpu", "cpu and gpu").
+pub fn scorers_used(rows: &[Row]) -> String {
+    let mut names: Vec<&str> = rows.iter().filter_map(|r| r.outcome.as_ref()).map(|o| o.scorer.as_str()).collect();
+    names.sort();
+    names.dedup();
+    if names.is_empty() {
+        "none ran".into()
+    } else {
+        format!("ran on {}", names.join(" and "))
+    }
+}
+
 const DROPPED_COLOR: [u8; 3] = [240, 210, 30];
 
 /// The overlay picture of one scene: the initial and the final light side by side over the
@@ -347,7 +506,14 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
             for i in (0..raw.len()).filter(|&i| dropped(i)) {
                 any_dropped = true;
                 let (x, y) = (i % w, i / w);
-                let edge = x == 0 || y == 0 || x + 1 == w || y + 1 == h || !dropped(i - 1) || !dropped(i + 1) || !dropped(i - w) || !dropped(i + w);
+                let edge = x == 0
+                    || y == 0
+                    || x + 1 == w
+                    || y + 1 == h
+                    || !dropped(i - 1)
+                    || !dropped(i + 1)
+                    || !dropped(i - w)
+                    || !dropped(i + w);
                 let p = img.get_pixel_mut(x as u32, y as u32);
                 if edge {
                     p.0 = DROPPED_COLOR;
@@ -370,23 +536,52 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
     let width = (2 * pw + 3 * pad).max(640);
     let mut canvas = RgbImage::from_pixel(width, header + ph + legend, Rgb([255, 255, 255]));
     for (k, img) in [initial, last].iter().enumerate() {
-        let scaled = if scale > 1 { imageops::resize(img, pw, ph, imageops::FilterType::Nearest) } else { img.clone() };
-        imageops::replace(&mut canvas, &scaled, (pad + k as u32 * (pw + pad)) as i64, header as i64);
+        let scaled = if scale > 1 {
+            imageops::resize(img, pw, ph, imageops::FilterType::Nearest)
+        } else {
+            img.clone()
+        };
+        imageops::replace(
+            &mut canvas,
+            &scaled,
+            (pad + k as u32 * (pw + pad)) as i64,
+            header as i64,
+        );
     }
     let angle = |a: Option<f64>| a.map_or(String::new(), |a| format!(", {a:.3}° to truth"));
     let labels = [
-        format!("initial: IoU {:.4}{}", outcome.initial_iou, angle(outcome.initial_angle_deg)),
+        format!(
+            "initial: IoU {:.4}{}",
+            outcome.initial_iou,
+            angle(outcome.initial_angle_deg)
+        ),
         format!("final: IoU {:.4}{}", outcome.iou, angle(outcome.angle_deg)),
     ];
     charts::draw(&mut canvas, "overlay", |root| {
-        text(root, &format!("{name}: mask {} ({} px after preprocessing)", outcome.mask_name, outcome.mask_pixels), (pad as i32, 6), 16.0, &BLACK)?;
+        text(
+            root,
+            &format!(
+                "{name}: mask {} ({} px after preprocessing)",
+                outcome.mask_name, outcome.mask_pixels
+            ),
+            (pad as i32, 6),
+            16.0,
+            &BLACK,
+        )?;
         for (k, l) in labels.iter().enumerate() {
             text(root, l, ((pad + k as u32 * (pw + pad)) as i32, 28), 15.0, &BLACK)?;
         }
         let ly = (header + ph + 10) as i32;
-        let mut items = vec![(TP_COLOR, "TP: light's shadow on the mask"), (FN_COLOR, "FN: mask only"), (FP_COLOR, "FP: light's shadow only")];
+        let mut items = vec![
+            (TP_COLOR, "TP: light's shadow on the mask"),
+            (FN_COLOR, "FN: mask only"),
+            (FP_COLOR, "FP: light's shadow only"),
+        ];
         if any_dropped {
-            items.push((DROPPED_COLOR, "mask pixels preprocessing dropped (outlined; not scored)"));
+            items.push((
+                DROPPED_COLOR,
+                "mask pixels preprocessing dropped (outlined; not scored)",
+            ));
         }
         let mut lx = pad as i32;
         let mut row = 0;
@@ -397,7 +592,10 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
                 row += 1;
             }
             let y = ly + row * 22;
-            root.draw(&Rectangle::new([(lx, y + 2), (lx + 14, y + 14)], RGBColor(c[0], c[1], c[2]).filled()))?;
+            root.draw(&Rectangle::new(
+                [(lx, y + 2), (lx + 14, y + 14)],
+                RGBColor(c[0], c[1], c[2]).filled(),
+            ))?;
             text(root, label, (lx + 19, y), 14.0, &BLACK)?;
             lx += wlabel;
         }

@@ -26,12 +26,18 @@ pub struct Merged {
 
 /// The plan files in `dir`: `plan.json` and `plan-K-of-N.json`.
 pub fn plan_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let entries = std::fs::read_dir(dir).map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
+    let entries = std::fs::read_dir(dir).map_err(|error| Error::Read {
+        path: dir.to_path_buf(),
+        error,
+    })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .filter(|p| {
-            let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = p
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
             name == "plan.json" || (name.starts_with("plan-") && name.ends_with(".json") && name.contains("-of-"))
         })
         .collect();
@@ -49,13 +55,21 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// Merges the shard folders `inputs` into `out` and writes the reports there.
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     if inputs.is_empty() {
-        return Err(Error::input("command line", "DIR", "name at least one shard output folder"));
+        return Err(Error::input(
+            "command line",
+            "DIR",
+            "name at least one shard output folder",
+        ));
     }
     let mut plans: Vec<(PathBuf, Plan)> = Vec::new();
     for dir in inputs {
         let files = plan_files(dir)?;
         if files.is_empty() {
-            return Err(Error::input(dir, "plan", "no plan.json or plan-K-of-N.json here: not the output of eval, ablate or tradeoff"));
+            return Err(Error::input(
+                dir,
+                "plan",
+                "no plan.json or plan-K-of-N.json here: not the output of eval, ablate or tradeoff",
+            ));
         }
         for f in files {
             let plan = read_plan(&f)?;
@@ -66,15 +80,27 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     for (file, plan) in &plans[1..] {
         if !plan.same_experiment(&first) {
             let what = if plan.kind != first.kind {
-                format!("a {} run, {} is a {} run", plan.kind.name(), first_file.display(), first.kind.name())
+                format!(
+                    "a {} run, {} is a {} run",
+                    plan.kind.name(),
+                    first_file.display(),
+                    first.kind.name()
+                )
             } else if plan.scenes != first.scenes {
                 format!("other scenes than {}", first_file.display())
             } else if plan.configs != first.configs {
                 format!("other parameters than {}", first_file.display())
             } else {
-                format!("another method, mask, picture setting or umbra version than {}", first_file.display())
+                format!(
+                    "another method, mask, picture setting or umbra version than {}",
+                    first_file.display()
+                )
             };
-            return Err(Error::input(file, "plan", format!("not a part of the same experiment: {what}")));
+            return Err(Error::input(
+                file,
+                "plan",
+                format!("not a part of the same experiment: {what}"),
+            ));
         }
     }
     // Shard coverage (an unsharded plan among them covers everything by itself).
@@ -83,7 +109,11 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
         let n = counts[0];
         if let Some((file, p)) = plans.iter().find(|(_, p)| p.shard.is_some_and(|s| s.count != n)) {
             let other = p.shard.map_or(0, |s| s.count);
-            return Err(Error::input(file, "shard", format!("split into {other} shards, {} into {n}", first_file.display())));
+            return Err(Error::input(
+                file,
+                "shard",
+                format!("split into {other} shards, {} into {n}", first_file.display()),
+            ));
         }
         let missing: Vec<String> = (1..=n)
             .filter(|k| !plans.iter().any(|(_, p)| p.shard.is_some_and(|s| s.index == *k)))
@@ -93,13 +123,22 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
             return Err(Error::input(
                 &inputs[0],
                 "shard",
-                format!("shard {} missing (no plan file for it in the folders given); run it, or name its folder", missing.join(", ")),
+                format!(
+                    "shard {} missing (no plan file for it in the folders given); run it, or name its folder",
+                    missing.join(", ")
+                ),
             ));
         }
     }
 
-    std::fs::create_dir_all(out).map_err(|error| Error::Write { path: out.to_path_buf(), error })?;
-    let mut merged = Plan { shard: None, ..first.clone() };
+    std::fs::create_dir_all(out).map_err(|error| Error::Write {
+        path: out.to_path_buf(),
+        error,
+    })?;
+    let mut merged = Plan {
+        shard: None,
+        ..first.clone()
+    };
     merged.set = first.set.clone();
     let mut copied = 0;
     let mut failed = 0;
@@ -107,7 +146,10 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     for i in 0..merged.items() {
         let (s, c) = merged.item(i);
         let rel = merged.row_path(&merged.scenes[s], &merged.configs[c].key);
-        let found: Vec<(&PathBuf, Row)> = inputs.iter().filter_map(|d| read_row(&d.join(&rel)).map(|r| (d, r))).collect();
+        let found: Vec<(&PathBuf, Row)> = inputs
+            .iter()
+            .filter_map(|d| read_row(&d.join(&rel)).map(|r| (d, r)))
+            .collect();
         let Some((src, row)) = found.first() else {
             missing.push(format!("{}/{}", merged.scenes[s], merged.configs[c].key));
             continue;
@@ -117,7 +159,10 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
                 return Err(Error::input(
                     other.join(&rel),
                     "row",
-                    format!("differs from {} (the shards ran on different inputs or umbra versions)", src.join(&rel).display()),
+                    format!(
+                        "differs from {} (the shards ran on different inputs or umbra versions)",
+                        src.join(&rel).display()
+                    ),
                 ));
             }
         }
@@ -126,7 +171,10 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
             if let Some(o) = &row.outcome {
                 for pic in [&o.overlay, &o.heatmap].into_iter().flatten() {
                     let from = src.join(pic);
-                    let bytes = std::fs::read(&from).map_err(|error| Error::Read { path: from.clone(), error })?;
+                    let bytes = std::fs::read(&from).map_err(|error| Error::Read {
+                        path: from.clone(),
+                        error,
+                    })?;
                     write_file(&out.join(pic), &bytes)?;
                 }
             }
@@ -150,7 +198,13 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     }
     write_json(&out.join(merged.file_name()), &merged)?;
     write_reports(out, &merged)?;
-    Ok(Merged { plan: merged.clone(), plan_files: plans.len(), copied, items: merged.items(), failed })
+    Ok(Merged {
+        plan: merged.clone(),
+        plan_files: plans.len(),
+        copied,
+        items: merged.items(),
+        failed,
+    })
 }
 
 /// The reports of a complete plan in `out`, by its kind.

@@ -36,11 +36,11 @@ use image::GrayImage;
 use serde::{Deserialize, Serialize};
 
 use crate::mask::{self, Polarity, ShadowMask};
-use crate::pipeline::{self, Method, Prepared};
+use crate::pipeline::{self, Method, Prepared, ScorerChoice};
 use crate::report::write_atomic;
 use crate::scene::{Scene, TruthKind};
-use crate::search::cap::angle_between;
 use crate::search::candidates::candidate_directions;
+use crate::search::cap::angle_between;
 use crate::search::{estimate_thesis, Estimate, Observer, SearchEvent, SearchParams};
 use crate::shadow::{best_index, Counts, Scorer};
 use crate::{Error, Result};
@@ -74,14 +74,23 @@ impl SceneSet {
     /// The subfolders of `dir` that hold a `scene.toml`, sorted by name. A folder that is itself
     /// a scene (has a `scene.toml` and no scene subfolders) is a set of one.
     pub fn load(dir: &Path) -> Result<SceneSet> {
-        let entries = std::fs::read_dir(dir).map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
+        let entries = std::fs::read_dir(dir).map_err(|error| Error::Read {
+            path: dir.to_path_buf(),
+            error,
+        })?;
         let mut scenes = Vec::new();
         for entry in entries {
-            let entry = entry.map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
+            let entry = entry.map_err(|error| Error::Read {
+                path: dir.to_path_buf(),
+                error,
+            })?;
             let path = entry.path();
             let file = path.join("scene.toml");
             if path.is_dir() && file.is_file() {
-                scenes.push(SetScene { name: entry.file_name().to_string_lossy().into_owned(), path: file });
+                scenes.push(SetScene {
+                    name: entry.file_name().to_string_lossy().into_owned(),
+                    path: file,
+                });
             }
         }
         if scenes.is_empty() {
@@ -94,11 +103,18 @@ impl SceneSet {
                     .unwrap_or_else(|| "scene".to_string());
                 scenes.push(SetScene { name, path: file });
             } else {
-                return Err(Error::input(dir, "SET", "no subfolder holds a scene.toml (a set is a folder of scene folders)"));
+                return Err(Error::input(
+                    dir,
+                    "SET",
+                    "no subfolder holds a scene.toml (a set is a folder of scene folders)",
+                ));
             }
         }
         scenes.sort_by(|a, b| a.name.cmp(&b.name));
-        Ok(SceneSet { dir: dir.to_path_buf(), scenes })
+        Ok(SceneSet {
+            dir: dir.to_path_buf(),
+            scenes,
+        })
     }
 }
 
@@ -124,6 +140,10 @@ impl Kind {
     }
 }
 
+fn default_scorer() -> String {
+    "auto".to_string()
+}
+
 /// One parameter configuration of a plan.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ConfigSpec {
@@ -134,7 +154,10 @@ pub struct ConfigSpec {
 
 impl ConfigSpec {
     pub fn new(params: SearchParams) -> ConfigSpec {
-        ConfigSpec { key: config_key(&params), params }
+        ConfigSpec {
+            key: config_key(&params),
+            params,
+        }
     }
 }
 
@@ -184,6 +207,9 @@ pub struct Plan {
     pub mask: Option<String>,
     /// Whether eval draws the per-scene overlay and heatmap.
     pub pictures: bool,
+    /// `--scorer`: cpu, gpu or auto (see `pipeline::ScorerChoice`).
+    #[serde(default = "default_scorer")]
+    pub scorer: String,
     pub configs: Vec<ConfigSpec>,
     pub ablate: Option<AblateSpec>,
     pub tradeoff: Option<TradeoffSpec>,
@@ -203,6 +229,7 @@ impl Plan {
             method: method.name().to_string(),
             mask: mask.map(str::to_string),
             pictures: false,
+            scorer: "auto".to_string(),
             configs,
             ablate: None,
             tradeoff: None,
@@ -240,13 +267,25 @@ impl Plan {
 
     /// Equal plans up to the set's path and the shard: parts of one experiment.
     pub fn same_experiment(&self, other: &Plan) -> bool {
-        let strip = |p: &Plan| Plan { set: String::new(), shard: None, ..p.clone() };
+        let strip = |p: &Plan| Plan {
+            set: String::new(),
+            shard: None,
+            ..p.clone()
+        };
         strip(self) == strip(other)
+    }
+
+    /// The scorer choice, parsed.
+    pub fn scorer_choice(&self) -> Result<ScorerChoice> {
+        ScorerChoice::parse(&self.scorer).ok_or_else(|| {
+            Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", self.scorer))
+        })
     }
 
     /// The method, parsed.
     pub fn method(&self) -> Result<Method> {
-        Method::parse(&self.method).ok_or_else(|| Error::input("plan", "method", format!("unknown method {:?}", self.method)))
+        Method::parse(&self.method)
+            .ok_or_else(|| Error::input("plan", "method", format!("unknown method {:?}", self.method)))
     }
 }
 
@@ -292,6 +331,9 @@ pub struct Outcome {
     /// IoU of the true light's visible shadow against M: what a perfect search would score.
     pub truth_iou: Option<f64>,
     pub candidates: usize,
+    /// The scorer that scored the directions (`cpu` or `gpu`).
+    #[serde(default)]
+    pub scorer: String,
     /// Directions handed to a scorer (DESIGN.md's `evaluations`).
     pub evaluations: u64,
     /// Time per scene: the estimate's wall time (loading, preprocessing, candidates, refine).
@@ -385,8 +427,10 @@ pub fn load_complete_rows(out: &Path, plan: &Plan) -> Result<Vec<Row>> {
 
 /// Writes `value` as pretty JSON to `path`, atomically, creating its folder.
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
-    let bytes = serde_json::to_vec_pretty(value)
-        .map_err(|e| Error::Write { path: path.to_path_buf(), error: std::io::Error::other(e) })?;
+    let bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Write {
+        path: path.to_path_buf(),
+        error: std::io::Error::other(e),
+    })?;
     write_file(path, &bytes)
 }
 
@@ -394,7 +438,10 @@ pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|error| Error::Write { path: dir.to_path_buf(), error })?;
+            std::fs::create_dir_all(dir).map_err(|error| Error::Write {
+                path: dir.to_path_buf(),
+                error,
+            })?;
         }
     }
     write_atomic(path, bytes)
@@ -402,10 +449,18 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Reads a plan file.
 pub fn read_plan(path: &Path) -> Result<Plan> {
-    let bytes = std::fs::read(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
-    let plan: Plan = serde_json::from_slice(&bytes).map_err(|e| Error::input(path, "plan", format!("not an umbra plan file: {e}")))?;
+    let bytes = std::fs::read(path).map_err(|error| Error::Read {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let plan: Plan = serde_json::from_slice(&bytes)
+        .map_err(|e| Error::input(path, "plan", format!("not an umbra plan file: {e}")))?;
     if plan.schema != SCHEMA {
-        return Err(Error::input(path, "schema", format!("plan schema {} (this umbra reads {SCHEMA})", plan.schema)));
+        return Err(Error::input(
+            path,
+            "schema",
+            format!("plan schema {} (this umbra reads {SCHEMA})", plan.schema),
+        ));
     }
     Ok(plan)
 }
@@ -449,6 +504,7 @@ fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fnv {
         .bytes(env!("CARGO_PKG_VERSION").as_bytes())
         .bytes(plan.method.as_bytes())
         .bytes(plan.mask.as_deref().unwrap_or("").as_bytes())
+        .bytes(plan.scorer.as_bytes())
         .bytes(scene_bytes);
     if let Ok((_, path)) = scene.mask_path(plan.mask.as_deref()) {
         h = h.bytes(&std::fs::read(path).unwrap_or_default());
@@ -457,7 +513,14 @@ fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fnv {
 }
 
 fn item_fingerprint(base: Fnv, params: &SearchParams) -> String {
-    base.bytes(format!("{} {} {} {} {}", params.alpha_deg, params.r, params.s, params.m, params.n).as_bytes()).hex()
+    base.bytes(
+        format!(
+            "{} {} {} {} {}",
+            params.alpha_deg, params.r, params.s, params.m, params.n
+        )
+        .as_bytes(),
+    )
+    .hex()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -490,7 +553,12 @@ fn direction_digest(v: DVec3) -> u64 {
 
 impl CandidateMemo {
     /// Scores the scene's candidates once with `scorer`.
-    pub fn new(prepared: &Prepared, scorer: &dyn Scorer, cancel: &AtomicBool, progress: &mut dyn FnMut(u64, u64)) -> Result<CandidateMemo> {
+    pub fn new(
+        prepared: &Prepared,
+        scorer: &dyn Scorer,
+        cancel: &AtomicBool,
+        progress: &mut dyn FnMut(u64, u64),
+    ) -> Result<CandidateMemo> {
         let directions = candidate_directions(&prepared.a, &prepared.b);
         let total = directions.len() as u64;
         let mut counts = Vec::with_capacity(directions.len());
@@ -508,7 +576,11 @@ impl CandidateMemo {
             digests: directions.iter().map(|d| direction_digest(*d)).collect(),
             best,
             best_counts: counts.get(best).copied().unwrap_or_default(),
-            other: Counts { tp: 0, fp: 0, fn_: prepared.scorer.mask_pixels().max(1) },
+            other: Counts {
+                tp: 0,
+                fp: 0,
+                fn_: prepared.scorer.mask_pixels().max(1),
+            },
         })
     }
 }
@@ -527,7 +599,11 @@ pub struct MemoScorer<'a> {
 
 impl<'a> MemoScorer<'a> {
     pub fn new(inner: &'a dyn Scorer, memo: &'a CandidateMemo) -> MemoScorer<'a> {
-        MemoScorer { inner, memo, cursor: AtomicUsize::new(0) }
+        MemoScorer {
+            inner,
+            memo,
+            cursor: AtomicUsize::new(0),
+        }
     }
 }
 
@@ -542,7 +618,13 @@ impl Scorer for MemoScorer<'_> {
             if directions.iter().zip(known).all(|(d, k)| direction_digest(*d) == *k) {
                 self.cursor.store(start + directions.len(), Ordering::Relaxed);
                 return (start..start + directions.len())
-                    .map(|i| if i == self.memo.best { self.memo.best_counts } else { self.memo.other })
+                    .map(|i| {
+                        if i == self.memo.best {
+                            self.memo.best_counts
+                        } else {
+                            self.memo.other
+                        }
+                    })
                     .collect();
             }
         }
@@ -551,7 +633,14 @@ impl Scorer for MemoScorer<'_> {
 }
 
 /// The search of `method` with `scorer` (pipeline::run with a scorer of the caller's choice).
-pub fn search(prepared: &Prepared, scorer: &dyn Scorer, method: Method, params: &SearchParams, cancel: &AtomicBool, observe: &mut Observer) -> Result<Estimate> {
+pub fn search(
+    prepared: &Prepared,
+    scorer: &dyn Scorer,
+    method: Method,
+    params: &SearchParams,
+    cancel: &AtomicBool,
+    observe: &mut Observer,
+) -> Result<Estimate> {
     params.validate()?;
     match method {
         Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe),
@@ -564,7 +653,9 @@ pub fn search(prepared: &Prepared, scorer: &dyn Scorer, method: Method, params: 
 /// The thresholded foreground of a gray mask, as preprocessing saw it before keeping one
 /// contour (polarity-corrected value above Otsu's level).
 pub fn foreground(gray: &GrayImage, black: bool, level: u8) -> Vec<bool> {
-    gray.pixels().map(|p| if black { 255 - p.0[0] } else { p.0[0] } > level).collect()
+    gray.pixels()
+        .map(|p| if black { 255 - p.0[0] } else { p.0[0] } > level)
+        .collect()
 }
 
 /// 8-connected component labels (0 = background, 1.. = components) and the component count;
@@ -618,7 +709,9 @@ pub fn shadow_check(source: &str, shadow: &[bool], width: usize, kept: &ShadowMa
     let kept_components = kept_labels.iter().filter(|&&k| k).count();
     let mut parts = Vec::new();
     if kept_components < count {
-        parts.push(format!("preprocessing keeps {kept_components} of {count} shadow components; {dropped} px dropped"));
+        parts.push(format!(
+            "preprocessing keeps {kept_components} of {count} shadow components; {dropped} px dropped"
+        ));
     } else if dropped > 0 {
         parts.push(format!("preprocessing drops {dropped} px of the shadow"));
     }
@@ -675,13 +768,26 @@ fn try_check_truth_shadow(prepared: &Prepared) -> Result<Option<ShadowCheck>> {
         Some(t) if t.kind == TruthKind::Gt => {
             let shadow = prepared.scorer.visible_shadow(t.light);
             let gray = GrayImage::from_fn(prepared.mask.width, prepared.mask.height, |x, y| {
-                image::Luma([if shadow[y as usize * width + x as usize] { 255 } else { 0 }])
+                image::Luma([if shadow[y as usize * width + x as usize] {
+                    255
+                } else {
+                    0
+                }])
             });
             let source = "visible shadow of the truth";
             match mask::preprocess(&gray, Polarity::White, &scene.path, "truth.light") {
                 Ok((kept, _)) => Ok(Some(shadow_check(source, &shadow, width, &kept))),
                 // The truth casts no visible shadow in the mask: nothing preprocessing could keep.
-                Err(_) => Ok(Some(shadow_check(source, &shadow, width, &ShadowMask { width: prepared.mask.width, height: prepared.mask.height, pixels: vec![false; shadow.len()] }))),
+                Err(_) => Ok(Some(shadow_check(
+                    source,
+                    &shadow,
+                    width,
+                    &ShadowMask {
+                        width: prepared.mask.width,
+                        height: prepared.mask.height,
+                        pixels: vec![false; shadow.len()],
+                    },
+                ))),
             }
         }
         _ => Ok(None),
@@ -697,7 +803,12 @@ pub enum Progress<'a> {
     /// Items this run (or shard) owns, and how many of them were already complete on disk.
     Planned { items: usize, resumed: usize },
     /// An item starts (`number` counts from 1 among the items that run).
-    Started { scene: &'a str, config: &'a str, number: usize, of: usize },
+    Started {
+        scene: &'a str,
+        config: &'a str,
+        number: usize,
+        of: usize,
+    },
     /// Directions scored in the current item (candidates, then caps).
     Directions { done: u64, total: u64 },
     /// An item's row is on disk.
@@ -731,6 +842,8 @@ struct SceneWork {
     scene: Scene,
     digest: Fnv,
     seconds_load: f64,
+    /// Choosing and opening the scorer (a GPU's start-up).
+    seconds_scorer: f64,
     prepared: Option<std::result::Result<Prepared, String>>,
     memo: Option<CandidateMemo>,
     seconds_candidates: f64,
@@ -739,16 +852,30 @@ struct SceneWork {
 /// Runs the items of `plan` (its shard's, if any) that have no matching row under `out`, and
 /// writes each row as it finishes. Cancelling leaves the rows finished so far; the item in
 /// progress is dropped and `Error::Cancelled` returned.
-pub fn run_plan(plan: &Plan, set: &SceneSet, out: &Path, options: &RunOptions, progress: &mut dyn FnMut(&Progress)) -> Result<RunCounts> {
+pub fn run_plan(
+    plan: &Plan,
+    set: &SceneSet,
+    out: &Path,
+    options: &RunOptions,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<RunCounts> {
     let method = plan.method()?;
-    std::fs::create_dir_all(out).map_err(|error| Error::Write { path: out.to_path_buf(), error })?;
+    std::fs::create_dir_all(out).map_err(|error| Error::Write {
+        path: out.to_path_buf(),
+        error,
+    })?;
     write_json(&out.join(plan.file_name()), plan)?;
 
-    let owned: Vec<usize> = (0..plan.items()).filter(|&i| plan.shard.map_or(true, |s| s.selects(i))).collect();
+    let owned: Vec<usize> = (0..plan.items())
+        .filter(|&i| plan.shard.map_or(true, |s| s.selects(i)))
+        .collect();
     // First pass: which owned items are already done (cheap: reads rows and scene files).
     let mut digests: HashMap<usize, std::result::Result<(Scene, Fnv, f64), String>> = HashMap::new();
     let mut todo = Vec::new();
-    let mut counts = RunCounts { items: owned.len(), ..RunCounts::default() };
+    let mut counts = RunCounts {
+        items: owned.len(),
+        ..RunCounts::default()
+    };
     for &i in &owned {
         let (s, c) = plan.item(i);
         let entry = digests.entry(s).or_insert_with(|| load_scene(&set.scenes[s], plan));
@@ -768,7 +895,10 @@ pub fn run_plan(plan: &Plan, set: &SceneSet, out: &Path, options: &RunOptions, p
             None => todo.push(i),
         }
     }
-    progress(&Progress::Planned { items: owned.len(), resumed: counts.resumed });
+    progress(&Progress::Planned {
+        items: owned.len(),
+        resumed: counts.resumed,
+    });
 
     let mut current: Option<(usize, SceneWork)> = None;
     for (number, &i) in todo.iter().enumerate() {
@@ -777,13 +907,30 @@ pub fn run_plan(plan: &Plan, set: &SceneSet, out: &Path, options: &RunOptions, p
         }
         let (s, c) = plan.item(i);
         let config = &plan.configs[c];
-        progress(&Progress::Started { scene: &plan.scenes[s], config: &config.key, number: number + 1, of: todo.len() });
+        progress(&Progress::Started {
+            scene: &plan.scenes[s],
+            config: &config.key,
+            number: number + 1,
+            of: todo.len(),
+        });
         if current.as_ref().map(|(cs, _)| *cs) != Some(s) {
             current = None;
             // Loaded again for timing: the per-scene time includes loading the scene file.
             match load_scene(&set.scenes[s], plan) {
                 Ok((scene, digest, seconds_load)) => {
-                    current = Some((s, SceneWork { index: s, scene, digest, seconds_load, prepared: None, memo: None, seconds_candidates: 0.0 }));
+                    current = Some((
+                        s,
+                        SceneWork {
+                            index: s,
+                            scene,
+                            digest,
+                            seconds_load,
+                            seconds_scorer: 0.0,
+                            prepared: None,
+                            memo: None,
+                            seconds_candidates: 0.0,
+                        },
+                    ));
                 }
                 Err(message) => {
                     let row = failed_row(plan, s, config, String::new(), message);
@@ -796,14 +943,28 @@ pub fn run_plan(plan: &Plan, set: &SceneSet, out: &Path, options: &RunOptions, p
         let row = match run_item(plan, method, work, config, out, options.cancel, progress) {
             Ok(row) => row,
             Err(Error::Cancelled) => return Err(Error::Cancelled),
-            Err(e) => failed_row(plan, s, config, item_fingerprint(work.digest, &config.params), e.to_string()),
+            // A file that cannot be written fails the run, not the scene.
+            Err(e @ Error::Write { .. }) => return Err(e),
+            Err(e) => failed_row(
+                plan,
+                s,
+                config,
+                item_fingerprint(work.digest, &config.params),
+                e.to_string(),
+            ),
         };
         finish(out, plan, &row, &mut counts, progress)?;
     }
     Ok(counts)
 }
 
-fn finish(out: &Path, plan: &Plan, row: &Row, counts: &mut RunCounts, progress: &mut dyn FnMut(&Progress)) -> Result<()> {
+fn finish(
+    out: &Path,
+    plan: &Plan,
+    row: &Row,
+    counts: &mut RunCounts,
+    progress: &mut dyn FnMut(&Progress),
+) -> Result<()> {
     write_json(&out.join(plan.row_path(&row.scene, &row.config)), row)?;
     counts.ran += 1;
     counts.failed += !row.ok() as usize;
@@ -815,7 +976,10 @@ fn finish(out: &Path, plan: &Plan, row: &Row, counts: &mut RunCounts, progress: 
 fn pictures_present(out: &Path, plan: &Plan, row: &Row) -> bool {
     let Some(o) = &row.outcome else { return true };
     let wanted = plan.kind == Kind::Eval && plan.pictures;
-    (!wanted || o.overlay.is_some()) && [&o.overlay, &o.heatmap].iter().all(|p| p.as_ref().map_or(true, |p| out.join(p).is_file()))
+    (!wanted || o.overlay.is_some())
+        && [&o.overlay, &o.heatmap]
+            .iter()
+            .all(|p| p.as_ref().map_or(true, |p| out.join(p).is_file()))
 }
 
 /// Loads a scene and its digest; the error as text (it goes into a row).
@@ -859,12 +1023,31 @@ fn run_item(
 ) -> Result<Row> {
     config.params.validate()?;
     if work.prepared.is_none() {
-        work.prepared = Some(pipeline::prepare(work.scene.clone(), plan.mask.as_deref()).map_err(|e| e.to_string()));
+        let choice = plan.scorer_choice()?;
+        let started = Instant::now();
+        let prepared = pipeline::prepare(work.scene.clone(), plan.mask.as_deref()).and_then(|mut p| {
+            // The scene's whole job decides `auto`: its candidates and every configuration here.
+            let refine: u64 = plan.configs.iter().map(|c| c.params.refine_evaluations()).sum();
+            p.use_scorer(choice, p.a.len() as u64 * p.b.len() as u64 + refine)?;
+            Ok(p)
+        });
+        // Opening a GPU is part of the scene's time; preprocessing reports its own share.
+        work.seconds_scorer =
+            (started.elapsed().as_secs_f64() - prepared.as_ref().map_or(0.0, |p| p.seconds_preprocess)).max(0.0);
+        work.prepared = Some(prepared.map_err(|e| e.to_string()));
     }
     let prepared = match work.prepared.as_ref() {
         Some(Ok(p)) => p,
         // The error as preprocessing gave it (it names the file and the field).
-        Some(Err(message)) => return Ok(failed_row(plan, work.index, config, item_fingerprint(work.digest, &config.params), message.clone())),
+        Some(Err(message)) => {
+            return Ok(failed_row(
+                plan,
+                work.index,
+                config,
+                item_fingerprint(work.digest, &config.params),
+                message.clone(),
+            ))
+        }
         None => return Err(Error::input(&work.scene.path, "scene", "not prepared")),
     };
     let seconds_prepare = prepared.seconds_preprocess;
@@ -873,30 +1056,51 @@ fn run_item(
     let replay = plan.kind != Kind::Eval;
     if replay && work.memo.is_none() {
         let started = Instant::now();
-        let memo = CandidateMemo::new(prepared, &prepared.scorer, cancel, &mut |done, total| progress(&Progress::Directions { done, total }))?;
+        let memo = CandidateMemo::new(prepared, prepared.search_scorer(), cancel, &mut |done, total| {
+            progress(&Progress::Directions { done, total })
+        })?;
         work.seconds_candidates = started.elapsed().as_secs_f64();
         work.memo = Some(memo);
     }
-    let memo_scorer = work.memo.as_ref().filter(|_| replay).map(|memo| MemoScorer::new(&prepared.scorer, memo));
+    let memo_scorer = work
+        .memo
+        .as_ref()
+        .filter(|_| replay)
+        .map(|memo| MemoScorer::new(prepared.search_scorer(), memo));
     let scorer: &dyn Scorer = match &memo_scorer {
         Some(m) => m,
-        None => &prepared.scorer,
+        None => prepared.search_scorer(),
     };
 
     let mut caps = heatmap::CapCollector::default();
     let want_caps = plan.kind == Kind::Eval && plan.pictures;
-    let estimate = search(prepared, scorer, method, &config.params, cancel, &mut |event: &SearchEvent| {
-        if let SearchEvent::Progress { done, total } = event {
-            progress(&Progress::Directions { done: *done, total: *total });
-        }
-        if want_caps {
-            caps.observe(event);
-        }
-    })?;
+    let estimate = search(
+        prepared,
+        scorer,
+        method,
+        &config.params,
+        cancel,
+        &mut |event: &SearchEvent| {
+            if let SearchEvent::Progress { done, total } = event {
+                progress(&Progress::Directions {
+                    done: *done,
+                    total: *total,
+                });
+            }
+            if want_caps {
+                caps.observe(event);
+            }
+        },
+    )?;
     // The estimate's wall time as one `umbra estimate` would spend it: loading, preprocessing,
     // the candidates (scored once per scene when replayed) and the refinement.
-    let seconds_candidates = if replay { work.seconds_candidates } else { estimate.seconds_candidates };
-    let seconds = work.seconds_load + seconds_prepare + seconds_candidates + estimate.seconds_refine;
+    let seconds_candidates = if replay {
+        work.seconds_candidates
+    } else {
+        estimate.seconds_candidates
+    };
+    let seconds =
+        work.seconds_load + work.seconds_scorer + seconds_prepare + seconds_candidates + estimate.seconds_refine;
 
     let truth = prepared.scene.truth;
     let mut outcome = Outcome {
@@ -914,6 +1118,7 @@ fn run_item(
         initial_angle_deg: truth.map(|t| angle_between(estimate.initial.light, t.light).to_degrees()),
         truth_iou: truth.map(|t| prepared.scorer.score(t.light).iou()),
         candidates: estimate.candidates,
+        scorer: scorer.name().to_string(),
         evaluations: estimate.evaluations,
         seconds,
         seconds_refine: estimate.seconds_refine,

@@ -41,7 +41,11 @@ pub fn plan(set: &SceneSet, method: Method, mask: Option<&str>, spec: TradeoffSp
     for &(m, n) in &spec.resolutions {
         for &alpha_deg in &spec.alphas {
             for &r in &spec.rs {
-                let ss: &[u32] = if r <= 1 { &spec.ss[..spec.ss.len().min(1)] } else { &spec.ss };
+                let ss: &[u32] = if r <= 1 {
+                    &spec.ss[..spec.ss.len().min(1)]
+                } else {
+                    &spec.ss
+                };
                 for &s in ss {
                     add(SearchParams { alpha_deg, r, s, m, n });
                 }
@@ -120,7 +124,11 @@ pub fn pareto_front(points: &[(Option<f64>, Option<f64>)]) -> Vec<bool> {
 
 fn aggregate(key: &str, params: SearchParams, rows: &[&Row]) -> Point {
     let ok: Vec<&Row> = rows.iter().copied().filter(|r| r.ok()).collect();
-    let f = |g: fn(&super::Outcome) -> Option<f64>| ok.iter().filter_map(|r| r.outcome.as_ref().and_then(g)).collect::<Vec<f64>>();
+    let f = |g: fn(&super::Outcome) -> Option<f64>| {
+        ok.iter()
+            .filter_map(|r| r.outcome.as_ref().and_then(g))
+            .collect::<Vec<f64>>()
+    };
     let angles = Stats::of(&f(|o| o.angle_deg));
     Point {
         key: key.to_string(),
@@ -150,14 +158,30 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     let mut points: Vec<Point> = plan
         .configs
         .iter()
-        .map(|c| aggregate(&c.key, c.params, &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>()))
+        .map(|c| {
+            aggregate(
+                &c.key,
+                c.params,
+                &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>(),
+            )
+        })
         .collect();
     let use_angle = points.iter().any(|p| p.mean_angle_deg.is_some());
     // The fronts rank by the refinement's time: loading, preprocessing and candidates cost every
     // configuration of a scene the same (so the fronts are those of the whole time per scene),
     // and shards measure that fixed part in different processes, where it would only add noise.
-    let fa = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_angle_deg)).collect::<Vec<_>>());
-    let fi = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v))).collect::<Vec<_>>());
+    let fa = pareto_front(
+        &points
+            .iter()
+            .map(|p| (p.mean_refine_seconds, p.mean_angle_deg))
+            .collect::<Vec<_>>(),
+    );
+    let fi = pareto_front(
+        &points
+            .iter()
+            .map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v)))
+            .collect::<Vec<_>>(),
+    );
     for (p, (a, i)) in points.iter_mut().zip(fa.into_iter().zip(fi)) {
         p.front_angle = a;
         p.front_iou = i;
@@ -165,46 +189,82 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
 
     // Suggestions: default = the thesis's; precise = the most accurate point; fast = the
     // fastest point on the front within 0.1° (or 0.01 IoU) plus 50 % of the default's error.
-    let value = |p: &Point| if use_angle { p.mean_angle_deg } else { p.mean_iou.map(|v| 1.0 - v) };
+    let value = |p: &Point| {
+        if use_angle {
+            p.mean_angle_deg
+        } else {
+            p.mean_iou.map(|v| 1.0 - v)
+        }
+    };
     let on_front = |p: &Point| if use_angle { p.front_angle } else { p.front_iou };
     let default = points.iter().find(|p| p.params == SearchParams::default());
-    let precise = points
-        .iter()
-        .filter(|p| on_front(p))
-        .min_by(|a, b| value(a).unwrap_or(f64::INFINITY).total_cmp(&value(b).unwrap_or(f64::INFINITY)));
+    let precise = points.iter().filter(|p| on_front(p)).min_by(|a, b| {
+        value(a)
+            .unwrap_or(f64::INFINITY)
+            .total_cmp(&value(b).unwrap_or(f64::INFINITY))
+    });
     let fast = default.and_then(value).and_then(|dv| {
         let limit = dv * 1.5 + if use_angle { 0.1 } else { 0.01 };
         points
             .iter()
             .filter(|p| on_front(p) && value(p).is_some_and(|v| v <= limit))
-            .min_by(|a, b| a.mean_refine_seconds.unwrap_or(f64::INFINITY).total_cmp(&b.mean_refine_seconds.unwrap_or(f64::INFINITY)))
+            .min_by(|a, b| {
+                a.mean_refine_seconds
+                    .unwrap_or(f64::INFINITY)
+                    .total_cmp(&b.mean_refine_seconds.unwrap_or(f64::INFINITY))
+            })
     });
     let err_word = if use_angle { "mean angle" } else { "1 − mean IoU" };
     let suggestions = vec![
         Suggestion {
             preset: "fast".into(),
-            rule: format!("the fastest point on the front whose {err_word} is at most 1.5 × the default's + {}", if use_angle { "0.1°" } else { "0.01" }),
+            rule: format!(
+                "the fastest point on the front whose {err_word} is at most 1.5 × the default's + {}",
+                if use_angle { "0.1°" } else { "0.01" }
+            ),
             suggested: fast.map(|p| describe(&p.params)),
-            shipped: presets::by_name("fast").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: presets::by_name("fast")
+                .map(|p| describe(&p.params))
+                .unwrap_or_default(),
         },
         Suggestion {
             preset: "default".into(),
             rule: "the thesis's parameters (section 5.2.1)".into(),
             suggested: Some(describe(&SearchParams::default())),
-            shipped: presets::by_name("default").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: presets::by_name("default")
+                .map(|p| describe(&p.params))
+                .unwrap_or_default(),
         },
         Suggestion {
             preset: "precise".into(),
             rule: format!("the point on the front with the lowest {err_word}"),
             suggested: precise.map(|p| describe(&p.params)),
-            shipped: presets::by_name("precise").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: presets::by_name("precise")
+                .map(|p| describe(&p.params))
+                .unwrap_or_default(),
         },
     ];
 
     // CSV.
     let mut csv = Csv::new(&[
-        "key", "m", "n", "alpha_deg", "r", "s", "scenes", "failed", "seconds_per_scene", "refine_seconds_per_scene", "evaluations_per_scene", "mean_angle_deg",
-        "median_angle_deg", "max_angle_deg", "mean_iou", "pareto_angle", "pareto_iou", "preset",
+        "key",
+        "m",
+        "n",
+        "alpha_deg",
+        "r",
+        "s",
+        "scenes",
+        "failed",
+        "seconds_per_scene",
+        "refine_seconds_per_scene",
+        "evaluations_per_scene",
+        "mean_angle_deg",
+        "median_angle_deg",
+        "max_angle_deg",
+        "mean_iou",
+        "pareto_angle",
+        "pareto_iou",
+        "preset",
     ]);
     for p in &points {
         csv.row(vec![
@@ -238,7 +298,15 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     let chart_points = |y: fn(&Point) -> Option<f64>, front: fn(&Point) -> bool| -> Vec<ChartPoint> {
         points
             .iter()
-            .filter_map(|p| Some(ChartPoint { x: p.mean_refine_seconds?, y: y(p)?, on_front: front(p), group: group(p), label: p.preset.clone() }))
+            .filter_map(|p| {
+                Some(ChartPoint {
+                    x: p.mean_refine_seconds?,
+                    y: y(p)?,
+                    on_front: front(p),
+                    group: group(p),
+                    label: p.preset.clone(),
+                })
+            })
             .collect()
     };
     let mut panels = Vec::new();
@@ -250,9 +318,20 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             points: chart_points(|p| p.mean_angle_deg, |p| p.front_angle),
         });
     }
-    panels.push(ChartPanel { title: "mean IoU against time".into(), y_label: "mean IoU".into(), y_log: false, points: chart_points(|p| p.mean_iou, |p| p.front_iou) });
+    panels.push(ChartPanel {
+        title: "mean IoU against time".into(),
+        y_label: "mean IoU".into(),
+        y_log: false,
+        points: chart_points(|p| p.mean_iou, |p| p.front_iou),
+    });
     // The part of the time no configuration changes: loading, preprocessing, candidates.
-    let fixed = Stats::of(&points.iter().filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?)).collect::<Vec<_>>()).mean;
+    let fixed = Stats::of(
+        &points
+            .iter()
+            .filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?))
+            .collect::<Vec<_>>(),
+    )
+    .mean;
     let title = format!(
         "umbra tradeoff: {} configurations on {} scenes ({}); every time per scene adds {} of loading and candidates",
         points.len(),
@@ -272,7 +351,9 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
          (loading, preprocessing, candidates, refinement), as one `umbra estimate` would spend it; the candidates are \
          scored once per scene and their time counted in every configuration.\n\n",
         plan.method,
-        plan.mask.as_deref().map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`")),
+        plan.mask
+            .as_deref()
+            .map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`")),
         plan.scenes.len(),
         points.len(),
         plan.umbra_version
@@ -283,10 +364,19 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
          them moves every point alike and changes no front (the tables give both).\n\n",
         seconds(fixed)
     );
-    md += "The thesis (Table 6) renders one 129 × 513 cap in 5 min 37 s (≈ 5 ms a direction) and notes that time grows \
+    md +=
+        "The thesis (Table 6) renders one 129 × 513 cap in 5 min 37 s (≈ 5 ms a direction) and notes that time grows \
            linearly with m × n and with r.\n\n";
     md += "## Presets\n\n";
-    let mut t = Table::new(&["Preset", "Shipped (src/search/presets.rs)", ">Time", &format!(">{}", if use_angle { "Mean angle" } else { "Mean IoU" }), "On the front", "This run suggests", "Rule"]);
+    let mut t = Table::new(&[
+        "Preset",
+        "Shipped (src/search/presets.rs)",
+        ">Time",
+        &format!(">{}", if use_angle { "Mean angle" } else { "Mean IoU" }),
+        "On the front",
+        "This run suggests",
+        "Rule",
+    ]);
     for s in &suggestions {
         let shipped = presets::by_name(&s.preset).map(|p| p.params);
         let p = shipped.and_then(|sp| points.iter().find(|p| p.params == sp));
@@ -294,7 +384,11 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             format!("`{}`", s.preset),
             s.shipped.clone(),
             seconds(p.and_then(|p| p.mean_seconds)),
-            if use_angle { deg(p.and_then(|p| p.mean_angle_deg), 3) } else { num(p.and_then(|p| p.mean_iou), 4) },
+            if use_angle {
+                deg(p.and_then(|p| p.mean_angle_deg), 3)
+            } else {
+                num(p.and_then(|p| p.mean_iou), 4)
+            },
             p.map_or("–".into(), |p| if on_front(p) { "yes".into() } else { "no".into() }),
             s.suggested.clone().unwrap_or_else(|| "–".into()),
             s.rule.clone(),
@@ -308,7 +402,11 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
         if use_angle { "mean angle" } else { "mean IoU" }
     );
     let mut front: Vec<&Point> = points.iter().filter(|p| on_front(p)).collect();
-    front.sort_by(|a, b| a.mean_refine_seconds.unwrap_or(0.0).total_cmp(&b.mean_refine_seconds.unwrap_or(0.0)));
+    front.sort_by(|a, b| {
+        a.mean_refine_seconds
+            .unwrap_or(0.0)
+            .total_cmp(&b.mean_refine_seconds.unwrap_or(0.0))
+    });
     md += &points_table(&front).render();
     md += "\n## Every configuration\n\n";
     md += &points_table(&points.iter().collect::<Vec<_>>()).render();
@@ -330,7 +428,21 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
 }
 
 fn points_table(points: &[&Point]) -> Table {
-    let mut t = Table::new(&["m × n", ">α", ">r", ">s", ">Time per scene", ">of which refine", ">Evaluations", ">Mean angle", ">Median", ">Max", ">Mean IoU", "Front (angle, IoU)", "Preset"]);
+    let mut t = Table::new(&[
+        "m × n",
+        ">α",
+        ">r",
+        ">s",
+        ">Time per scene",
+        ">of which refine",
+        ">Evaluations",
+        ">Mean angle",
+        ">Median",
+        ">Max",
+        ">Mean IoU",
+        "Front (angle, IoU)",
+        "Preset",
+    ]);
     for p in points {
         t.row(vec![
             format!("{} × {}", p.params.m, p.params.n),
@@ -344,7 +456,11 @@ fn points_table(points: &[&Point]) -> Table {
             deg(p.median_angle_deg, 3),
             deg(p.max_angle_deg, 3),
             num(p.mean_iou, 4),
-            format!("{}, {}", if p.front_angle { "yes" } else { "no" }, if p.front_iou { "yes" } else { "no" }),
+            format!(
+                "{}, {}",
+                if p.front_angle { "yes" } else { "no" },
+                if p.front_iou { "yes" } else { "no" }
+            ),
             p.preset.clone().unwrap_or_default(),
         ]);
     }

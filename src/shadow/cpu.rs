@@ -36,7 +36,12 @@ pub(super) struct MeshEdge {
 pub(super) struct Outline {
     vertices: Vec<DVec3>,
     edges: Vec<MeshEdge>,
+    normals: Vec<DVec3>,
 }
+
+/// Convex meshes with more vertices than this scan their outline instead of sorting every
+/// projected vertex for a hull (a UV sphere has hundreds).
+const HULL_MAX_VERTICES: usize = 32;
 
 /// Scratch buffers of one worker thread, reused across directions.
 #[derive(Default)]
@@ -161,9 +166,17 @@ impl CpuScorer {
             let normals = outward_normals(mesh);
             Silhouette::TriangleUnion { triangles, normals }
         };
-        let outline = match &silhouette {
-            Silhouette::TriangleUnion { normals: Some(_), .. } => mesh_edges(mesh).map(|edges| Outline { vertices: mesh.vertices.clone(), edges }),
-            _ => None,
+        let wants_outline = match &silhouette {
+            Silhouette::TriangleUnion { normals, .. } => normals.is_some(),
+            Silhouette::ConvexHull { vertices } => vertices.len() > HULL_MAX_VERTICES,
+        };
+        let outline = if wants_outline {
+            match (mesh_edges(mesh), outward_normals(mesh)) {
+                (Some(edges), Some(normals)) => Some(Outline { vertices: mesh.vertices.clone(), edges, normals }),
+                _ => None,
+            }
+        } else {
+            None
         };
         CpuScorer {
             width,
@@ -253,6 +266,9 @@ impl CpuScorer {
         let light = light.normalize();
         match &self.silhouette {
             Silhouette::ConvexHull { vertices } => {
+                if self.outline_spans(light, s, &mut emit) {
+                    return;
+                }
                 s.ground.clear();
                 s.ground.extend(vertices.iter().map(|p| scaled_shadow_point(*p, light)));
                 convex_hull(&mut s.ground, &mut s.hull);
@@ -308,9 +324,10 @@ impl CpuScorer {
     /// the shadow lies behind or beside the camera's view (the outline would need clipping);
     /// the triangle union handles those.
     fn outline_spans(&self, light: DVec3, s: &mut Scratch, emit: &mut impl FnMut(usize, u32, u32)) -> bool {
-        let (Some(outline), Silhouette::TriangleUnion { normals: Some(normals), .. }) = (&self.outline, &self.silhouette) else {
+        let Some(outline) = &self.outline else {
             return false;
         };
+        let normals = &outline.normals;
         let casts_shadow = light.is_finite() && light.z > 1e-12;
         if !casts_shadow {
             return true; // no shadow: nothing to emit
