@@ -7,11 +7,7 @@ use std::path::{Path, PathBuf};
 pub enum Error {
     /// The input is wrong: a field is missing, malformed or out of range.
     #[error("{}: {field}: {message}", file.display())]
-    Input {
-        file: PathBuf,
-        field: String,
-        message: String,
-    },
+    Input { file: PathBuf, field: String, message: String },
     /// An input file could not be read. (The I/O error is part of the message, not a
     /// separate source, so it is printed once.)
     #[error("{}: cannot read: {error}", path.display())]
@@ -27,11 +23,7 @@ pub enum Error {
 impl Error {
     /// An input error about `field` of `file`.
     pub fn input(file: impl AsRef<Path>, field: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::Input {
-            file: file.as_ref().to_path_buf(),
-            field: field.into(),
-            message: message.into(),
-        }
+        Error::Input { file: file.as_ref().to_path_buf(), field: field.into(), message: message.into() }
     }
 
     /// True for errors caused by the input (the CLI exits with status 2 for these).

@@ -12,10 +12,10 @@ pub mod mask;
 pub mod scene;
 
 pub use error::{Error, Result};
-pub mod shadow;
-pub mod search;
+pub mod experiments;
 pub mod pipeline;
 pub mod render;
 pub mod report;
-pub mod experiments;
+pub mod search;
+pub mod shadow;
 pub mod synth;

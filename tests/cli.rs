@@ -81,17 +81,15 @@ fn estimate_with(scene: &Path, extra: &[&str], json: bool, trace: bool, overlay:
         (out_dir.join("result.json"), out_dir.join("trace.json"), out_dir.join("overlay.png"));
     let mut args: Vec<OsString> = vec!["estimate".into(), scene.into()];
     args.extend(extra.iter().map(OsString::from));
-    for (wanted, flag, path) in [(json, "--json", &json_path), (trace, "--trace", &trace_path), (overlay, "--overlay", &overlay_path)] {
+    for (wanted, flag, path) in
+        [(json, "--json", &json_path), (trace, "--trace", &trace_path), (overlay, "--overlay", &overlay_path)]
+    {
         if wanted {
             args.push(flag.into());
             args.push(path.into());
         }
     }
-    let out = Command::new(BIN)
-        .args(&args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run umbra");
+    let out = Command::new(BIN).args(&args).current_dir(env!("CARGO_MANIFEST_DIR")).output().expect("run umbra");
     Run {
         stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
         stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
@@ -126,7 +124,8 @@ fn expect_input_error(scene: &Path, extra: &[&str], needles: &[&str]) {
         assert!(run.stderr.contains(needle), "stderr does not name {needle:?}:\n{}", run.stderr);
     }
     assert!(run.stdout.trim().is_empty(), "a summary was printed on bad input:\n{}", run.stdout);
-    let left: Vec<_> = std::fs::read_dir(&run.out_dir).expect("out dir").map(|e| e.expect("entry").file_name()).collect();
+    let left: Vec<_> =
+        std::fs::read_dir(&run.out_dir).expect("out dir").map(|e| e.expect("entry").file_name()).collect();
     assert!(left.is_empty(), "files written on bad input: {left:?}");
 }
 
@@ -212,7 +211,9 @@ impl Node {
     }
     fn get(&self, key: &str) -> &Node {
         match self {
-            Node::Object(entries) => &entries.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no key {key}")).1,
+            Node::Object(entries) => {
+                &entries.iter().find(|(k, _)| k == key).unwrap_or_else(|| panic!("no key {key}")).1
+            }
             Node::Leaf => panic!("not an object looking up {key}"),
         }
     }
@@ -373,7 +374,12 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
         let truth = vec3(&v["truth"]["light"]);
         assert_close(truth.length(), 1.0, 1e-9, "|truth.light|");
         assert_close(f(&v["angle_to_truth_deg"]), angle_deg(light, truth), 1e-9, "angle_to_truth_deg");
-        assert_close(f(&v["initial_angle_to_truth_deg"]), angle_deg(initial, truth), 1e-9, "initial_angle_to_truth_deg");
+        assert_close(
+            f(&v["initial_angle_to_truth_deg"]),
+            angle_deg(initial, truth),
+            1e-9,
+            "initial_angle_to_truth_deg",
+        );
     }
 
     let p = &v["params"];
@@ -401,7 +407,10 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
     assert!(out.contains(&format!("elevation {el:.3}°")), "stdout lacks the result's elevation {el:.3}:\n{out}");
     assert!(out.contains(&format!("{iou:.5}")), "stdout lacks the IoU {iou:.5}:\n{out}");
     assert!(out.contains(&format!("{}", u(&v["evaluations"]))), "stdout lacks the evaluations:\n{out}");
-    assert!(out.contains(&format!("[{:.6}, {:.6}, {:.6}]", light.x, light.y, light.z)), "stdout lacks the light vector:\n{out}");
+    assert!(
+        out.contains(&format!("[{:.6}, {:.6}, {:.6}]", light.x, light.y, light.z)),
+        "stdout lacks the light vector:\n{out}"
+    );
     if !v["truth"].is_null() {
         let angle = f(&v["angle_to_truth_deg"]);
         assert!(out.contains(&format!("angle {angle:.4}°")), "stdout lacks the angle to the truth {angle:.4}:\n{out}");
@@ -453,7 +462,9 @@ fn check_trace(trace: &Value, result: &Value, params: Params, mask_pixels: usize
     let a: Vec<DVec3> = trace["points"]["a"].as_array().expect("points.a").iter().map(vec3).collect();
     let b: Vec<DVec3> = trace["points"]["b"].as_array().expect("points.b").iter().map(vec3).collect();
     assert_eq!(a.len(), 38, "object points of the unit cube");
-    assert!(a.iter().all(|p| p.x.abs() <= 0.5 + 1e-12 && p.y.abs() <= 0.5 + 1e-12 && (-1e-12..=1.0 + 1e-12).contains(&p.z)));
+    assert!(a
+        .iter()
+        .all(|p| p.x.abs() <= 0.5 + 1e-12 && p.y.abs() <= 0.5 + 1e-12 && (-1e-12..=1.0 + 1e-12).contains(&p.z)));
     assert_eq!(b.len(), mask_pixels, "shadow points = shadow pixels of M");
     assert!(b.iter().all(|p| p.z == 0.0 && p.is_finite()), "B lies on the plane");
 
@@ -551,7 +562,12 @@ fn check_trace(trace: &Value, result: &Value, params: Params, mask_pixels: usize
         if let Some(next) = caps.get(k + 1) {
             let ((p0, p1), (t0, t1)) = outer;
             let (ca, cb) = (((p0 + p1 - 1) / 2) as usize, ((t0 + t1 - 1) / 2) as usize);
-            assert_vec_close(vec3(&next["center"]), sample(ca, cb), 1e-9, "next cap center = last sector's center sample");
+            assert_vec_close(
+                vec3(&next["center"]),
+                sample(ca, cb),
+                1e-9,
+                "next cap center = last sector's center sample",
+            );
         }
     }
 
@@ -764,7 +780,13 @@ fn bad_input_rotation_is_a_reflection() {
 #[test]
 fn bad_input_mask_of_the_wrong_size() {
     let scene = TempScene::new(&demo_with("mask = \"mask.png\"", "mask = \"small.png\""));
-    write_gray_png(&scene.file("small.png"), 256, 256, |x, y| if (100..150).contains(&x) && (100..150).contains(&y) { 255 } else { 0 });
+    write_gray_png(&scene.file("small.png"), 256, 256, |x, y| {
+        if (100..150).contains(&x) && (100..150).contains(&y) {
+            255
+        } else {
+            0
+        }
+    });
     expect_input_error(&scene.path, SMALL, &["small.png", "inputs.mask"]);
 }
 
@@ -835,7 +857,8 @@ fn bad_input_truth_below_the_plane() {
 
 #[test]
 fn bad_input_cylinder_without_radius() {
-    let scene = TempScene::new(&demo_with("kind = \"box\"\nsize = [1.0, 1.0, 1.0]", "kind = \"cylinder\"\nheight = 1.0"));
+    let scene =
+        TempScene::new(&demo_with("kind = \"box\"\nsize = [1.0, 1.0, 1.0]", "kind = \"cylinder\"\nheight = 1.0"));
     expect_input_error(&scene.path, SMALL, &["scene.toml", "object.radius"]);
 }
 
@@ -968,7 +991,8 @@ fn deep_descent_ends_on_the_best_sample_of_its_sector() {
     run.assert_ok();
     let trace = run.trace();
     for (k, cap) in trace["caps"].as_array().unwrap().iter().enumerate() {
-        let grid: Vec<Vec<f64>> = cap["iou"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(f).collect()).collect();
+        let grid: Vec<Vec<f64>> =
+            cap["iou"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(f).collect()).collect();
         let last = &cap["sectors"].as_array().unwrap()[12]["sector"];
         let (phi, theta) = (range(&last["phi"]), range(&last["theta"]));
         let center = (((phi.0 + phi.1 - 1) / 2) as usize, ((theta.0 + theta.1 - 1) / 2) as usize);
@@ -1012,7 +1036,12 @@ fn extreme_alpha_180_with_one_sample_per_cap() {
     let scene = demo_scene();
     for r in ["1", "3"] {
         let run = estimate_with(&scene, &["--alpha-deg", "180", "--m", "1", "--n", "1", "--r", r], true, false, false);
-        check_result(&run, &scene, Params { alpha_deg: 180.0, m: 1, n: 1, r: r.parse().unwrap(), ..DEFAULTS }, &demo_r());
+        check_result(
+            &run,
+            &scene,
+            Params { alpha_deg: 180.0, m: 1, n: 1, r: r.parse().unwrap(), ..DEFAULTS },
+            &demo_r(),
+        );
     }
 }
 

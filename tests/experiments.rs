@@ -101,12 +101,18 @@ fn write_scene(set: &Path, spec: &Spec) {
     let scene = Scene::load(&dir.join("scene.toml")).expect("scene loads");
     let (w, h) = (c.width, c.height);
     let shadow = match spec.kind {
-        MaskKind::Exact => CpuScorer::new(&scene.camera, &scene.mesh, &vec![false; (w * h) as usize]).visible_shadow(spec.light),
+        MaskKind::Exact => {
+            CpuScorer::new(&scene.camera, &scene.mesh, &vec![false; (w * h) as usize]).visible_shadow(spec.light)
+        }
         MaskKind::Empty => vec![false; (w * h) as usize],
     };
-    let at = |x: i64, y: i64| x >= 0 && y >= 0 && x < w as i64 && y < h as i64 && shadow[(y as u32 * w + x as u32) as usize];
+    let at =
+        |x: i64, y: i64| x >= 0 && y >= 0 && x < w as i64 && y < h as i64 && shadow[(y as u32 * w + x as u32) as usize];
     png(&GrayImage::from_fn(w, h, |x, y| Luma([if at(x as i64, y as i64) { 255 } else { 0 }])), &dir.join("mask.png"));
-    png(&GrayImage::from_fn(w, h, |x, y| Luma([if at(x as i64 - 3, y as i64) { 255 } else { 0 }])), &dir.join("est.png"));
+    png(
+        &GrayImage::from_fn(w, h, |x, y| Luma([if at(x as i64 - 3, y as i64) { 255 } else { 0 }])),
+        &dir.join("est.png"),
+    );
 }
 
 const SIZE: u32 = 128;
@@ -137,11 +143,41 @@ fn twin_boxes(dir: &Path) -> String {
 fn tiny_set(root: &Path) -> PathBuf {
     let set = root.join("set");
     let specs = [
-        Spec { name: "a_cube", camera: cam(45.0, 20.0), object: cube(), light: light(140.0, 55.0), kind: MaskKind::Exact },
-        Spec { name: "b_cube", camera: cam(55.0, 200.0), object: cube(), light: light(330.0, 48.0), kind: MaskKind::Exact },
-        Spec { name: "c_cube", camera: cam(40.0, 100.0), object: cube(), light: light(230.0, 62.0), kind: MaskKind::Exact },
-        Spec { name: "d_twin", camera: cam(60.0, 0.0), object: twin_boxes(&set.join("d_twin")), light: light(270.0, 50.0), kind: MaskKind::Exact },
-        Spec { name: "e_empty", camera: cam(45.0, 60.0), object: cube(), light: light(200.0, 50.0), kind: MaskKind::Empty },
+        Spec {
+            name: "a_cube",
+            camera: cam(45.0, 20.0),
+            object: cube(),
+            light: light(140.0, 55.0),
+            kind: MaskKind::Exact,
+        },
+        Spec {
+            name: "b_cube",
+            camera: cam(55.0, 200.0),
+            object: cube(),
+            light: light(330.0, 48.0),
+            kind: MaskKind::Exact,
+        },
+        Spec {
+            name: "c_cube",
+            camera: cam(40.0, 100.0),
+            object: cube(),
+            light: light(230.0, 62.0),
+            kind: MaskKind::Exact,
+        },
+        Spec {
+            name: "d_twin",
+            camera: cam(60.0, 0.0),
+            object: twin_boxes(&set.join("d_twin")),
+            light: light(270.0, 50.0),
+            kind: MaskKind::Exact,
+        },
+        Spec {
+            name: "e_empty",
+            camera: cam(45.0, 60.0),
+            object: cube(),
+            light: light(200.0, 50.0),
+            kind: MaskKind::Empty,
+        },
     ];
     for s in &specs {
         write_scene(&set, s);
@@ -316,7 +352,20 @@ fn eval_summary_equals_the_figures_of_its_rows() {
 
     // The report quotes the thesis and has every scene.
     let md = std::fs::read_to_string(out.join("report.md")).expect("report.md");
-    for needle in ["0.407°", "0.267°", "1.404°", "0.888", "11.7°", "12.2°", "Table 4", "Table 5", "| a_cube |", "| e_empty |", "d_twin", "preprocessing keeps 1 of 2"] {
+    for needle in [
+        "0.407°",
+        "0.267°",
+        "1.404°",
+        "0.888",
+        "11.7°",
+        "12.2°",
+        "Table 4",
+        "Table 5",
+        "| a_cube |",
+        "| e_empty |",
+        "d_twin",
+        "preprocessing keeps 1 of 2",
+    ] {
         assert!(md.contains(needle), "report.md lacks {needle:?}");
     }
 
@@ -368,7 +417,11 @@ fn eval_shards_merged_equal_one_run() {
     // A merge with a shard missing is refused, naming it.
     let refused = umbra(&["merge", "--out", p(&merged), p(&s1)]);
     assert_eq!(refused.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&refused.stderr).contains("shard 2/2 missing"), "{}", String::from_utf8_lossy(&refused.stderr));
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("shard 2/2 missing"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
 
     ok(&umbra(&["merge", "--out", p(&merged), p(&s1), p(&s2)]));
     assert_eq!(rows_without_timing(&merged), rows_without_timing(&one));
@@ -376,15 +429,25 @@ fn eval_shards_merged_equal_one_run() {
     assert_eq!(without(json(&merged.join("summary.json")), &timing), without(json(&one.join("summary.json")), &timing));
     let strip = |path: &Path| {
         let (_, rows) = csv(path);
-        rows.into_iter().map(|mut r| {
-            r.remove("seconds");
-            r
-        }).collect::<Vec<_>>()
+        rows.into_iter()
+            .map(|mut r| {
+                r.remove("seconds");
+                r
+            })
+            .collect::<Vec<_>>()
     };
     assert_eq!(strip(&merged.join("scenes.csv")), strip(&one.join("scenes.csv")));
     for name in ["a_cube", "b_cube", "c_cube", "d_twin"] {
-        assert_eq!(std::fs::read(merged.join(format!("overlays/{name}.png"))).ok(), std::fs::read(one.join(format!("overlays/{name}.png"))).ok(), "{name}");
-        assert_eq!(std::fs::read(merged.join(format!("heatmaps/{name}.png"))).ok(), std::fs::read(one.join(format!("heatmaps/{name}.png"))).ok(), "{name}");
+        assert_eq!(
+            std::fs::read(merged.join(format!("overlays/{name}.png"))).ok(),
+            std::fs::read(one.join(format!("overlays/{name}.png"))).ok(),
+            "{name}"
+        );
+        assert_eq!(
+            std::fs::read(merged.join(format!("heatmaps/{name}.png"))).ok(),
+            std::fs::read(one.join(format!("heatmaps/{name}.png"))).ok(),
+            "{name}"
+        );
     }
 
     // Parts of different experiments are refused.
@@ -410,7 +473,10 @@ fn ablate_has_the_thesis_grid_and_shards_merge_in_one_folder() {
     let args = ["ablate", p(&set), "--out", p(&out), "--m", "9", "--n", "17", "--resolutions", "5x9,9x17"];
     ok(&umbra(&args));
     let (header, rows) = csv(&out.join("ablation.csv"));
-    assert_eq!(header, ["scene", "alpha_deg", "r", "s", "m", "n", "iou", "iou_change_pct", "angle_deg", "angle_change_pct", "status"]);
+    assert_eq!(
+        header,
+        ["scene", "alpha_deg", "r", "s", "m", "n", "iou", "iou_change_pct", "angle_deg", "angle_change_pct", "status"]
+    );
     assert_eq!(rows.len(), 2 * 29);
     let rs = [(1, 0), (2, 1), (2, 2), (2, 3), (3, 1), (3, 2), (3, 3)];
     for (k, scene) in ["a_cube", "b_cube"].iter().enumerate() {
@@ -424,7 +490,10 @@ fn ablate_has_the_thesis_grid_and_shards_merge_in_one_folder() {
             for (r, s) in rs {
                 let row = &block[line];
                 assert_eq!(row["scene"], *scene);
-                assert_eq!((row["alpha_deg"].as_str(), row["r"].as_str(), row["s"].as_str()), (alpha, r.to_string().as_str(), s.to_string().as_str()));
+                assert_eq!(
+                    (row["alpha_deg"].as_str(), row["r"].as_str(), row["s"].as_str()),
+                    (alpha, r.to_string().as_str(), s.to_string().as_str())
+                );
                 assert_eq!(row["status"], "ok");
                 let (iou, angle) = (f(row, "iou").expect("iou"), f(row, "angle_deg").expect("angle"));
                 // The thesis's percentages: how much each value improved on the initial one.
@@ -442,13 +511,39 @@ fn ablate_has_the_thesis_grid_and_shards_merge_in_one_folder() {
     let grid: Vec<f64> = rows[..29].iter().filter(|r| r["alpha_deg"] == "30").filter_map(|r| f(r, "iou")).collect();
     assert!(close(f(cell, "iou").expect("iou"), grid.iter().sum::<f64>() / 7.0));
     let md = std::fs::read_to_string(out.join("ablation.md")).expect("ablation.md");
-    for needle in ["## Table 2", "## Appendix A", "### a_cube", "## Table 3", "(a) Resolution 5 × 9", "(b) Resolution 9 × 17", "| - | 0 | 0 |", "(0.00%)", "**Avg.**", "Angle to GT"] {
+    for needle in [
+        "## Table 2",
+        "## Appendix A",
+        "### a_cube",
+        "## Table 3",
+        "(a) Resolution 5 × 9",
+        "(b) Resolution 9 × 17",
+        "| - | 0 | 0 |",
+        "(0.00%)",
+        "**Avg.**",
+        "Angle to GT",
+    ] {
         assert!(md.contains(needle), "ablation.md lacks {needle:?}");
     }
 
     // Both shards into one folder, merged there: the same tables.
     let shared = tmp.path().join("shared");
-    let shard = |k: &str| ok(&umbra(&["ablate", p(&set), "--out", p(&shared), "--m", "9", "--n", "17", "--resolutions", "5x9,9x17", "--shard", k]));
+    let shard = |k: &str| {
+        ok(&umbra(&[
+            "ablate",
+            p(&set),
+            "--out",
+            p(&shared),
+            "--m",
+            "9",
+            "--n",
+            "17",
+            "--resolutions",
+            "5x9,9x17",
+            "--shard",
+            k,
+        ]))
+    };
     shard("2/2");
     shard("1/2");
     ok(&umbra(&["merge", "--out", p(&shared), p(&shared)]));
@@ -468,7 +563,20 @@ fn tradeoff_front_is_non_dominated_and_presets_are_placed() {
         std::fs::remove_dir_all(set.join(name)).expect("rm");
     }
     let out = tmp.path().join("tradeoff");
-    let stdout = ok(&umbra(&["tradeoff", p(&set), "--out", p(&out), "--mn", "5x9,9x17", "--alpha-deg", "15,30", "--r", "1,2", "--s", "1,3"]));
+    let stdout = ok(&umbra(&[
+        "tradeoff",
+        p(&set),
+        "--out",
+        p(&out),
+        "--mn",
+        "5x9,9x17",
+        "--alpha-deg",
+        "15,30",
+        "--r",
+        "1,2",
+        "--s",
+        "1,3",
+    ]));
     assert!(stdout.contains("preset       fast"), "{stdout}");
     let (_, rows) = csv(&out.join("tradeoff.csv"));
     // 2 resolutions × 2 α × (r 1 with one s + r 2 with two) + the three presets.
@@ -480,18 +588,27 @@ fn tradeoff_front_is_non_dominated_and_presets_are_placed() {
         let sign = if value == "mean_iou" { -1.0 } else { 1.0 };
         let pts: Vec<(f64, f64, bool)> = rows
             .iter()
-            .map(|r| (f(r, "refine_seconds_per_scene").expect("time"), sign * f(r, value).expect("value"), r[front] == "true"))
+            .map(|r| {
+                (
+                    f(r, "refine_seconds_per_scene").expect("time"),
+                    sign * f(r, value).expect("value"),
+                    r[front] == "true",
+                )
+            })
             .collect();
-        let dominated = |i: usize| pts.iter().any(|q| q.0 <= pts[i].0 && q.1 <= pts[i].1 && (q.0 < pts[i].0 || q.1 < pts[i].1));
+        let dominated =
+            |i: usize| pts.iter().any(|q| q.0 <= pts[i].0 && q.1 <= pts[i].1 && (q.0 < pts[i].0 || q.1 < pts[i].1));
         assert!(pts.iter().any(|p| p.2), "{front} is empty");
-        for i in 0..pts.len() {
-            assert_eq!(pts[i].2, !dominated(i), "{front} of row {i}: {:?}", pts[i]);
+        for (i, p) in pts.iter().enumerate() {
+            assert_eq!(p.2, !dominated(i), "{front} of row {i}: {p:?}");
         }
     }
     let (w, h) = png_size(&out.join("tradeoff.png"));
     assert!((1000..4000).contains(&w) && (400..1500).contains(&h), "chart {w} × {h}");
     let md = std::fs::read_to_string(out.join("tradeoff.md")).expect("tradeoff.md");
-    for needle in ["## Presets", "## Pareto front", "`fast`", "`default`", "`precise`", "![time against accuracy](tradeoff.png)"] {
+    for needle in
+        ["## Presets", "## Pareto front", "`fast`", "`default`", "`precise`", "![time against accuracy](tradeoff.png)"]
+    {
         assert!(md.contains(needle), "tradeoff.md lacks {needle:?}");
     }
 }
@@ -506,7 +623,12 @@ fn ctrl_c_leaves_whole_rows_and_a_rerun_resumes() {
     let out = tmp.path().join("eval");
     // Big enough caps that the run is still going when the first row lands.
     let args = ["eval", p(&set), "--out", p(&out), "--m", "129", "--n", "1025", "--r", "4", "--no-pictures"];
-    let mut child = Command::new(BIN).args(args).stdout(std::process::Stdio::null()).stderr(std::process::Stdio::piped()).spawn().expect("spawn");
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
     let started = std::time::Instant::now();
     while !out.join("scenes/a_cube.json").exists() && started.elapsed().as_secs() < 120 {
         std::thread::sleep(std::time::Duration::from_millis(5));
@@ -527,7 +649,7 @@ fn ctrl_c_leaves_whole_rows_and_a_rerun_resumes() {
         json(&path); // whole, parseable
         rows += 1;
     }
-    assert!(rows >= 1 && rows < 5, "{rows} rows");
+    assert!((1..5).contains(&rows), "{rows} rows");
     let stdout = ok(&umbra(&args));
     assert!(stdout.contains(&format!("({rows} resumed)")), "{stdout}");
 }
@@ -554,7 +676,8 @@ fn replayed_candidates_give_the_same_estimates() {
             SearchParams { alpha_deg: 15.0, r: 2, s: 3, m: 9, n: 17 },
             SearchParams { alpha_deg: 45.0, r: 3, s: 1, m: 17, n: 33 },
         ] {
-            let plain = search(&prepared, &prepared.scorer, Method::Thesis, &params, &cancel, &mut |_| {}).expect("plain");
+            let plain =
+                search(&prepared, &prepared.scorer, Method::Thesis, &params, &cancel, &mut |_| {}).expect("plain");
             let replay = MemoScorer::new(&prepared.scorer, &memo);
             let replayed = search(&prepared, &replay, Method::Thesis, &params, &cancel, &mut |_| {}).expect("replayed");
             assert_eq!(replayed.result, plain.result, "{name} {params:?}");

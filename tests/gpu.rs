@@ -86,7 +86,15 @@ fn grazing_and_zenith_lights_agree() {
 #[test]
 fn lights_below_the_plane_and_off_image_shadows_agree() {
     // Far cameras and long shadows run off the image; lights below the plane cast nothing.
-    check("below", agreement(&box_mesh(DVec3::ONE), |r| DVec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 0.0)), 26, 2));
+    check(
+        "below",
+        agreement(
+            &box_mesh(DVec3::ONE),
+            |r| DVec3::new(r.range(-1.0, 1.0), r.range(-1.0, 1.0), r.range(-1.0, 0.0)),
+            26,
+            2,
+        ),
+    );
 }
 
 #[test]

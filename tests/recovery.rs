@@ -43,18 +43,29 @@ fn default_search_recovers_the_light_from_exact_masks() {
         }
         let scorer = CpuScorer::new(&camera, &mesh, &mask);
         let b = shadow_points(&camera, &mask);
-        let est = estimate_thesis(&scorer, &a, &b, &SearchParams::default(), &AtomicBool::new(false), &mut |_| {}).unwrap();
+        let est =
+            estimate_thesis(&scorer, &a, &b, &SearchParams::default(), &AtomicBool::new(false), &mut |_| {}).unwrap();
         let err = angle_between(est.result.light, truth).to_degrees();
         let init = angle_between(est.initial.light, truth).to_degrees();
         println!("scene {scene}: error {err:.3}° (initial {init:.3}°), IoU {:.4}", est.result.counts.iou());
         if std::env::var("UMBRA_DEBUG").is_ok() {
             for (k, c) in est.caps.iter().enumerate() {
-                println!("  cap {k}: center off truth {:.3}°, alpha {:.3}°, best {:.3}° iou {:.4}, sectors {:?}", angle_between(c.center, truth).to_degrees(), c.alpha_deg, angle_between(c.best.light, truth).to_degrees(), c.best.counts.iou(), c.sectors.iter().map(|s| (s.sector.phi, s.sector.theta, (s.mean_iou*1000.0).round()/1000.0)).collect::<Vec<_>>());
+                println!(
+                    "  cap {k}: center off truth {:.3}°, alpha {:.3}°, best {:.3}° iou {:.4}, sectors {:?}",
+                    angle_between(c.center, truth).to_degrees(),
+                    c.alpha_deg,
+                    angle_between(c.best.light, truth).to_degrees(),
+                    c.best.counts.iou(),
+                    c.sectors
+                        .iter()
+                        .map(|s| (s.sector.phi, s.sector.theta, (s.mean_iou * 1000.0).round() / 1000.0))
+                        .collect::<Vec<_>>()
+                );
             }
         }
         errors.push(err);
     }
-        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
     let max = errors.iter().cloned().fold(0.0, f64::max);
     println!("mean {mean:.3}°, max {max:.3}° over {} scenes", errors.len());
     assert!(mean < 0.3, "mean error {mean}°");

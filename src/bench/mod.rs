@@ -122,9 +122,7 @@ pub fn peak_memory_mib() -> f64 {
     std::fs::read_to_string("/proc/self/status")
         .ok()
         .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
         })
         .map_or(0.0, |kb| kb / 1024.0)
 }
@@ -153,12 +151,11 @@ pub fn measure(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Resul
     let params = SearchParams::default();
     let mut evaluations = 0;
     let mut failure = None;
-    let search_seconds = best_time(repeats, || {
-        match estimate_thesis(scorer, &a, &b, &params, &AtomicBool::new(false), &mut |_| {}) {
+    let search_seconds =
+        best_time(repeats, || match estimate_thesis(scorer, &a, &b, &params, &AtomicBool::new(false), &mut |_| {}) {
             Ok(e) => evaluations = e.evaluations,
             Err(e) => failure = Some(e),
-        }
-    });
+        });
     if let Some(e) = failure {
         return Err(e);
     }
@@ -206,7 +203,8 @@ pub fn table6(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Vec<Ta
 pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     use crate::report::write_atomic;
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let img = image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
+    let img =
+        image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
     let mut png = std::io::Cursor::new(Vec::new());
     img.write_to(&mut png, image::ImageFormat::Png)
         .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), error: std::io::Error::other(e) })?;

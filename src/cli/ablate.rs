@@ -20,10 +20,7 @@ impl FromStr for Resolution {
     fn from_str(s: &str) -> Result<Resolution, String> {
         let bad = || format!("expected M×N such as 129x513, got {s:?}");
         let (m, n) = s.split_once(['x', 'X', '×']).ok_or_else(bad)?;
-        let (m, n): (u32, u32) = (
-            m.trim().parse().map_err(|_| bad())?,
-            n.trim().parse().map_err(|_| bad())?,
-        );
+        let (m, n): (u32, u32) = (m.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
         if m == 0 || n == 0 {
             return Err(bad());
         }
@@ -72,22 +69,14 @@ pub fn parse_resolutions(text: &str, flag: &str) -> Result<Vec<(u32, u32)>> {
         return Ok(Vec::new());
     }
     text.split(',')
-        .map(|t| {
-            t.parse::<Resolution>()
-                .map(|r| (r.0, r.1))
-                .map_err(|e| Error::input("command line", flag, e).into())
-        })
+        .map(|t| t.parse::<Resolution>().map(|r| (r.0, r.1)).map_err(|e| Error::input("command line", flag, e).into()))
         .collect()
 }
 
 pub fn run(args: AblateArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
     let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input(
-            "command line",
-            "--method",
-            format!("unknown method {:?} (known: thesis)", args.method),
-        )
+        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method))
     })?;
     let spec = AblateSpec {
         alphas: ablate::ALPHAS.to_vec(),
@@ -116,11 +105,7 @@ pub fn run(args: AblateArgs) -> Result<()> {
         plan.configs.len(),
         counts.resumed
     );
-    if let Some((_, c)) = s
-        .grid_average
-        .iter()
-        .find(|(l, _)| l.alpha_deg == Some(30.0) && l.r == 3 && l.s == 3)
-    {
+    if let Some((_, c)) = s.grid_average.iter().find(|(l, _)| l.alpha_deg == Some(30.0) && l.r == 3 && l.s == 3) {
         println!(
             "α 30 r 3 s 3 mean IoU {} ({:+.2} %), mean angle {}",
             c.iou.map_or("–".into(), |v| format!("{v:.4}")),

@@ -55,7 +55,11 @@ struct WholeCommand {
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
-        .and_then(|s| s.lines().find(|l| l.starts_with("model name")).map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string()))
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
         .unwrap_or_else(|| "unknown CPU".into());
     format!("{cpu}, {} threads", rayon::current_num_threads())
 }
@@ -73,7 +77,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
         "cpu" => (true, GpuWanted::No),
         "gpu" => (false, GpuWanted::Yes),
         "auto" => (true, GpuWanted::HardwareOnly),
-        other => return Err(umbra::Error::input("command line", "--scorer", format!("unknown scorer {other:?} (known: cpu, gpu, auto)")).into()),
+        other => {
+            return Err(umbra::Error::input(
+                "command line",
+                "--scorer",
+                format!("unknown scorer {other:?} (known: cpu, gpu, auto)"),
+            )
+            .into())
+        }
     };
     let mut sizes = vec![(256, 256)];
     if !args.quick {
@@ -170,8 +181,16 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
         let _ = writeln!(
             s,
             "| {} | {} | {} × {} | {} | {:.0} | {:.1} ms | {:.3} s ({}) | {:.0} MiB |",
-            row.scorer, row.object, row.width, row.height, row.mask_pixels, row.directions_per_second,
-            row.seconds_per_cap_129x513 * 1e3, row.default_search_seconds, row.default_search_evaluations, row.peak_memory_mib
+            row.scorer,
+            row.object,
+            row.width,
+            row.height,
+            row.mask_pixels,
+            row.directions_per_second,
+            row.seconds_per_cap_129x513 * 1e3,
+            row.default_search_seconds,
+            row.default_search_evaluations,
+            row.peak_memory_mib
         );
     }
     let w = &r.whole_command;
@@ -180,12 +199,24 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
         "\nWhole command ({}): {} evaluations in {:.3} s = {:.0} directions/s.\n",
         w.description, w.evaluations, w.seconds_total, w.directions_per_second
     );
-    let _ = writeln!(s, "## Thesis Table 6 beside umbra ({table6_scorer} scorer, cube, 256 × 256, one cap as the thesis timed it)\n");
+    let _ = writeln!(
+        s,
+        "## Thesis Table 6 beside umbra ({table6_scorer} scorer, cube, 256 × 256, one cap as the thesis timed it)\n"
+    );
     let _ = writeln!(s, "| m × n | frames | thesis | umbra | speed-up |");
     let _ = writeln!(s, "|---|---:|---:|---:|---:|");
     for t in &r.table6 {
         let thesis = format!("{:02}:{:02}", (t.thesis_seconds / 60.0) as u64, (t.thesis_seconds % 60.0) as u64);
-        let _ = writeln!(s, "| {} × {} | {} | {} | {:.2} ms | {:.0}× |", t.m, t.n, t.frames, thesis, t.umbra_seconds * 1e3, t.speedup);
+        let _ = writeln!(
+            s,
+            "| {} × {} | {} | {} | {:.2} ms | {:.0}× |",
+            t.m,
+            t.n,
+            t.frames,
+            thesis,
+            t.umbra_seconds * 1e3,
+            t.speedup
+        );
     }
     s
 }

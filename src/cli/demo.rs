@@ -50,7 +50,11 @@ pub fn run(args: MakeDemoArgs) -> Result<()> {
     let soft = GrayImage::from_fn(w, h, |x, y| {
         let blob = {
             let (dx, dy) = (x as f64 - 90.0, y as f64 - 400.0);
-            if dx * dx + dy * dy < 900.0 { 120.0 } else { 0.0 }
+            if dx * dx + dy * dy < 900.0 {
+                120.0
+            } else {
+                0.0
+            }
         };
         Luma([(blurred.get_pixel(x, y).0[0] as f64 * 0.9).max(blob) as u8])
     });
@@ -94,8 +98,14 @@ soft = "mask_soft.png"
 light = {}
 kind = "gt"
 "#,
-        row(k[0]), row(k[1]), row(k[2]), row(rot[0]), row(rot[1]), row(rot[2]),
-        row(camera.t.to_array()), row(light.to_array())
+        row(k[0]),
+        row(k[1]),
+        row(k[2]),
+        row(rot[0]),
+        row(rot[1]),
+        row(rot[2]),
+        row(camera.t.to_array()),
+        row(light.to_array())
     );
     write_atomic(&out.join("scene.toml"), toml.as_bytes())?;
     println!("wrote the demo scene to {}", out.join("scene.toml").display());

@@ -85,8 +85,9 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     let cancel = super::cancel_flag();
     let scene = Scene::load(&args.scene)?;
     let method_name = args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| "thesis".into());
-    let method = Method::parse(&method_name)
-        .ok_or_else(|| Error::input("command line", "--method", format!("unknown method {method_name:?} (known: thesis)")))?;
+    let method = Method::parse(&method_name).ok_or_else(|| {
+        Error::input("command line", "--method", format!("unknown method {method_name:?} (known: thesis)"))
+    })?;
     let scorer_choice = pipeline::ScorerChoice::parse(&args.scorer).ok_or_else(|| {
         Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", args.scorer))
     })?;
@@ -98,9 +99,11 @@ pub fn run(args: EstimateArgs) -> Result<()> {
 
     let bar = ProgressBar::new(total);
     bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg:10} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}, {eta} left")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} {msg:10} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}, {eta} left",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
     );
     bar.set_message("candidates");
     let mut recorder = args.trace.as_ref().map(|_| {
@@ -152,23 +155,60 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_summary(prepared: &pipeline::Prepared, params: &SearchParams, est: &umbra::search::Estimate, result: &ResultFile) {
+fn print_summary(
+    prepared: &pipeline::Prepared,
+    params: &SearchParams,
+    est: &umbra::search::Estimate,
+    result: &ResultFile,
+) {
     let (az, el) = azimuth_elevation_deg(est.result.light);
     let (iaz, iel) = azimuth_elevation_deg(est.initial.light);
     println!("scene        {}", prepared.scene.path.display());
-    println!("mask         {} ({}), {} × {}, {} shadow pixels after preprocessing (Otsu level {}, {} contours)",
-        prepared.mask_name, prepared.mask_path.display(), prepared.mask.width, prepared.mask.height,
-        prepared.mask.count(), prepared.preprocess.otsu_level, prepared.preprocess.contours);
-    println!("method       {} (α {}°, r {}, s {}, m × n {} × {}, scorer {})", result.method, params.alpha_deg, params.r, params.s, params.m, params.n, result.params.scorer);
+    println!(
+        "mask         {} ({}), {} × {}, {} shadow pixels after preprocessing (Otsu level {}, {} contours)",
+        prepared.mask_name,
+        prepared.mask_path.display(),
+        prepared.mask.width,
+        prepared.mask.height,
+        prepared.mask.count(),
+        prepared.preprocess.otsu_level,
+        prepared.preprocess.contours
+    );
+    println!(
+        "method       {} (α {}°, r {}, s {}, m × n {} × {}, scorer {})",
+        result.method, params.alpha_deg, params.r, params.s, params.m, params.n, result.params.scorer
+    );
     println!("points       A {}, B {} → {} candidates", prepared.a.len(), prepared.b.len(), est.candidates);
-    println!("initial      {}  azimuth {:.3}°  elevation {:.3}°  IoU {:.5}", fmt_vec(est.initial.light), iaz, iel, est.initial.counts.iou());
+    println!(
+        "initial      {}  azimuth {:.3}°  elevation {:.3}°  IoU {:.5}",
+        fmt_vec(est.initial.light),
+        iaz,
+        iel,
+        est.initial.counts.iou()
+    );
     println!("light        {}  azimuth {:.3}°  elevation {:.3}°", fmt_vec(est.result.light), az, el);
     let c = est.result.counts;
     println!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_);
-    if let (Some(t), Some(angle), Some(initial_angle)) = (&prepared.scene.truth, result.angle_to_truth_deg, result.initial_angle_to_truth_deg) {
-        println!("truth        {} ({})  angle {:.4}° (initial {:.4}°)", fmt_vec(t.light), t.kind.as_str(), angle, initial_angle);
+    if let (Some(t), Some(angle), Some(initial_angle)) =
+        (&prepared.scene.truth, result.angle_to_truth_deg, result.initial_angle_to_truth_deg)
+    {
+        println!(
+            "truth        {} ({})  angle {:.4}° (initial {:.4}°)",
+            fmt_vec(t.light),
+            t.kind.as_str(),
+            angle,
+            initial_angle
+        );
     }
     let s = &result.seconds;
-    println!("evaluations  {} in {:.3} s ({:.0} directions/s)", result.evaluations, s.total, result.evaluations as f64 / s.total.max(1e-9));
-    println!("stages       preprocess {:.3} s, candidates {:.3} s, refine {:.3} s", s.preprocess, s.candidates, s.refine);
+    println!(
+        "evaluations  {} in {:.3} s ({:.0} directions/s)",
+        result.evaluations,
+        s.total,
+        result.evaluations as f64 / s.total.max(1e-9)
+    );
+    println!(
+        "stages       preprocess {:.3} s, candidates {:.3} s, refine {:.3} s",
+        s.preprocess, s.candidates, s.refine
+    );
 }

@@ -47,20 +47,12 @@ pub struct SearchOptions {
 impl SearchOptions {
     pub fn method(&self) -> Result<Method> {
         Ok(Method::parse(&self.method).ok_or_else(|| {
-            Error::input(
-                "command line",
-                "--method",
-                format!("unknown method {:?} (known: thesis)", self.method),
-            )
+            Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", self.method))
         })?)
     }
 
     pub fn params(&self) -> Result<SearchParams> {
-        let base = self
-            .preset
-            .as_deref()
-            .and_then(presets::by_name)
-            .map_or_else(SearchParams::default, |p| p.params);
+        let base = self.preset.as_deref().and_then(presets::by_name).map_or_else(SearchParams::default, |p| p.params);
         let p = SearchParams {
             alpha_deg: self.alpha_deg.unwrap_or(base.alpha_deg),
             r: self.r.unwrap_or(base.r),
@@ -101,13 +93,8 @@ pub struct EvalArgs {
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
-    let mut plan = eval::plan(
-        &set,
-        args.search.method()?,
-        args.mask.as_deref(),
-        args.search.params()?,
-        !args.no_pictures,
-    );
+    let mut plan =
+        eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
     plan.shard = args.shard;
     plan.scorer = args.search.scorer.clone();
     plan.scorer_choice()?;
@@ -118,10 +105,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     let s = eval::write_reports(&args.out, &plan)?;
     let deg = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}°"));
-    println!(
-        "eval         {} scenes, {} failed ({} resumed)",
-        s.scenes, s.failed, counts.resumed
-    );
+    println!("eval         {} scenes, {} failed ({} resumed)", s.scenes, s.failed, counts.resumed);
     if s.with_truth > 0 {
         println!(
             "angle        mean {}, median {}, max {}; under 1° {:.0} %, under 5° {:.0} %  (thesis Table 4: mean 0.407°, median 0.267°, max 1.404°)",
@@ -137,11 +121,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         s.mean_iou.map_or("–".into(), |v| format!("{v:.4}")),
         s.mean_initial_iou.map_or("–".into(), |v| format!("{v:.4}"))
     );
-    println!(
-        "time         {:.2} s per scene, {:.1} s in all",
-        s.mean_seconds.unwrap_or(0.0),
-        s.total_seconds
-    );
+    println!("time         {:.2} s per scene, {:.1} s in all", s.mean_seconds.unwrap_or(0.0), s.total_seconds);
     for name in &s.preprocessing_flagged {
         println!("note         {name}: preprocessing cannot keep the whole true shadow (see the report)");
     }
@@ -186,40 +166,31 @@ pub fn run_with_progress(plan: &Plan, set: &SceneSet, out: &Path, force: bool) -
     );
     let mut finished = 0usize;
     let mut owned = 0usize;
-    let outcome = experiments::run_plan(
-        plan,
-        set,
-        out,
-        &RunOptions { force, cancel },
-        &mut |p: &Progress| match p {
-            Progress::Planned { items: n, resumed } => {
-                owned = *n;
-                finished = *resumed;
-                items.set_length((*n - *resumed) as u64);
-                if *resumed > 0 {
-                    items.println(format!(
-                        "resuming: {resumed} of {n} items already done in {}",
-                        out.display()
-                    ));
-                }
+    let outcome = experiments::run_plan(plan, set, out, &RunOptions { force, cancel }, &mut |p: &Progress| match p {
+        Progress::Planned { items: n, resumed } => {
+            owned = *n;
+            finished = *resumed;
+            items.set_length((*n - *resumed) as u64);
+            if *resumed > 0 {
+                items.println(format!("resuming: {resumed} of {n} items already done in {}", out.display()));
             }
-            Progress::Started { scene, config, .. } => {
-                items.set_message(format!("{scene} {config}"));
-                dirs.set_position(0);
+        }
+        Progress::Started { scene, config, .. } => {
+            items.set_message(format!("{scene} {config}"));
+            dirs.set_position(0);
+        }
+        Progress::Directions { done, total } => {
+            dirs.set_length(*total);
+            dirs.set_position(*done);
+        }
+        Progress::Finished { row } => {
+            finished += 1;
+            items.inc(1);
+            if let Some(e) = &row.error {
+                items.println(format!("{} {}: failed: {e}", row.scene, row.config));
             }
-            Progress::Directions { done, total } => {
-                dirs.set_length(*total);
-                dirs.set_position(*done);
-            }
-            Progress::Finished { row } => {
-                finished += 1;
-                items.inc(1);
-                if let Some(e) = &row.error {
-                    items.println(format!("{} {}: failed: {e}", row.scene, row.config));
-                }
-            }
-        },
-    );
+        }
+    });
     dirs.finish_and_clear();
     items.finish_and_clear();
     match outcome {

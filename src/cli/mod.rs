@@ -1,18 +1,22 @@
 //! The command line: a thin client of the library. Each subcommand is one file.
 
-pub mod bench;
 pub mod ablate;
+pub mod bench;
 pub mod demo;
 pub mod estimate;
 pub mod eval;
 pub mod merge;
-pub mod tradeoff;
 pub mod synth;
+pub mod tradeoff;
 
 use clap::{Parser, Subcommand};
 
 #[derive(Debug, Parser)]
-#[command(name = "umbra", version, about = "Recover the main directional light of a scene from a marker, a known object and a shadow mask")]
+#[command(
+    name = "umbra",
+    version,
+    about = "Recover the main directional light of a scene from a marker, a known object and a shadow mask"
+)]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Command,

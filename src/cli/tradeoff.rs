@@ -52,11 +52,7 @@ pub struct TradeoffArgs {
 pub fn run(args: TradeoffArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
     let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input(
-            "command line",
-            "--method",
-            format!("unknown method {:?} (known: thesis)", args.method),
-        )
+        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method))
     })?;
     let d = tradeoff::default_spec();
     let spec = TradeoffSpec {
@@ -69,12 +65,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         ss: args.ss.clone().unwrap_or(d.ss),
     };
     if spec.resolutions.is_empty() || spec.alphas.is_empty() || spec.rs.is_empty() || spec.ss.is_empty() {
-        return Err(Error::input(
-            "command line",
-            "--mn",
-            "every axis of the sweep needs at least one value",
-        )
-        .into());
+        return Err(Error::input("command line", "--mn", "every axis of the sweep needs at least one value").into());
     }
     let mut plan = tradeoff::plan(&set, method, args.mask.as_deref(), spec);
     for c in &plan.configs {
@@ -89,27 +80,9 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         return Ok(());
     }
     let s = tradeoff::write_reports(&args.out, &plan)?;
-    println!(
-        "tradeoff     {} scenes, {} configurations, {} resumed",
-        s.scenes,
-        s.points.len(),
-        counts.resumed
-    );
-    let front = s
-        .points
-        .iter()
-        .filter(|p| {
-            if s.measure == "angle" {
-                p.front_angle
-            } else {
-                p.front_iou
-            }
-        })
-        .count();
-    println!(
-        "front        {front} configurations on the Pareto front ({})",
-        s.measure
-    );
+    println!("tradeoff     {} scenes, {} configurations, {} resumed", s.scenes, s.points.len(), counts.resumed);
+    let front = s.points.iter().filter(|p| if s.measure == "angle" { p.front_angle } else { p.front_iou }).count();
+    println!("front        {front} configurations on the Pareto front ({})", s.measure);
     for g in &s.suggestions {
         println!(
             "preset       {:8} shipped: {}; this run suggests: {}",

@@ -36,13 +36,7 @@ fn params(alpha_deg: f64, (r, s): (u32, u32), (m, n): (u32, u32)) -> SearchParam
 
 /// The initial estimate's configuration (r = 0: the candidates only).
 pub fn initial_params(m: u32, n: u32) -> SearchParams {
-    SearchParams {
-        alpha_deg: 30.0,
-        r: 0,
-        s: 0,
-        m,
-        n,
-    }
+    SearchParams { alpha_deg: 30.0, r: 0, s: 0, m, n }
 }
 
 /// The plan: the initial estimate, the grid at `spec.m × spec.n`, and the grids of the
@@ -79,12 +73,7 @@ struct Index<'a> {
 
 impl<'a> Index<'a> {
     fn new(rows: &'a [Row]) -> Index<'a> {
-        Index {
-            rows: rows
-                .iter()
-                .map(|r| ((r.scene.as_str(), r.config.as_str()), r))
-                .collect(),
-        }
+        Index { rows: rows.iter().map(|r| ((r.scene.as_str(), r.config.as_str()), r)).collect() }
     }
     fn get(&self, scene: &str, p: &SearchParams) -> Option<&'a Row> {
         self.rows.get(&(scene, super::config_key(p).as_str())).copied()
@@ -133,18 +122,10 @@ pub struct GridLine {
 }
 
 fn grid_lines(spec: &AblateSpec) -> Vec<GridLine> {
-    let mut lines = vec![GridLine {
-        alpha_deg: None,
-        r: 0,
-        s: 0,
-    }];
+    let mut lines = vec![GridLine { alpha_deg: None, r: 0, s: 0 }];
     for &a in &spec.alphas {
         for &(r, s) in &spec.rs {
-            lines.push(GridLine {
-                alpha_deg: Some(a),
-                r,
-                s,
-            });
+            lines.push(GridLine { alpha_deg: Some(a), r, s });
         }
     }
     lines
@@ -156,6 +137,9 @@ fn line_params(l: &GridLine, spec: &AblateSpec, res: (u32, u32)) -> SearchParams
         Some(a) => params(a, (l.r, l.s), res),
     }
 }
+
+/// One resolution of the Table 3 study: per α, the mean cell over the (r, s) pairs and scenes.
+pub type ResolutionAverage = ((u32, u32), Vec<(f64, Cell)>);
 
 /// `ablation.json`: the grid averaged over the scenes, and the resolution study's averages.
 #[derive(Debug, Clone, Serialize)]
@@ -171,7 +155,7 @@ pub struct AblateSummary {
     pub n: u32,
     pub grid_average: Vec<(GridLine, Cell)>,
     /// Per resolution, per α: the mean over the (r, s) pairs and scenes.
-    pub resolution_average: Vec<((u32, u32), Vec<(f64, Cell)>)>,
+    pub resolution_average: Vec<ResolutionAverage>,
 }
 
 /// Writes `ablation.md`, `ablation.csv`, `resolution.csv` and `ablation.json` from the rows.
@@ -187,44 +171,24 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
     let index = Index::new(&rows);
     let initial = initial_params(spec.m, spec.n);
     let scenes = &plan.scenes;
-    let ok_scenes: Vec<&String> = scenes
-        .iter()
-        .filter(|s| index.get(s, &initial).is_some_and(|r| r.ok()))
-        .collect();
+    let ok_scenes: Vec<&String> = scenes.iter().filter(|s| index.get(s, &initial).is_some_and(|r| r.ok())).collect();
     let truth_word = truth_word(&rows);
     let lines = grid_lines(&spec);
 
     // The grid, per scene and averaged.
     let grid: Vec<Vec<Cell>> = scenes
         .iter()
-        .map(|s| {
-            lines
-                .iter()
-                .map(|l| cell(&index, s, &line_params(l, &spec, (spec.m, spec.n)), &initial))
-                .collect()
-        })
+        .map(|s| lines.iter().map(|l| cell(&index, s, &line_params(l, &spec, (spec.m, spec.n)), &initial)).collect())
         .collect();
-    let ok_idx: Vec<usize> = scenes
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| ok_scenes.contains(s))
-        .map(|(i, _)| i)
-        .collect();
-    let average: Vec<Cell> = (0..lines.len())
-        .map(|k| mean_cell(&ok_idx.iter().map(|&i| grid[i][k]).collect::<Vec<_>>()))
-        .collect();
+    let ok_idx: Vec<usize> = scenes.iter().enumerate().filter(|(_, s)| ok_scenes.contains(s)).map(|(i, _)| i).collect();
+    let average: Vec<Cell> =
+        (0..lines.len()).map(|k| mean_cell(&ok_idx.iter().map(|&i| grid[i][k]).collect::<Vec<_>>())).collect();
 
     // The resolution study: per resolution, scene and α, the mean over the (r, s) pairs.
     let study = |res: (u32, u32), scene: &str, a: f64| -> Cell {
-        mean_cell(
-            &spec
-                .rs
-                .iter()
-                .map(|&rs| cell(&index, scene, &params(a, rs, res), &initial))
-                .collect::<Vec<_>>(),
-        )
+        mean_cell(&spec.rs.iter().map(|&rs| cell(&index, scene, &params(a, rs, res), &initial)).collect::<Vec<_>>())
     };
-    let resolution_average: Vec<((u32, u32), Vec<(f64, Cell)>)> = spec
+    let resolution_average: Vec<ResolutionAverage> = spec
         .resolutions
         .iter()
         .map(|&res| {
@@ -232,12 +196,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
                 res,
                 spec.alphas
                     .iter()
-                    .map(|&a| {
-                        (
-                            a,
-                            mean_cell(&ok_scenes.iter().map(|s| study(res, s, a)).collect::<Vec<_>>()),
-                        )
-                    })
+                    .map(|&a| (a, mean_cell(&ok_scenes.iter().map(|s| study(res, s, a)).collect::<Vec<_>>())))
                     .collect(),
             )
         })
@@ -279,16 +238,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
     }
     write_file(&out.join("ablation.csv"), &csv.into_bytes())?;
 
-    let mut csv = Csv::new(&[
-        "m",
-        "n",
-        "scene",
-        "alpha_deg",
-        "iou",
-        "iou_change_pct",
-        "angle_deg",
-        "angle_change_pct",
-    ]);
+    let mut csv = Csv::new(&["m", "n", "scene", "alpha_deg", "iou", "iou_change_pct", "angle_deg", "angle_change_pct"]);
     for &(res, ref avg) in &resolution_average {
         for scene in scenes {
             for &a in &spec.alphas {
@@ -383,10 +333,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
     for (i, scene) in scenes.iter().enumerate() {
         md += &format!("### {scene}\n\n");
         if !ok_scenes.contains(&scene) {
-            let err = index
-                .get(scene, &initial)
-                .and_then(|r| r.error.clone())
-                .unwrap_or_else(|| "no result".into());
+            let err = index.get(scene, &initial).and_then(|r| r.error.clone()).unwrap_or_else(|| "no result".into());
             md += &format!("Failed: {err}\n\n");
             continue;
         }
@@ -409,12 +356,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
             spec.rs.len()
         );
         for (k, &(res, ref avg)) in resolution_average.iter().enumerate() {
-            md += &format!(
-                "### ({}) Resolution {} × {}\n\n",
-                (b'a' + k as u8) as char,
-                res.0,
-                res.1
-            );
+            md += &format!("### ({}) Resolution {} × {}\n\n", (b'a' + k as u8) as char, res.0, res.1);
             let mut cols: Vec<String> = vec!["Scene".into()];
             cols.extend(spec.alphas.iter().map(|a| format!(">{a}°")));
             let colrefs: Vec<&str> = cols.iter().map(String::as_str).collect();
@@ -431,10 +373,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
             row.extend(avg.iter().map(|(_, c)| with_change(c.iou, c.iou_change_pct, 3, "")));
             t.row(row);
             let mut row = vec![format!("Avg. angle to {truth_word}")];
-            row.extend(
-                avg.iter()
-                    .map(|(_, c)| with_change(c.angle_deg, c.angle_change_pct, 3, "°")),
-            );
+            row.extend(avg.iter().map(|(_, c)| with_change(c.angle_deg, c.angle_change_pct, 3, "°")));
             t.row(row);
             if let Some((_, quoted)) = thesis::T3_AVG.iter().find(|(r, _)| *r == res) {
                 if spec.alphas == ALPHAS {
@@ -468,10 +407,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
 
 /// "GT" or "EGT" as the rows' truths are; "truth" when mixed or absent.
 fn truth_word(rows: &[Row]) -> &'static str {
-    let kinds: Vec<&str> = rows
-        .iter()
-        .filter_map(|r| r.outcome.as_ref()?.truth_kind.as_deref())
-        .collect();
+    let kinds: Vec<&str> = rows.iter().filter_map(|r| r.outcome.as_ref()?.truth_kind.as_deref()).collect();
     if !kinds.is_empty() && kinds.iter().all(|k| *k == "gt") {
         "GT"
     } else if !kinds.is_empty() && kinds.iter().all(|k| *k == "egt") {
@@ -482,20 +418,13 @@ fn truth_word(rows: &[Row]) -> &'static str {
 }
 
 fn line_head(l: &GridLine) -> Vec<String> {
-    vec![
-        l.alpha_deg.map_or("-".into(), |a| format!("{a}")),
-        l.r.to_string(),
-        l.s.to_string(),
-    ]
+    vec![l.alpha_deg.map_or("-".into(), |a| format!("{a}")), l.r.to_string(), l.s.to_string()]
 }
 
 /// IoU with 3 decimals as the thesis prints it; angles with 3 (Table 4's precision: Table 2's
 /// 2 decimals would print exact masks' errors as 0.00°).
 fn cell_strings(c: &Cell) -> Vec<String> {
-    vec![
-        with_change(c.iou, c.iou_change_pct, 3, ""),
-        with_change(c.angle_deg, c.angle_change_pct, 3, "°"),
-    ]
+    vec![with_change(c.iou, c.iou_change_pct, 3, ""), with_change(c.angle_deg, c.angle_change_pct, 3, "°")]
 }
 
 /// The easiest, a median and the hardest scene by the default configuration's angle (or IoU),

@@ -34,10 +34,8 @@ pub type DrawResult = std::result::Result<(), Box<dyn std::error::Error>>;
 pub fn draw(img: &mut RgbImage, what: &str, f: impl FnOnce(&Area) -> DrawResult) -> Result<()> {
     ensure_font();
     let (w, h) = img.dimensions();
-    let failed = |e: String| Error::Write {
-        path: what.into(),
-        error: std::io::Error::other(format!("drawing failed: {e}")),
-    };
+    let failed =
+        |e: String| Error::Write { path: what.into(), error: std::io::Error::other(format!("drawing failed: {e}")) };
     let backend =
         BitMapBackend::<RGBPixel>::with_buffer_and_format(img.as_mut(), (w, h)).map_err(|e| failed(e.to_string()))?;
     let root = backend.into_drawing_area();
@@ -120,6 +118,8 @@ fn from_log(v: f64) -> String {
     let x = 10f64.powf(v);
     if x >= 100.0 {
         format!("{x:.0}")
+    } else if x >= 10.0 {
+        format!("{x:.1}")
     } else if x >= 1.0 {
         format!("{x:.2}")
     } else {
@@ -144,24 +144,14 @@ pub fn tradeoff_chart(title: &str, x_label: &str, panels: &[ChartPanel], groups:
             lx += 30 + 9 * name.chars().count() as i32;
         }
         root.draw(&Circle::new((lx + 6, 47), 7, FRONT_COLOR.stroke_width(2)))?;
-        text(
-            root,
-            "Pareto front (no other point is both faster and better)",
-            (lx + 18, 39),
-            15.0,
-            &BLACK,
-        )?;
+        text(root, "Pareto front (no other point is both faster and better)", (lx + 18, 39), 15.0, &BLACK)?;
 
         let body = root.margin(66, 0, 0, 0);
         let areas = body.split_evenly((1, panels.len().max(1)));
         for (area, panel) in areas.iter().zip(panels) {
             let (x0, x1) = log10_range(panel.points.iter().map(|p| p.x), 0.3);
             let ys = panel.points.iter().map(|p| p.y);
-            let (y0, y1) = if panel.y_log {
-                log10_range(ys, 0.0)
-            } else {
-                linear_range(ys)
-            };
+            let (y0, y1) = if panel.y_log { log10_range(ys, 0.0) } else { linear_range(ys) };
             let ty = |y: f64| if panel.y_log { y.max(1e-12).log10() } else { y };
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.title, (FONT, 18.0).into_font())
@@ -189,18 +179,11 @@ pub fn tradeoff_chart(title: &str, x_label: &str, panels: &[ChartPanel], groups:
                 pts.iter()
                     .map(|(x, y, p)| Circle::new((*x, *y), 4, GROUP_COLORS[p.group % GROUP_COLORS.len()].filled())),
             )?;
-            let mut front: Vec<(f64, f64)> = pts
-                .iter()
-                .filter(|(_, _, p)| p.on_front)
-                .map(|(x, y, _)| (*x, *y))
-                .collect();
+            let mut front: Vec<(f64, f64)> =
+                pts.iter().filter(|(_, _, p)| p.on_front).map(|(x, y, _)| (*x, *y)).collect();
             front.sort_by(|a, b| a.0.total_cmp(&b.0));
             chart.draw_series(LineSeries::new(front.clone(), FRONT_COLOR.stroke_width(2)))?;
-            chart.draw_series(
-                front
-                    .iter()
-                    .map(|&(x, y)| Circle::new((x, y), 7, FRONT_COLOR.stroke_width(2))),
-            )?;
+            chart.draw_series(front.iter().map(|&(x, y)| Circle::new((x, y), 7, FRONT_COLOR.stroke_width(2))))?;
             for (x, y, p) in &pts {
                 if let Some(label) = &p.label {
                     let style = TextStyle::from((FONT, 15.0).into_font()).color(&BLACK);

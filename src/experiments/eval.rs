@@ -139,21 +139,13 @@ pub fn summarize(plan: &Plan, rows: &[Row]) -> EvalSummary {
         total_seconds: secs.iter().sum(),
         preprocessing_flagged: rows
             .iter()
-            .filter(|r| {
-                r.outcome
-                    .as_ref()
-                    .and_then(|o| o.shadow_check.as_ref())
-                    .is_some_and(|c| c.note.is_some())
-            })
+            .filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some_and(|c| c.note.is_some()))
             .map(|r| r.scene.clone())
             .collect(),
         failed_scenes: rows
             .iter()
             .filter(|r| !r.ok())
-            .map(|r| FailedScene {
-                scene: r.scene.clone(),
-                error: r.error.clone().unwrap_or_default(),
-            })
+            .map(|r| FailedScene { scene: r.scene.clone(), error: r.error.clone().unwrap_or_default() })
             .collect(),
         thesis: ThesisFigures::default(),
     }
@@ -241,10 +233,7 @@ fn csv(rows: &[Row]) -> Vec<u8> {
 fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     let p = s.params;
     let mut md = String::new();
-    let mask = plan
-        .mask
-        .as_deref()
-        .map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`"));
+    let mask = plan.mask.as_deref().map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`"));
     md += &format!("# umbra eval: {}\n\n", plan.set);
     md += &format!(
         "Method `{}`, mask {mask}; α {}°, r {}, s {}, m × n {} × {}; scorer `{}` ({}); {} scenes, {} failed; umbra {}.\n\n",
@@ -408,18 +397,11 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
            where a scene lists no `gt` mask.\n\n";
     let flagged: Vec<&Row> = rows
         .iter()
-        .filter(|r| {
-            r.outcome
-                .as_ref()
-                .and_then(|o| o.shadow_check.as_ref())
-                .is_some_and(|c| c.note.is_some())
-        })
+        .filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some_and(|c| c.note.is_some()))
         .collect();
     if flagged.is_empty() {
-        let checked = rows
-            .iter()
-            .filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some())
-            .count();
+        let checked =
+            rows.iter().filter(|r| r.outcome.as_ref().and_then(|o| o.shadow_check.as_ref()).is_some()).count();
         md += &format!(
             "Preprocessing keeps the whole true shadow in every checked scene ({checked} of {}).\n\n",
             rows.len()
@@ -518,8 +500,8 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
                 if edge {
                     p.0 = DROPPED_COLOR;
                 } else if !shadow[i] {
-                    for c in 0..3 {
-                        p.0[c] = ((p.0[c] as u16 * 2 + DROPPED_COLOR[c] as u16 * 3) / 5) as u8;
+                    for (v, d) in p.0.iter_mut().zip(DROPPED_COLOR) {
+                        *v = ((*v as u16 * 2 + d as u16 * 3) / 5) as u8;
                     }
                 }
             }
@@ -536,34 +518,18 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
     let width = (2 * pw + 3 * pad).max(640);
     let mut canvas = RgbImage::from_pixel(width, header + ph + legend, Rgb([255, 255, 255]));
     for (k, img) in [initial, last].iter().enumerate() {
-        let scaled = if scale > 1 {
-            imageops::resize(img, pw, ph, imageops::FilterType::Nearest)
-        } else {
-            img.clone()
-        };
-        imageops::replace(
-            &mut canvas,
-            &scaled,
-            (pad + k as u32 * (pw + pad)) as i64,
-            header as i64,
-        );
+        let scaled = if scale > 1 { imageops::resize(img, pw, ph, imageops::FilterType::Nearest) } else { img.clone() };
+        imageops::replace(&mut canvas, &scaled, (pad + k as u32 * (pw + pad)) as i64, header as i64);
     }
     let angle = |a: Option<f64>| a.map_or(String::new(), |a| format!(", {a:.3}° to truth"));
     let labels = [
-        format!(
-            "initial: IoU {:.4}{}",
-            outcome.initial_iou,
-            angle(outcome.initial_angle_deg)
-        ),
+        format!("initial: IoU {:.4}{}", outcome.initial_iou, angle(outcome.initial_angle_deg)),
         format!("final: IoU {:.4}{}", outcome.iou, angle(outcome.angle_deg)),
     ];
     charts::draw(&mut canvas, "overlay", |root| {
         text(
             root,
-            &format!(
-                "{name}: mask {} ({} px after preprocessing)",
-                outcome.mask_name, outcome.mask_pixels
-            ),
+            &format!("{name}: mask {} ({} px after preprocessing)", outcome.mask_name, outcome.mask_pixels),
             (pad as i32, 6),
             16.0,
             &BLACK,
@@ -578,10 +544,7 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
             (FP_COLOR, "FP: light's shadow only"),
         ];
         if any_dropped {
-            items.push((
-                DROPPED_COLOR,
-                "mask pixels preprocessing dropped (outlined; not scored)",
-            ));
+            items.push((DROPPED_COLOR, "mask pixels preprocessing dropped (outlined; not scored)"));
         }
         let mut lx = pad as i32;
         let mut row = 0;
@@ -592,10 +555,7 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
                 row += 1;
             }
             let y = ly + row * 22;
-            root.draw(&Rectangle::new(
-                [(lx, y + 2), (lx + 14, y + 14)],
-                RGBColor(c[0], c[1], c[2]).filled(),
-            ))?;
+            root.draw(&Rectangle::new([(lx, y + 2), (lx + 14, y + 14)], RGBColor(c[0], c[1], c[2]).filled()))?;
             text(root, label, (lx + 19, y), 14.0, &BLACK)?;
             lx += wlabel;
         }

@@ -44,16 +44,7 @@ pub struct CapCollector {
 impl CapCollector {
     pub fn observe(&mut self, event: &SearchEvent) {
         match event {
-            SearchEvent::CapScored {
-                cap,
-                center,
-                alpha_rad,
-                m,
-                n,
-                counts,
-                best,
-                ..
-            } => self.caps.push(CapGrid {
+            SearchEvent::CapScored { cap, center, alpha_rad, m, n, counts, best, .. } => self.caps.push(CapGrid {
                 index: *cap,
                 center: *center,
                 alpha_rad: *alpha_rad,
@@ -94,14 +85,8 @@ pub fn viridis(t: f64) -> [u8; 3] {
 }
 
 /// Outline colors of the descent's levels (level 0 first).
-pub const LEVEL_COLORS: [[u8; 3]; 6] = [
-    [255, 255, 255],
-    [255, 60, 200],
-    [255, 150, 0],
-    [0, 230, 255],
-    [255, 40, 40],
-    [150, 255, 150],
-];
+pub const LEVEL_COLORS: [[u8; 3]; 6] =
+    [[255, 255, 255], [255, 60, 200], [255, 150, 0], [0, 230, 255], [255, 40, 40], [150, 255, 150]];
 const BEST_COLOR: [u8; 3] = [255, 255, 255];
 const TRUTH_COLOR: [u8; 3] = [255, 30, 30];
 
@@ -145,10 +130,7 @@ pub fn render(caps: &[CapGrid], truth: Option<DVec3>, title: &str) -> Result<Rgb
             for (level, s) in cap.sectors.iter().enumerate() {
                 let c = LEVEL_COLORS[level % LEVEL_COLORS.len()];
                 let path = sector_outline(cap, s, cx, cy);
-                root.draw(&PathElement::new(
-                    path,
-                    ShapeStyle::from(RGBColor(c[0], c[1], c[2])).stroke_width(2),
-                ))?;
+                root.draw(&PathElement::new(path, ShapeStyle::from(RGBColor(c[0], c[1], c[2])).stroke_width(2)))?;
             }
             if let Some(t) = truth {
                 let (i, j, _) = cap_frame(cap.center);
@@ -183,10 +165,7 @@ pub fn render(caps: &[CapGrid], truth: Option<DVec3>, title: &str) -> Result<Rgb
             for y in by0..=by1 {
                 let t = (by1 - y) as f64 / (by1 - by0) as f64;
                 let c = viridis(t);
-                root.draw(&PathElement::new(
-                    vec![(bx, y), (bx + 16, y)],
-                    RGBColor(c[0], c[1], c[2]),
-                ))?;
+                root.draw(&PathElement::new(vec![(bx, y), (bx + 16, y)], RGBColor(c[0], c[1], c[2])))?;
             }
             text(root, &format!("{hi:.4}"), (bx + 20, by0 - 6), 13.0, &BLACK)?;
             text(root, &format!("{lo:.4}"), (bx + 20, by1 - 8), 13.0, &BLACK)?;
@@ -196,10 +175,7 @@ pub fn render(caps: &[CapGrid], truth: Option<DVec3>, title: &str) -> Result<Rgb
             let mut lx = x0 + 20;
             for level in 0..cap.sectors.len() {
                 let c = LEVEL_COLORS[level % LEVEL_COLORS.len()];
-                root.draw(&Rectangle::new(
-                    [(lx, ly + 2), (lx + 14, ly + 12)],
-                    RGBColor(c[0], c[1], c[2]).filled(),
-                ))?;
+                root.draw(&Rectangle::new([(lx, ly + 2), (lx + 14, ly + 12)], RGBColor(c[0], c[1], c[2]).filled()))?;
                 root.draw(&Rectangle::new([(lx, ly + 2), (lx + 14, ly + 12)], BLACK))?;
                 text(root, &format!("level {}", level + 1), (lx + 18, ly), 13.0, &BLACK)?;
                 lx += 78;
@@ -231,10 +207,7 @@ fn range(values: &[f32]) -> (f64, f64) {
 
 fn polar_to_px(cap: &CapGrid, phi: f64, theta: f64, cx: i32, cy: i32) -> (i32, i32) {
     let rho = phi / cap.alpha_rad * DISC as f64;
-    (
-        (cx as f64 + rho * theta.cos()).round() as i32,
-        (cy as f64 - rho * theta.sin()).round() as i32,
-    )
+    ((cx as f64 + rho * theta.cos()).round() as i32, (cy as f64 - rho * theta.sin()).round() as i32)
 }
 
 /// Paints the cap's IoU over a disc of radius `DISC` around (cx, cy).

@@ -26,18 +26,12 @@ pub struct Merged {
 
 /// The plan files in `dir`: `plan.json` and `plan-K-of-N.json`.
 pub fn plan_files(dir: &Path) -> Result<Vec<PathBuf>> {
-    let entries = std::fs::read_dir(dir).map_err(|error| Error::Read {
-        path: dir.to_path_buf(),
-        error,
-    })?;
+    let entries = std::fs::read_dir(dir).map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .filter(|p| {
-            let name = p
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_default();
+            let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
             name == "plan.json" || (name.starts_with("plan-") && name.ends_with(".json") && name.contains("-of-"))
         })
         .collect();
@@ -55,11 +49,7 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// Merges the shard folders `inputs` into `out` and writes the reports there.
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     if inputs.is_empty() {
-        return Err(Error::input(
-            "command line",
-            "DIR",
-            "name at least one shard output folder",
-        ));
+        return Err(Error::input("command line", "DIR", "name at least one shard output folder"));
     }
     let mut plans: Vec<(PathBuf, Plan)> = Vec::new();
     for dir in inputs {
@@ -80,27 +70,15 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     for (file, plan) in &plans[1..] {
         if !plan.same_experiment(&first) {
             let what = if plan.kind != first.kind {
-                format!(
-                    "a {} run, {} is a {} run",
-                    plan.kind.name(),
-                    first_file.display(),
-                    first.kind.name()
-                )
+                format!("a {} run, {} is a {} run", plan.kind.name(), first_file.display(), first.kind.name())
             } else if plan.scenes != first.scenes {
                 format!("other scenes than {}", first_file.display())
             } else if plan.configs != first.configs {
                 format!("other parameters than {}", first_file.display())
             } else {
-                format!(
-                    "another method, mask, picture setting or umbra version than {}",
-                    first_file.display()
-                )
+                format!("another method, mask, picture setting or umbra version than {}", first_file.display())
             };
-            return Err(Error::input(
-                file,
-                "plan",
-                format!("not a part of the same experiment: {what}"),
-            ));
+            return Err(Error::input(file, "plan", format!("not a part of the same experiment: {what}")));
         }
     }
     // Shard coverage (an unsharded plan among them covers everything by itself).
@@ -131,14 +109,8 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
         }
     }
 
-    std::fs::create_dir_all(out).map_err(|error| Error::Write {
-        path: out.to_path_buf(),
-        error,
-    })?;
-    let mut merged = Plan {
-        shard: None,
-        ..first.clone()
-    };
+    std::fs::create_dir_all(out).map_err(|error| Error::Write { path: out.to_path_buf(), error })?;
+    let mut merged = Plan { shard: None, ..first.clone() };
     merged.set = first.set.clone();
     let mut copied = 0;
     let mut failed = 0;
@@ -146,10 +118,8 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     for i in 0..merged.items() {
         let (s, c) = merged.item(i);
         let rel = merged.row_path(&merged.scenes[s], &merged.configs[c].key);
-        let found: Vec<(&PathBuf, Row)> = inputs
-            .iter()
-            .filter_map(|d| read_row(&d.join(&rel)).map(|r| (d, r)))
-            .collect();
+        let found: Vec<(&PathBuf, Row)> =
+            inputs.iter().filter_map(|d| read_row(&d.join(&rel)).map(|r| (d, r))).collect();
         let Some((src, row)) = found.first() else {
             missing.push(format!("{}/{}", merged.scenes[s], merged.configs[c].key));
             continue;
@@ -171,10 +141,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
             if let Some(o) = &row.outcome {
                 for pic in [&o.overlay, &o.heatmap].into_iter().flatten() {
                     let from = src.join(pic);
-                    let bytes = std::fs::read(&from).map_err(|error| Error::Read {
-                        path: from.clone(),
-                        error,
-                    })?;
+                    let bytes = std::fs::read(&from).map_err(|error| Error::Read { path: from.clone(), error })?;
                     write_file(&out.join(pic), &bytes)?;
                 }
             }
@@ -198,13 +165,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
     }
     write_json(&out.join(merged.file_name()), &merged)?;
     write_reports(out, &merged)?;
-    Ok(Merged {
-        plan: merged.clone(),
-        plan_files: plans.len(),
-        copied,
-        items: merged.items(),
-        failed,
-    })
+    Ok(Merged { plan: merged.clone(), plan_files: plans.len(), copied, items: merged.items(), failed })
 }
 
 /// The reports of a complete plan in `out`, by its kind.

@@ -74,23 +74,14 @@ impl SceneSet {
     /// The subfolders of `dir` that hold a `scene.toml`, sorted by name. A folder that is itself
     /// a scene (has a `scene.toml` and no scene subfolders) is a set of one.
     pub fn load(dir: &Path) -> Result<SceneSet> {
-        let entries = std::fs::read_dir(dir).map_err(|error| Error::Read {
-            path: dir.to_path_buf(),
-            error,
-        })?;
+        let entries = std::fs::read_dir(dir).map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
         let mut scenes = Vec::new();
         for entry in entries {
-            let entry = entry.map_err(|error| Error::Read {
-                path: dir.to_path_buf(),
-                error,
-            })?;
+            let entry = entry.map_err(|error| Error::Read { path: dir.to_path_buf(), error })?;
             let path = entry.path();
             let file = path.join("scene.toml");
             if path.is_dir() && file.is_file() {
-                scenes.push(SetScene {
-                    name: entry.file_name().to_string_lossy().into_owned(),
-                    path: file,
-                });
+                scenes.push(SetScene { name: entry.file_name().to_string_lossy().into_owned(), path: file });
             }
         }
         if scenes.is_empty() {
@@ -111,10 +102,7 @@ impl SceneSet {
             }
         }
         scenes.sort_by(|a, b| a.name.cmp(&b.name));
-        Ok(SceneSet {
-            dir: dir.to_path_buf(),
-            scenes,
-        })
+        Ok(SceneSet { dir: dir.to_path_buf(), scenes })
     }
 }
 
@@ -154,10 +142,7 @@ pub struct ConfigSpec {
 
 impl ConfigSpec {
     pub fn new(params: SearchParams) -> ConfigSpec {
-        ConfigSpec {
-            key: config_key(&params),
-            params,
-        }
+        ConfigSpec { key: config_key(&params), params }
     }
 }
 
@@ -267,18 +252,18 @@ impl Plan {
 
     /// Equal plans up to the set's path and the shard: parts of one experiment.
     pub fn same_experiment(&self, other: &Plan) -> bool {
-        let strip = |p: &Plan| Plan {
-            set: String::new(),
-            shard: None,
-            ..p.clone()
-        };
+        let strip = |p: &Plan| Plan { set: String::new(), shard: None, ..p.clone() };
         strip(self) == strip(other)
     }
 
     /// The scorer choice, parsed.
     pub fn scorer_choice(&self) -> Result<ScorerChoice> {
         ScorerChoice::parse(&self.scorer).ok_or_else(|| {
-            Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", self.scorer))
+            Error::input(
+                "command line",
+                "--scorer",
+                format!("unknown scorer {:?} (known: cpu, gpu, auto)", self.scorer),
+            )
         })
     }
 
@@ -427,10 +412,8 @@ pub fn load_complete_rows(out: &Path, plan: &Plan) -> Result<Vec<Row>> {
 
 /// Writes `value` as pretty JSON to `path`, atomically, creating its folder.
 pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
-    let bytes = serde_json::to_vec_pretty(value).map_err(|e| Error::Write {
-        path: path.to_path_buf(),
-        error: std::io::Error::other(e),
-    })?;
+    let bytes = serde_json::to_vec_pretty(value)
+        .map_err(|e| Error::Write { path: path.to_path_buf(), error: std::io::Error::other(e) })?;
     write_file(path, &bytes)
 }
 
@@ -438,10 +421,7 @@ pub fn write_json(path: &Path, value: &impl Serialize) -> Result<()> {
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|error| Error::Write {
-                path: dir.to_path_buf(),
-                error,
-            })?;
+            std::fs::create_dir_all(dir).map_err(|error| Error::Write { path: dir.to_path_buf(), error })?;
         }
     }
     write_atomic(path, bytes)
@@ -449,18 +429,11 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 
 /// Reads a plan file.
 pub fn read_plan(path: &Path) -> Result<Plan> {
-    let bytes = std::fs::read(path).map_err(|error| Error::Read {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let bytes = std::fs::read(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
     let plan: Plan = serde_json::from_slice(&bytes)
         .map_err(|e| Error::input(path, "plan", format!("not an umbra plan file: {e}")))?;
     if plan.schema != SCHEMA {
-        return Err(Error::input(
-            path,
-            "schema",
-            format!("plan schema {} (this umbra reads {SCHEMA})", plan.schema),
-        ));
+        return Err(Error::input(path, "schema", format!("plan schema {} (this umbra reads {SCHEMA})", plan.schema)));
     }
     Ok(plan)
 }
@@ -513,14 +486,7 @@ fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fnv {
 }
 
 fn item_fingerprint(base: Fnv, params: &SearchParams) -> String {
-    base.bytes(
-        format!(
-            "{} {} {} {} {}",
-            params.alpha_deg, params.r, params.s, params.m, params.n
-        )
-        .as_bytes(),
-    )
-    .hex()
+    base.bytes(format!("{} {} {} {} {}", params.alpha_deg, params.r, params.s, params.m, params.n).as_bytes()).hex()
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -576,11 +542,7 @@ impl CandidateMemo {
             digests: directions.iter().map(|d| direction_digest(*d)).collect(),
             best,
             best_counts: counts.get(best).copied().unwrap_or_default(),
-            other: Counts {
-                tp: 0,
-                fp: 0,
-                fn_: prepared.scorer.mask_pixels().max(1),
-            },
+            other: Counts { tp: 0, fp: 0, fn_: prepared.scorer.mask_pixels().max(1) },
         })
     }
 }
@@ -599,11 +561,7 @@ pub struct MemoScorer<'a> {
 
 impl<'a> MemoScorer<'a> {
     pub fn new(inner: &'a dyn Scorer, memo: &'a CandidateMemo) -> MemoScorer<'a> {
-        MemoScorer {
-            inner,
-            memo,
-            cursor: AtomicUsize::new(0),
-        }
+        MemoScorer { inner, memo, cursor: AtomicUsize::new(0) }
     }
 }
 
@@ -618,13 +576,7 @@ impl Scorer for MemoScorer<'_> {
             if directions.iter().zip(known).all(|(d, k)| direction_digest(*d) == *k) {
                 self.cursor.store(start + directions.len(), Ordering::Relaxed);
                 return (start..start + directions.len())
-                    .map(|i| {
-                        if i == self.memo.best {
-                            self.memo.best_counts
-                        } else {
-                            self.memo.other
-                        }
-                    })
+                    .map(|i| if i == self.memo.best { self.memo.best_counts } else { self.memo.other })
                     .collect();
             }
         }
@@ -653,15 +605,13 @@ pub fn search(
 /// The thresholded foreground of a gray mask, as preprocessing saw it before keeping one
 /// contour (polarity-corrected value above Otsu's level).
 pub fn foreground(gray: &GrayImage, black: bool, level: u8) -> Vec<bool> {
-    gray.pixels()
-        .map(|p| if black { 255 - p.0[0] } else { p.0[0] } > level)
-        .collect()
+    gray.pixels().map(|p| if black { 255 - p.0[0] } else { p.0[0] } > level).collect()
 }
 
 /// 8-connected component labels (0 = background, 1.. = components) and the component count;
 /// 8-connectivity is how the contour tracing joins foreground pixels.
 pub fn components(pixels: &[bool], width: usize) -> (Vec<u32>, usize) {
-    let height = if width == 0 { 0 } else { pixels.len() / width };
+    let height = pixels.len().checked_div(width).unwrap_or(0);
     let mut label = vec![0u32; pixels.len()];
     let mut count = 0u32;
     let mut stack = Vec::new();
@@ -709,9 +659,7 @@ pub fn shadow_check(source: &str, shadow: &[bool], width: usize, kept: &ShadowMa
     let kept_components = kept_labels.iter().filter(|&&k| k).count();
     let mut parts = Vec::new();
     if kept_components < count {
-        parts.push(format!(
-            "preprocessing keeps {kept_components} of {count} shadow components; {dropped} px dropped"
-        ));
+        parts.push(format!("preprocessing keeps {kept_components} of {count} shadow components; {dropped} px dropped"));
     } else if dropped > 0 {
         parts.push(format!("preprocessing drops {dropped} px of the shadow"));
     }
@@ -768,11 +716,7 @@ fn try_check_truth_shadow(prepared: &Prepared) -> Result<Option<ShadowCheck>> {
         Some(t) if t.kind == TruthKind::Gt => {
             let shadow = prepared.scorer.visible_shadow(t.light);
             let gray = GrayImage::from_fn(prepared.mask.width, prepared.mask.height, |x, y| {
-                image::Luma([if shadow[y as usize * width + x as usize] {
-                    255
-                } else {
-                    0
-                }])
+                image::Luma([if shadow[y as usize * width + x as usize] { 255 } else { 0 }])
             });
             let source = "visible shadow of the truth";
             match mask::preprocess(&gray, Polarity::White, &scene.path, "truth.light") {
@@ -803,12 +747,7 @@ pub enum Progress<'a> {
     /// Items this run (or shard) owns, and how many of them were already complete on disk.
     Planned { items: usize, resumed: usize },
     /// An item starts (`number` counts from 1 among the items that run).
-    Started {
-        scene: &'a str,
-        config: &'a str,
-        number: usize,
-        of: usize,
-    },
+    Started { scene: &'a str, config: &'a str, number: usize, of: usize },
     /// Directions scored in the current item (candidates, then caps).
     Directions { done: u64, total: u64 },
     /// An item's row is on disk.
@@ -860,22 +799,14 @@ pub fn run_plan(
     progress: &mut dyn FnMut(&Progress),
 ) -> Result<RunCounts> {
     let method = plan.method()?;
-    std::fs::create_dir_all(out).map_err(|error| Error::Write {
-        path: out.to_path_buf(),
-        error,
-    })?;
+    std::fs::create_dir_all(out).map_err(|error| Error::Write { path: out.to_path_buf(), error })?;
     write_json(&out.join(plan.file_name()), plan)?;
 
-    let owned: Vec<usize> = (0..plan.items())
-        .filter(|&i| plan.shard.map_or(true, |s| s.selects(i)))
-        .collect();
+    let owned: Vec<usize> = (0..plan.items()).filter(|&i| plan.shard.is_none_or(|s| s.selects(i))).collect();
     // First pass: which owned items are already done (cheap: reads rows and scene files).
     let mut digests: HashMap<usize, std::result::Result<(Scene, Fnv, f64), String>> = HashMap::new();
     let mut todo = Vec::new();
-    let mut counts = RunCounts {
-        items: owned.len(),
-        ..RunCounts::default()
-    };
+    let mut counts = RunCounts { items: owned.len(), ..RunCounts::default() };
     for &i in &owned {
         let (s, c) = plan.item(i);
         let entry = digests.entry(s).or_insert_with(|| load_scene(&set.scenes[s], plan));
@@ -895,10 +826,7 @@ pub fn run_plan(
             None => todo.push(i),
         }
     }
-    progress(&Progress::Planned {
-        items: owned.len(),
-        resumed: counts.resumed,
-    });
+    progress(&Progress::Planned { items: owned.len(), resumed: counts.resumed });
 
     let mut current: Option<(usize, SceneWork)> = None;
     for (number, &i) in todo.iter().enumerate() {
@@ -945,13 +873,7 @@ pub fn run_plan(
             Err(Error::Cancelled) => return Err(Error::Cancelled),
             // A file that cannot be written fails the run, not the scene.
             Err(e @ Error::Write { .. }) => return Err(e),
-            Err(e) => failed_row(
-                plan,
-                s,
-                config,
-                item_fingerprint(work.digest, &config.params),
-                e.to_string(),
-            ),
+            Err(e) => failed_row(plan, s, config, item_fingerprint(work.digest, &config.params), e.to_string()),
         };
         finish(out, plan, &row, &mut counts, progress)?;
     }
@@ -977,9 +899,7 @@ fn pictures_present(out: &Path, plan: &Plan, row: &Row) -> bool {
     let Some(o) = &row.outcome else { return true };
     let wanted = plan.kind == Kind::Eval && plan.pictures;
     (!wanted || o.overlay.is_some())
-        && [&o.overlay, &o.heatmap]
-            .iter()
-            .all(|p| p.as_ref().map_or(true, |p| out.join(p).is_file()))
+        && [&o.overlay, &o.heatmap].iter().all(|p| p.as_ref().is_none_or(|p| out.join(p).is_file()))
 }
 
 /// Loads a scene and its digest; the error as text (it goes into a row).
@@ -1062,11 +982,7 @@ fn run_item(
         work.seconds_candidates = started.elapsed().as_secs_f64();
         work.memo = Some(memo);
     }
-    let memo_scorer = work
-        .memo
-        .as_ref()
-        .filter(|_| replay)
-        .map(|memo| MemoScorer::new(prepared.search_scorer(), memo));
+    let memo_scorer = work.memo.as_ref().filter(|_| replay).map(|memo| MemoScorer::new(prepared.search_scorer(), memo));
     let scorer: &dyn Scorer = match &memo_scorer {
         Some(m) => m,
         None => prepared.search_scorer(),
@@ -1074,31 +990,17 @@ fn run_item(
 
     let mut caps = heatmap::CapCollector::default();
     let want_caps = plan.kind == Kind::Eval && plan.pictures;
-    let estimate = search(
-        prepared,
-        scorer,
-        method,
-        &config.params,
-        cancel,
-        &mut |event: &SearchEvent| {
-            if let SearchEvent::Progress { done, total } = event {
-                progress(&Progress::Directions {
-                    done: *done,
-                    total: *total,
-                });
-            }
-            if want_caps {
-                caps.observe(event);
-            }
-        },
-    )?;
+    let estimate = search(prepared, scorer, method, &config.params, cancel, &mut |event: &SearchEvent| {
+        if let SearchEvent::Progress { done, total } = event {
+            progress(&Progress::Directions { done: *done, total: *total });
+        }
+        if want_caps {
+            caps.observe(event);
+        }
+    })?;
     // The estimate's wall time as one `umbra estimate` would spend it: loading, preprocessing,
     // the candidates (scored once per scene when replayed) and the refinement.
-    let seconds_candidates = if replay {
-        work.seconds_candidates
-    } else {
-        estimate.seconds_candidates
-    };
+    let seconds_candidates = if replay { work.seconds_candidates } else { estimate.seconds_candidates };
     let seconds =
         work.seconds_load + work.seconds_scorer + seconds_prepare + seconds_candidates + estimate.seconds_refine;
 

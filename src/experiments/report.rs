@@ -34,21 +34,15 @@ pub mod thesis {
     pub const T6_MS_PER_DIRECTION: f64 = 5.0;
     /// Table 3 "Avg." rows (16 real scenes): per resolution, per α ∈ {5, 15, 30, 45}, the mean
     /// IoU and its mean % increase over the initial estimate.
-    pub const T3_AVG: [((u32, u32), [(f64, f64); 4]); 3] = [
-        (
-            (97, 449),
-            [(0.583, 12.76), (0.623, 21.67), (0.635, 24.85), (0.638, 26.17)],
-        ),
-        (
-            (129, 513),
-            [(0.583, 12.76), (0.625, 22.28), (0.638, 26.02), (0.638, 26.16)],
-        ),
-        (
-            (161, 577),
-            [(0.583, 12.78), (0.626, 22.33), (0.638, 25.97), (0.638, 26.07)],
-        ),
+    pub const T3_AVG: [(super::Resolution, [(f64, f64); 4]); 3] = [
+        ((97, 449), [(0.583, 12.76), (0.623, 21.67), (0.635, 24.85), (0.638, 26.17)]),
+        ((129, 513), [(0.583, 12.76), (0.625, 22.28), (0.638, 26.02), (0.638, 26.16)]),
+        ((161, 577), [(0.583, 12.78), (0.626, 22.33), (0.638, 25.97), (0.638, 26.07)]),
     ];
 }
+
+/// A cap resolution (m, n).
+pub type Resolution = (u32, u32);
 
 /// Mean, median, max and shares under 1° and 5° of some values.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
@@ -70,11 +64,7 @@ impl Stats {
         let mut sorted = values.to_vec();
         sorted.sort_by(f64::total_cmp);
         let k = sorted.len();
-        let median = if k % 2 == 1 {
-            sorted[k / 2]
-        } else {
-            (sorted[k / 2 - 1] + sorted[k / 2]) / 2.0
-        };
+        let median = if k % 2 == 1 { sorted[k / 2] } else { (sorted[k / 2 - 1] + sorted[k / 2]) / 2.0 };
         Stats {
             count: k,
             mean: Some(values.iter().sum::<f64>() / k as f64),
@@ -112,26 +102,14 @@ impl Table {
     pub fn render(&self) -> String {
         let esc = |s: &str| s.replace('|', "\\|").replace('\n', " ");
         let mut out = String::new();
-        let _ = writeln!(
-            out,
-            "| {} |",
-            self.header.iter().map(|h| esc(h)).collect::<Vec<_>>().join(" | ")
-        );
+        let _ = writeln!(out, "| {} |", self.header.iter().map(|h| esc(h)).collect::<Vec<_>>().join(" | "));
         let _ = writeln!(
             out,
             "|{}|",
-            self.align_right
-                .iter()
-                .map(|&r| if r { "---:" } else { ":---" })
-                .collect::<Vec<_>>()
-                .join("|")
+            self.align_right.iter().map(|&r| if r { "---:" } else { ":---" }).collect::<Vec<_>>().join("|")
         );
         for row in &self.rows {
-            let _ = writeln!(
-                out,
-                "| {} |",
-                row.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | ")
-            );
+            let _ = writeln!(out, "| {} |", row.iter().map(|c| esc(c)).collect::<Vec<_>>().join(" | "));
         }
         out
     }
@@ -152,13 +130,7 @@ impl Csv {
     pub fn row(&mut self, cells: Vec<String>) {
         let line: Vec<String> = cells
             .into_iter()
-            .map(|c| {
-                if c.contains([',', '"', '\n', '\r']) {
-                    format!("\"{}\"", c.replace('"', "\"\""))
-                } else {
-                    c
-                }
-            })
+            .map(|c| if c.contains([',', '"', '\n', '\r']) { format!("\"{}\"", c.replace('"', "\"\"")) } else { c })
             .collect();
         self.text.push_str(&line.join(","));
         self.text.push('\n');
@@ -203,13 +175,7 @@ pub fn improvement_pct(value: f64, initial: f64, lower_is_better: bool) -> Optio
     if initial == 0.0 || !initial.is_finite() || !value.is_finite() {
         return None;
     }
-    Some(
-        if lower_is_better {
-            (initial - value) / initial
-        } else {
-            (value - initial) / initial
-        } * 100.0,
-    )
+    Some(if lower_is_better { (initial - value) / initial } else { (value - initial) / initial } * 100.0)
 }
 
 /// `0.705 (35.93%)` as the thesis's tables write it.

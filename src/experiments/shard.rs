@@ -35,10 +35,7 @@ impl FromStr for Shard {
     fn from_str(s: &str) -> Result<Shard, String> {
         let usage = || format!("expected K/N with 1 ≤ K ≤ N (for example 2/8), got {s:?}");
         let (k, n) = s.split_once('/').ok_or_else(usage)?;
-        let (k, n): (u32, u32) = (
-            k.trim().parse().map_err(|_| usage())?,
-            n.trim().parse().map_err(|_| usage())?,
-        );
+        let (k, n): (u32, u32) = (k.trim().parse().map_err(|_| usage())?, n.trim().parse().map_err(|_| usage())?);
         if n == 0 || k == 0 || k > n {
             return Err(usage());
         }

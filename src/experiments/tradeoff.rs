@@ -41,11 +41,7 @@ pub fn plan(set: &SceneSet, method: Method, mask: Option<&str>, spec: TradeoffSp
     for &(m, n) in &spec.resolutions {
         for &alpha_deg in &spec.alphas {
             for &r in &spec.rs {
-                let ss: &[u32] = if r <= 1 {
-                    &spec.ss[..spec.ss.len().min(1)]
-                } else {
-                    &spec.ss
-                };
+                let ss: &[u32] = if r <= 1 { &spec.ss[..spec.ss.len().min(1)] } else { &spec.ss };
                 for &s in ss {
                     add(SearchParams { alpha_deg, r, s, m, n });
                 }
@@ -125,9 +121,7 @@ pub fn pareto_front(points: &[(Option<f64>, Option<f64>)]) -> Vec<bool> {
 fn aggregate(key: &str, params: SearchParams, rows: &[&Row]) -> Point {
     let ok: Vec<&Row> = rows.iter().copied().filter(|r| r.ok()).collect();
     let f = |g: fn(&super::Outcome) -> Option<f64>| {
-        ok.iter()
-            .filter_map(|r| r.outcome.as_ref().and_then(g))
-            .collect::<Vec<f64>>()
+        ok.iter().filter_map(|r| r.outcome.as_ref().and_then(g)).collect::<Vec<f64>>()
     };
     let angles = Stats::of(&f(|o| o.angle_deg));
     Point {
@@ -158,30 +152,14 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     let mut points: Vec<Point> = plan
         .configs
         .iter()
-        .map(|c| {
-            aggregate(
-                &c.key,
-                c.params,
-                &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>(),
-            )
-        })
+        .map(|c| aggregate(&c.key, c.params, &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>()))
         .collect();
     let use_angle = points.iter().any(|p| p.mean_angle_deg.is_some());
     // The fronts rank by the refinement's time: loading, preprocessing and candidates cost every
     // configuration of a scene the same (so the fronts are those of the whole time per scene),
     // and shards measure that fixed part in different processes, where it would only add noise.
-    let fa = pareto_front(
-        &points
-            .iter()
-            .map(|p| (p.mean_refine_seconds, p.mean_angle_deg))
-            .collect::<Vec<_>>(),
-    );
-    let fi = pareto_front(
-        &points
-            .iter()
-            .map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v)))
-            .collect::<Vec<_>>(),
-    );
+    let fa = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_angle_deg)).collect::<Vec<_>>());
+    let fi = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v))).collect::<Vec<_>>());
     for (p, (a, i)) in points.iter_mut().zip(fa.into_iter().zip(fi)) {
         p.front_angle = a;
         p.front_iou = i;
@@ -198,21 +176,15 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     };
     let on_front = |p: &Point| if use_angle { p.front_angle } else { p.front_iou };
     let default = points.iter().find(|p| p.params == SearchParams::default());
-    let precise = points.iter().filter(|p| on_front(p)).min_by(|a, b| {
-        value(a)
-            .unwrap_or(f64::INFINITY)
-            .total_cmp(&value(b).unwrap_or(f64::INFINITY))
-    });
+    let precise = points
+        .iter()
+        .filter(|p| on_front(p))
+        .min_by(|a, b| value(a).unwrap_or(f64::INFINITY).total_cmp(&value(b).unwrap_or(f64::INFINITY)));
     let fast = default.and_then(value).and_then(|dv| {
         let limit = dv * 1.5 + if use_angle { 0.1 } else { 0.01 };
-        points
-            .iter()
-            .filter(|p| on_front(p) && value(p).is_some_and(|v| v <= limit))
-            .min_by(|a, b| {
-                a.mean_refine_seconds
-                    .unwrap_or(f64::INFINITY)
-                    .total_cmp(&b.mean_refine_seconds.unwrap_or(f64::INFINITY))
-            })
+        points.iter().filter(|p| on_front(p) && value(p).is_some_and(|v| v <= limit)).min_by(|a, b| {
+            a.mean_refine_seconds.unwrap_or(f64::INFINITY).total_cmp(&b.mean_refine_seconds.unwrap_or(f64::INFINITY))
+        })
     });
     let err_word = if use_angle { "mean angle" } else { "1 − mean IoU" };
     let suggestions = vec![
@@ -223,25 +195,19 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
                 if use_angle { "0.1°" } else { "0.01" }
             ),
             suggested: fast.map(|p| describe(&p.params)),
-            shipped: presets::by_name("fast")
-                .map(|p| describe(&p.params))
-                .unwrap_or_default(),
+            shipped: presets::by_name("fast").map(|p| describe(&p.params)).unwrap_or_default(),
         },
         Suggestion {
             preset: "default".into(),
             rule: "the thesis's parameters (section 5.2.1)".into(),
             suggested: Some(describe(&SearchParams::default())),
-            shipped: presets::by_name("default")
-                .map(|p| describe(&p.params))
-                .unwrap_or_default(),
+            shipped: presets::by_name("default").map(|p| describe(&p.params)).unwrap_or_default(),
         },
         Suggestion {
             preset: "precise".into(),
             rule: format!("the point on the front with the lowest {err_word}"),
             suggested: precise.map(|p| describe(&p.params)),
-            shipped: presets::by_name("precise")
-                .map(|p| describe(&p.params))
-                .unwrap_or_default(),
+            shipped: presets::by_name("precise").map(|p| describe(&p.params)).unwrap_or_default(),
         },
     ];
 
@@ -325,13 +291,9 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
         points: chart_points(|p| p.mean_iou, |p| p.front_iou),
     });
     // The part of the time no configuration changes: loading, preprocessing, candidates.
-    let fixed = Stats::of(
-        &points
-            .iter()
-            .filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?))
-            .collect::<Vec<_>>(),
-    )
-    .mean;
+    let fixed =
+        Stats::of(&points.iter().filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?)).collect::<Vec<_>>())
+            .mean;
     let title = format!(
         "umbra tradeoff: {} configurations on {} scenes ({}); every time per scene adds {} of loading and candidates",
         points.len(),
@@ -351,9 +313,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
          (loading, preprocessing, candidates, refinement), as one `umbra estimate` would spend it; the candidates are \
          scored once per scene and their time counted in every configuration.\n\n",
         plan.method,
-        plan.mask
-            .as_deref()
-            .map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`")),
+        plan.mask.as_deref().map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`")),
         plan.scenes.len(),
         points.len(),
         plan.umbra_version
@@ -371,8 +331,10 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     let mut t = Table::new(&[
         "Preset",
         "Shipped (src/search/presets.rs)",
-        ">Time",
-        &format!(">{}", if use_angle { "Mean angle" } else { "Mean IoU" }),
+        ">Time per scene",
+        ">of which refine",
+        ">Mean IoU",
+        &format!(">{}", if use_angle { "Mean angle" } else { "1 − mean IoU" }),
         "On the front",
         "This run suggests",
         "Rule",
@@ -384,10 +346,12 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             format!("`{}`", s.preset),
             s.shipped.clone(),
             seconds(p.and_then(|p| p.mean_seconds)),
+            seconds(p.and_then(|p| p.mean_refine_seconds)),
+            num(p.and_then(|p| p.mean_iou), 4),
             if use_angle {
                 deg(p.and_then(|p| p.mean_angle_deg), 3)
             } else {
-                num(p.and_then(|p| p.mean_iou), 4)
+                num(p.and_then(|p| p.mean_iou.map(|v| 1.0 - v)), 4)
             },
             p.map_or("–".into(), |p| if on_front(p) { "yes".into() } else { "no".into() }),
             s.suggested.clone().unwrap_or_else(|| "–".into()),
@@ -402,11 +366,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
         if use_angle { "mean angle" } else { "mean IoU" }
     );
     let mut front: Vec<&Point> = points.iter().filter(|p| on_front(p)).collect();
-    front.sort_by(|a, b| {
-        a.mean_refine_seconds
-            .unwrap_or(0.0)
-            .total_cmp(&b.mean_refine_seconds.unwrap_or(0.0))
-    });
+    front.sort_by(|a, b| a.mean_refine_seconds.unwrap_or(0.0).total_cmp(&b.mean_refine_seconds.unwrap_or(0.0)));
     md += &points_table(&front).render();
     md += "\n## Every configuration\n\n";
     md += &points_table(&points.iter().collect::<Vec<_>>()).render();
@@ -456,11 +416,7 @@ fn points_table(points: &[&Point]) -> Table {
             deg(p.median_angle_deg, 3),
             deg(p.max_angle_deg, 3),
             num(p.mean_iou, 4),
-            format!(
-                "{}, {}",
-                if p.front_angle { "yes" } else { "no" },
-                if p.front_iou { "yes" } else { "no" }
-            ),
+            format!("{}, {}", if p.front_angle { "yes" } else { "no" }, if p.front_iou { "yes" } else { "no" }),
             p.preset.clone().unwrap_or_default(),
         ]);
     }

@@ -76,14 +76,10 @@ impl FilledRegion {
 
     /// The filled pixels, in row-major order, as image coordinates.
     pub fn pixels(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.inside
-            .iter()
-            .enumerate()
-            .filter(|(_, &f)| f)
-            .map(move |(i, _)| {
-                let i = i as u32;
-                (self.x0 + i % self.w, self.y0 + i / self.w)
-            })
+        self.inside.iter().enumerate().filter(|(_, &f)| f).map(move |(i, _)| {
+            let i = i as u32;
+            (self.x0 + i % self.w, self.y0 + i / self.w)
+        })
     }
 
     /// (sum of `gray` over the filled pixels, number of filled pixels).

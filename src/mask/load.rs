@@ -20,31 +20,16 @@ use crate::error::{Error, Result};
 pub fn load_gray(path: &Path, field: &str) -> Result<GrayImage> {
     // Named by field too: a missing mask is a scene error as much as an I/O one.
     let read_err = |source: std::io::Error| Error::input(path, field, format!("cannot read: {source}"));
-    let reader = ImageReader::open(path)
-        .map_err(read_err)?
-        .with_guessed_format()
-        .map_err(read_err)?;
+    let reader = ImageReader::open(path).map_err(read_err)?.with_guessed_format().map_err(read_err)?;
     if reader.format().is_none() {
-        return Err(Error::input(
-            path,
-            field,
-            "not an image in a supported format (PNG or JPEG)",
-        ));
+        return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
     }
     let image = reader.decode().map_err(|e| match e {
         ImageError::IoError(source) => read_err(source),
-        other => Error::input(
-            path,
-            field,
-            format!("cannot decode the mask image: {other}"),
-        ),
+        other => Error::input(path, field, format!("cannot decode the mask image: {other}")),
     })?;
     if image.width() == 0 || image.height() == 0 {
-        return Err(Error::input(
-            path,
-            field,
-            "the mask image is empty (0 pixels)",
-        ));
+        return Err(Error::input(path, field, "the mask image is empty (0 pixels)"));
     }
     Ok(image.into_luma8())
 }

@@ -46,10 +46,7 @@ impl ShadowMask {
     /// Whether pixel (x, y) is shadow. Panics when (x, y) lies outside the mask, like slice
     /// indexing: callers iterate over the mask's own size.
     pub fn get(&self, x: u32, y: u32) -> bool {
-        assert!(
-            x < self.width && y < self.height,
-            "pixel ({x}, {y}) outside the mask"
-        );
+        assert!(x < self.width && y < self.height, "pixel ({x}, {y}) outside the mask");
         self.pixels[y as usize * self.width as usize + x as usize]
     }
 
@@ -60,11 +57,7 @@ impl ShadowMask {
 
     /// M as an image: 255 for shadow, 0 elsewhere (for traces and overlays).
     pub fn to_image(&self) -> GrayImage {
-        let raw = self
-            .pixels
-            .iter()
-            .map(|&p| if p { 255 } else { 0 })
-            .collect();
+        let raw = self.pixels.iter().map(|&p| if p { 255 } else { 0 }).collect();
         // The buffer has exactly width × height bytes by construction.
         GrayImage::from_raw(self.width, self.height, raw).unwrap_or_else(|| GrayImage::new(0, 0))
     }
@@ -112,9 +105,7 @@ pub fn preprocess(
         Error::input(
             file,
             field,
-            format!(
-                "the mask has no shadow pixels after Otsu thresholding (level {level}; {hint})"
-            ),
+            format!("the mask has no shadow pixels after Otsu thresholding (level {level}; {hint})"),
         )
     };
     if width == 0 || height == 0 {
@@ -150,10 +141,7 @@ pub fn preprocess(
     // Contour points are foreground pixels, never in the frame, so x, y ≥ 1 below.
     let mut outer_count = 0usize;
     let mut best: Option<(FilledRegion, u64, u64)> = None;
-    for contour in contours
-        .iter()
-        .filter(|c| c.border_type == BorderType::Outer)
-    {
+    for contour in contours.iter().filter(|c| c.border_type == BorderType::Outer) {
         outer_count += 1;
         let points: Vec<(u32, u32)> = contour.points.iter().map(|p| (p.x - 1, p.y - 1)).collect();
         let Some(region) = FilledRegion::new(&points) else {
@@ -163,9 +151,7 @@ pub fn preprocess(
         // sum / count > best_sum / best_count, exactly; strict so the first contour wins ties.
         let better = match &best {
             None => true,
-            Some((_, best_sum, best_count)) => {
-                sum as u128 * *best_count as u128 > *best_sum as u128 * count as u128
-            }
+            Some((_, best_sum, best_count)) => sum as u128 * *best_count as u128 > *best_sum as u128 * count as u128,
         };
         if better {
             best = Some((region, sum, count));
@@ -179,11 +165,7 @@ pub fn preprocess(
     for (x, y) in region.pixels() {
         pixels[y as usize * width as usize + x as usize] = true;
     }
-    let mask = ShadowMask {
-        width,
-        height,
-        pixels,
-    };
+    let mask = ShadowMask { width, height, pixels };
     let report = PreprocessReport {
         otsu_level: level,
         contours: outer_count,

@@ -16,11 +16,7 @@ pub fn otsu_level(image: &GrayImage) -> u8 {
         hist[*p as usize] += 1;
     }
     let total_weight: u64 = hist.iter().sum();
-    let total_sum: f64 = hist
-        .iter()
-        .enumerate()
-        .map(|(t, &h)| (t as u64 * h) as f64)
-        .sum();
+    let total_sum: f64 = hist.iter().enumerate().map(|(t, &h)| (t as u64 * h) as f64).sum();
 
     let mut background_weight = 0u64;
     let mut background_sum = 0f64;
@@ -38,9 +34,8 @@ pub fn otsu_level(image: &GrayImage) -> u8 {
         background_sum += (t as u64 * count) as f64;
         let background_mean = background_sum / background_weight as f64;
         let foreground_mean = (total_sum - background_sum) / foreground_weight as f64;
-        let variance = background_weight as f64
-            * foreground_weight as f64
-            * (background_mean - foreground_mean).powi(2);
+        let variance =
+            background_weight as f64 * foreground_weight as f64 * (background_mean - foreground_mean).powi(2);
         if variance > largest_variance {
             largest_variance = variance;
             best = t as u8;

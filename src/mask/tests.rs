@@ -25,15 +25,8 @@ fn rect(img: &mut GrayImage, (x0, y0, x1, y1): (u32, u32, u32, u32), v: u8) {
 }
 
 fn mask_of(w: u32, h: u32, f: impl Fn(u32, u32) -> bool) -> ShadowMask {
-    let pixels = (0..h)
-        .flat_map(|y| (0..w).map(move |x| (x, y)))
-        .map(|(x, y)| f(x, y))
-        .collect();
-    ShadowMask {
-        width: w,
-        height: h,
-        pixels,
-    }
+    let pixels = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| f(x, y)).collect();
+    ShadowMask { width: w, height: h, pixels }
 }
 
 fn in_rect((x0, y0, x1, y1): (u32, u32, u32, u32), x: u32, y: u32) -> bool {
@@ -121,18 +114,13 @@ fn soft_gray_blob_keeps_its_core() {
 #[test]
 fn no_shadow_is_an_input_error_naming_the_field() {
     let file = PathBuf::from("scenes/a.toml");
-    for (img, polarity) in [
-        (GrayImage::new(16, 12), Polarity::White),
-        (GrayImage::from_pixel(16, 12, Luma([255])), Polarity::Black),
-    ] {
+    for (img, polarity) in
+        [(GrayImage::new(16, 12), Polarity::White), (GrayImage::from_pixel(16, 12, Luma([255])), Polarity::Black)]
+    {
         let err = preprocess(&img, polarity, &file, "inputs.masks.rotated").unwrap_err();
         assert!(err.is_input_error());
         match &err {
-            Error::Input {
-                file: f,
-                field,
-                message,
-            } => {
+            Error::Input { file: f, field, message } => {
                 assert_eq!(f, &file);
                 assert_eq!(field, "inputs.masks.rotated");
                 assert!(message.contains("no shadow pixels"), "{message}");
@@ -140,10 +128,7 @@ fn no_shadow_is_an_input_error_naming_the_field() {
             other => panic!("unexpected error {other:?}"),
         }
         let text = err.to_string();
-        assert!(
-            text.starts_with("scenes/a.toml: inputs.masks.rotated: "),
-            "{text}"
-        );
+        assert!(text.starts_with("scenes/a.toml: inputs.masks.rotated: "), "{text}");
     }
 }
 
@@ -278,11 +263,7 @@ fn reference_mask(gray: &GrayImage, level: u8) -> Option<ShadowMask> {
             best = Some((filled, sum, count));
         }
     }
-    best.map(|(pixels, _, _)| ShadowMask {
-        width: w as u32,
-        height: h as u32,
-        pixels,
-    })
+    best.map(|(pixels, _, _)| ShadowMask { width: w as u32, height: h as u32, pixels })
 }
 
 /// Random scenes of filled and hollow rectangles (nested, overlapping, touching the border and
@@ -297,10 +278,7 @@ fn random_scene(rng: &mut Rng) -> GrayImage {
     }
     for _ in 0..1 + rng.below(8) {
         let (x0, y0) = (rng.below(w), rng.below(h));
-        let (x1, y1) = (
-            (x0 + 1 + rng.below(w / 2)).min(w),
-            (y0 + 1 + rng.below(h / 2)).min(h),
-        );
+        let (x1, y1) = ((x0 + 1 + rng.below(w / 2)).min(w), (y0 + 1 + rng.below(h / 2)).min(h));
         let v = 100 + rng.below(156) as u8;
         rect(&mut img, (x0, y0, x1, y1), v);
         if rng.below(2) == 0 && x1 - x0 > 2 && y1 - y0 > 2 {
@@ -352,27 +330,14 @@ fn otsu_matches_imageproc() {
         for p in img.pixels_mut() {
             p.0[0] = (base + rng.below(spread)) as u8;
         }
-        assert_eq!(
-            otsu_level(&img),
-            imageproc::contrast::otsu_level(&img),
-            "case {case}"
-        );
+        assert_eq!(otsu_level(&img), imageproc::contrast::otsu_level(&img), "case {case}");
     }
 }
 
 #[test]
 fn fill_of_a_diagonal_loop_encloses_its_inside() {
     // A diamond traced through 8-neighbors: the 4-flood must not leak through diagonal steps.
-    let pts = [
-        (2, 0),
-        (3, 1),
-        (4, 2),
-        (3, 3),
-        (2, 4),
-        (1, 3),
-        (0, 2),
-        (1, 1),
-    ];
+    let pts = [(2, 0), (3, 1), (4, 2), (3, 3), (2, 4), (1, 3), (0, 2), (1, 1)];
     let region = fill::FilledRegion::new(&pts).unwrap();
     let filled: Vec<(u32, u32)> = region.pixels().collect();
     assert_eq!(filled.len(), 8 + 5);
@@ -389,9 +354,8 @@ fn loads_16_bit_gray_alpha_rgb_and_rgba() {
     let dir = tempfile::tempdir().unwrap();
     let path = |name: &str| dir.path().join(name);
 
-    let g16 = image::ImageBuffer::<Luma<u16>, Vec<u16>>::from_fn(4, 3, |x, _| {
-        Luma([[0, 257 * 128, 65535, 300][x as usize]])
-    });
+    let g16 =
+        image::ImageBuffer::<Luma<u16>, Vec<u16>>::from_fn(4, 3, |x, _| Luma([[0, 257 * 128, 65535, 300][x as usize]]));
     g16.save(path("g16.png")).unwrap();
     let g = load_gray(&path("g16.png"), FIELD).unwrap();
     assert_eq!(g.dimensions(), (4, 3));
@@ -400,9 +364,7 @@ fn loads_16_bit_gray_alpha_rgb_and_rgba() {
     assert_eq!(g.get_pixel(2, 1).0, [255]);
     assert_eq!(g.get_pixel(3, 0).0, [1]); // 300 / 257 rounds to 1
 
-    let rgb = image::RgbImage::from_fn(3, 2, |x, _| {
-        image::Rgb([[255, 255, 255], [0, 0, 0], [0, 255, 0]][x as usize])
-    });
+    let rgb = image::RgbImage::from_fn(3, 2, |x, _| image::Rgb([[255, 255, 255], [0, 0, 0], [0, 255, 0]][x as usize]));
     rgb.save(path("rgb.png")).unwrap();
     let g = load_gray(&path("rgb.png"), FIELD).unwrap();
     assert_eq!(g.get_pixel(0, 1).0, [255]);
@@ -411,26 +373,16 @@ fn loads_16_bit_gray_alpha_rgb_and_rgba() {
 
     let rgba = image::RgbaImage::from_pixel(2, 2, image::Rgba([200, 200, 200, 0]));
     rgba.save(path("rgba.png")).unwrap();
-    assert_eq!(
-        load_gray(&path("rgba.png"), FIELD)
-            .unwrap()
-            .get_pixel(1, 1)
-            .0,
-        [200]
-    );
+    assert_eq!(load_gray(&path("rgba.png"), FIELD).unwrap().get_pixel(1, 1).0, [200]);
 
     let la = image::GrayAlphaImage::from_pixel(2, 2, image::LumaA([77, 10]));
     la.save(path("la.png")).unwrap();
-    assert_eq!(
-        load_gray(&path("la.png"), FIELD).unwrap().get_pixel(0, 0).0,
-        [77]
-    );
+    assert_eq!(load_gray(&path("la.png"), FIELD).unwrap().get_pixel(0, 0).0, [77]);
 
     // An 8-bit gray JPEG saved under a misleading extension still loads by content.
     let mut jpeg = GrayImage::new(16, 16);
     rect(&mut jpeg, (4, 4, 12, 12), 255);
-    jpeg.save_with_format(path("mask.png.jpg"), image::ImageFormat::Jpeg)
-        .unwrap();
+    jpeg.save_with_format(path("mask.png.jpg"), image::ImageFormat::Jpeg).unwrap();
     std::fs::rename(path("mask.png.jpg"), path("mask_really_jpeg.png")).unwrap();
     let g = load_gray(&path("mask_really_jpeg.png"), FIELD).unwrap();
     assert!(g.get_pixel(8, 8).0[0] > 200 && g.get_pixel(0, 0).0[0] < 50);

@@ -31,7 +31,13 @@ pub fn background(prepared: &Prepared) -> Result<RgbImage> {
         return Err(Error::input(
             frame_path,
             "inputs.frame",
-            format!("the frame is {} × {} but camera.image_size is {} × {}", frame.width(), frame.height(), cam.width, cam.height),
+            format!(
+                "the frame is {} × {} but camera.image_size is {} × {}",
+                frame.width(),
+                frame.height(),
+                cam.width,
+                cam.height
+            ),
         ));
     }
     Ok(match prepared.scene.inputs.mask_region {

@@ -109,12 +109,7 @@ impl Camera {
         let sy = size.1 as f64 / h;
         // u_mask = (u - x) * sx, v_mask = (v - y) * sy.
         let s = mat3_from_rows([[sx, 0.0, -x * sx], [0.0, sy, -y * sy], [0.0, 0.0, 1.0]]);
-        Camera {
-            k: s * self.k,
-            width: size.0,
-            height: size.1,
-            ..*self
-        }
+        Camera { k: s * self.k, width: size.0, height: size.1, ..*self }
     }
 }
 

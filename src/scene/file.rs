@@ -145,9 +145,8 @@ pub fn parse(text: &str, file: &Path) -> Result<SceneTable> {
     })?;
     match toml::Value::Table(table.clone()).try_into::<SceneTable>() {
         Ok(scene) => Ok(scene),
-        Err(whole) => Err(locate_error(&table, file).unwrap_or_else(|| {
-            Error::input(file, "toml", whole.message().trim_end().to_string())
-        })),
+        Err(whole) => Err(locate_error(&table, file)
+            .unwrap_or_else(|| Error::input(file, "toml", whole.message().trim_end().to_string()))),
     }
 }
 

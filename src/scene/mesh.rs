@@ -13,11 +13,7 @@ impl Mesh {
     /// The triangle's three corners.
     pub fn triangle(&self, t: usize) -> [DVec3; 3] {
         let [a, b, c] = self.triangles[t];
-        [
-            self.vertices[a as usize],
-            self.vertices[b as usize],
-            self.vertices[c as usize],
-        ]
+        [self.vertices[a as usize], self.vertices[b as usize], self.vertices[c as usize]]
     }
 
     /// Axis-aligned bounds (min, max); `None` for a mesh without vertices.
@@ -62,11 +58,7 @@ impl Mesh {
         let mut seen = std::collections::HashSet::new();
         let mut push = |p: DVec3, points: &mut Vec<DVec3>| {
             // Quantize to merge points that are equal up to rounding.
-            let key = (
-                (p.x * 1e9).round() as i64,
-                (p.y * 1e9).round() as i64,
-                (p.z * 1e9).round() as i64,
-            );
+            let key = ((p.x * 1e9).round() as i64, (p.y * 1e9).round() as i64, (p.z * 1e9).round() as i64);
             if seen.insert(key) {
                 points.push(p);
             }

@@ -105,7 +105,8 @@ pub const KNOWN_METHODS: &[&str] = &["thesis"];
 impl Scene {
     /// Reads and validates the scene file at `path`.
     pub fn load(path: &Path) -> Result<Scene> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), error: source })?;
+        let text =
+            std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), error: source })?;
         Scene::from_toml_str(&text, path)
     }
 
@@ -224,10 +225,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera>
         return Err(err("R", "entries must be finite".into()));
     }
     let r = camera::mat3_from_rows(rows);
-    let off = (r.transpose() * r - glam::DMat3::IDENTITY)
-        .to_cols_array()
-        .iter()
-        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let off = (r.transpose() * r - glam::DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if off > ROTATION_TOLERANCE {
         return Err(err("R", format!("not a rotation: |RᵀR − I| = {off:.3e} > {ROTATION_TOLERANCE:e}")));
     }
@@ -244,7 +242,10 @@ fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera>
     // in front of it. (R and t are finite here, so plain comparisons suffice.)
     let center = camera.center();
     if center.z <= 0.0 {
-        return Err(err("t", format!("the camera is not above the marker plane (its center is at z = {:.6})", center.z)));
+        return Err(err(
+            "t",
+            format!("the camera is not above the marker plane (its center is at z = {:.6})", center.z),
+        ));
     }
     if camera.t.z <= 0.0 {
         return Err(err("t", "the marker center is behind the camera (t.z must be positive)".into()));
@@ -277,7 +278,8 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
         }
         Ok(dir.join(p))
     };
-    let mask = resolve("mask", t.mask.as_deref().ok_or_else(|| err("mask", "missing (the shadow mask image)".into()))?)?;
+    let mask =
+        resolve("mask", t.mask.as_deref().ok_or_else(|| err("mask", "missing (the shadow mask image)".into()))?)?;
     let masks = t
         .masks
         .iter()
@@ -304,7 +306,8 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
 
 fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {
     let err = |field: &str, message: String| Error::input(path, format!("truth.{field}"), message);
-    let light = DVec3::from_array(t.light.ok_or_else(|| err("light", "missing (marker frame, toward the light)".into()))?);
+    let light =
+        DVec3::from_array(t.light.ok_or_else(|| err("light", "missing (marker frame, toward the light)".into()))?);
     if !light.is_finite() {
         return Err(err("light", "entries must be finite".into()));
     }

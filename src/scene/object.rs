@@ -19,19 +19,28 @@ use crate::error::{Error, Result};
 /// Segments around a cylinder.
 pub const CYLINDER_SEGMENTS: u32 = 48;
 /// Segments around a sphere (meridians).
-pub const SPHERE_SEGMENTS: u32 = 32;
+pub const SPHERE_SEGMENTS: u32 = 24;
 /// Latitude bands of a sphere, pole to pole.
-pub const SPHERE_RINGS: u32 = 16;
+pub const SPHERE_RINGS: u32 = 12;
 
 /// The shape of the object, with the measurements its kind needs.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// Extents along x, y, z.
-    Box { size: DVec3 },
-    Cylinder { radius: f64, height: f64 },
-    Sphere { radius: f64 },
+    Box {
+        size: DVec3,
+    },
+    Cylinder {
+        radius: f64,
+        height: f64,
+    },
+    Sphere {
+        radius: f64,
+    },
     /// A glTF file (.gltf or .glb), resolved relative to the scene file's folder.
-    Gltf { path: PathBuf },
+    Gltf {
+        path: PathBuf,
+    },
 }
 
 /// What `[object]` says, validated.
@@ -55,9 +64,7 @@ impl ObjectSpec {
                 Some(v) => Err(err(field, format!("must be a positive finite number, not {v}"))),
             }
         };
-        let kind = table
-            .kind
-            .ok_or_else(|| err("kind", "missing (box, cylinder, sphere or gltf)".to_string()))?;
+        let kind = table.kind.ok_or_else(|| err("kind", "missing (box, cylinder, sphere or gltf)".to_string()))?;
 
         // Fields another kind uses are refused, so that a scene edited from one kind to another
         // does not keep a measurement that silently means nothing.
@@ -79,24 +86,19 @@ impl ObjectSpec {
 
         let shape = match kind {
             ObjectKindField::Box => {
-                let size = table
-                    .size
-                    .ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
+                let size = table.size.ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
                 if let Some(bad) = size.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
                     return Err(err("size", format!("extents must be positive finite numbers, not {bad}")));
                 }
                 Shape::Box { size: DVec3::from_array(size) }
             }
-            ObjectKindField::Cylinder => Shape::Cylinder {
-                radius: positive("radius", table.radius)?,
-                height: positive("height", table.height)?,
-            },
+            ObjectKindField::Cylinder => {
+                Shape::Cylinder { radius: positive("radius", table.radius)?, height: positive("height", table.height)? }
+            }
             ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius)? },
             ObjectKindField::Gltf => {
-                let path = table
-                    .path
-                    .as_deref()
-                    .ok_or_else(|| err("path", "missing (a gltf object needs it)".to_string()))?;
+                let path =
+                    table.path.as_deref().ok_or_else(|| err("path", "missing (a gltf object needs it)".to_string()))?;
                 if path.trim().is_empty() {
                     return Err(err("path", "is empty".to_string()));
                 }
@@ -123,9 +125,8 @@ impl ObjectSpec {
             Shape::Cylinder { radius, height } => cylinder_mesh(*radius, *height),
             Shape::Sphere { radius } => sphere_mesh(*radius),
             Shape::Gltf { path } => {
-                let mesh = load_gltf(path).map_err(|message| {
-                    Error::input(file, "object.path", format!("{}: {message}", path.display()))
-                })?;
+                let mesh = load_gltf(path)
+                    .map_err(|message| Error::input(file, "object.path", format!("{}: {message}", path.display())))?;
                 set_on_plane(mesh)
             }
         };
@@ -204,7 +205,7 @@ pub fn cylinder_mesh(radius: f64, height: f64) -> Mesh {
     Mesh { vertices, triangles }
 }
 
-/// A UV sphere of `radius` resting on z = 0 (center at z = radius): 32 segments × 16 rings,
+/// A UV sphere of `radius` resting on z = 0 (center at z = radius): 24 segments × 12 rings,
 /// the poles single vertices.
 pub fn sphere_mesh(radius: f64) -> Mesh {
     let (n, rings) = (SPHERE_SEGMENTS, SPHERE_RINGS);
@@ -406,15 +407,10 @@ pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
     if mesh.triangles.iter().flatten().any(|&i| i as usize >= mesh.vertices.len()) {
         return Err(invalid("a triangle indexes past the vertices"));
     }
-    let positions: Vec<[f32; 3]> = mesh
-        .vertices
-        .iter()
-        .map(|&v| marker_to_gltf(v).as_vec3().to_array())
-        .collect();
-    let (lo, hi) = positions.iter().fold(
-        ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]),
-        |(lo, hi), p| (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k]))),
-    );
+    let positions: Vec<[f32; 3]> = mesh.vertices.iter().map(|&v| marker_to_gltf(v).as_vec3().to_array()).collect();
+    let (lo, hi) = positions.iter().fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(lo, hi), p| {
+        (std::array::from_fn(|k| lo[k].min(p[k])), std::array::from_fn(|k| hi[k].max(p[k])))
+    });
 
     let mut data: Vec<u8> = Vec::new();
     for p in &positions {

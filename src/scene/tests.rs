@@ -270,15 +270,16 @@ fn camera_validation() {
     assert_input_error(&edit("camera", "image_size", "image_size = [0, 256]"), "camera.image_size");
     assert_input_error(&edit("camera", "image_size", "image_size = [-3, 256]"), "camera.image_size");
     assert_input_error(&edit("camera", "image_size", ""), "camera.image_size");
-    let bottom = assert_input_error(
-        &edit("camera", "K", "K = [[483, 0, 126], [0, 483, 128], [0, 0.1, 1]]"),
-        "camera.K",
-    );
+    let bottom =
+        assert_input_error(&edit("camera", "K", "K = [[483, 0, 126], [0, 483, 128], [0, 0.1, 1]]"), "camera.K");
     assert!(bottom.contains("[0, 0, 1]"), "{bottom}");
     assert_input_error(&edit("camera", "K", "K = [[-483, 0, 126], [0, 483, 128], [0, 0, 1]]"), "camera.K");
     assert_input_error(&edit("camera", "K", "K = [[nan, 0, 126], [0, 483, 128], [0, 0, 1]]"), "camera.K");
     assert_input_error(&edit("camera", "K", ""), "camera.K");
-    assert_input_error(&edit("camera", "K", "K = [[483, 0, 126], [0, 483, 128], [0, 0, 1]]\nfov_y_deg = 40"), "camera.K");
+    assert_input_error(
+        &edit("camera", "K", "K = [[483, 0, 126], [0, 483, 128], [0, 0, 1]]\nfov_y_deg = 40"),
+        "camera.K",
+    );
     assert_input_error(&edit("camera", "K", "fov_y_deg = 180"), "camera.fov_y_deg");
     // Skew is accepted.
     load(&edit("camera", "K", "K = [[483, 2, 126], [0, 483, 128], [0, 0, 1]]")).expect("skew is fine");
@@ -287,7 +288,11 @@ fn camera_validation() {
     assert!(bad_r.contains("not a rotation"), "{bad_r}");
     // A reflection is orthogonal but not a rotation.
     assert_input_error(
-        &edit("camera", "R", "R = [[-0.894427, 0.447214, 0.0], [-0.249136, -0.498273, -0.830455], [0.371391, 0.742781, -0.557086]]"),
+        &edit(
+            "camera",
+            "R",
+            "R = [[-0.894427, 0.447214, 0.0], [-0.249136, -0.498273, -0.830455], [0.371391, 0.742781, -0.557086]]",
+        ),
         "camera.R",
     );
     assert_input_error(&edit("camera", "t", "t = [0, inf, 10]"), "camera.t");
@@ -295,8 +300,12 @@ fn camera_validation() {
     let missing_t = assert_input_error(&edit("camera", "t", ""), "camera.t");
     assert!(missing_t.contains("missing"), "{missing_t}");
     assert_input_error(&edit("camera", "R", ""), "camera.R");
-    let no_pose = assert_input_error(&edit("camera", "R", "").replace("t = [-0.447214, 0.498273, 10.027548]", ""), "camera.R");
-    assert!(no_pose.contains("no camera pose: R and t are required until marker detection is implemented"), "{no_pose}");
+    let no_pose =
+        assert_input_error(&edit("camera", "R", "").replace("t = [-0.447214, 0.498273, 10.027548]", ""), "camera.R");
+    assert!(
+        no_pose.contains("no camera pose: R and t are required until marker detection is implemented"),
+        "{no_pose}"
+    );
 
     // Identity R: the camera looks along +z of the marker; with t.z > 0 it sees the plane
     // from below.
@@ -310,7 +319,10 @@ fn camera_validation() {
 
     let calibration = assert_input_error(&edit("camera", "K", "calibration = \"camera.yaml\""), "camera.calibration");
     assert!(calibration.contains("not supported yet"), "{calibration}");
-    let distortion = assert_input_error(&edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0.1, 0, 0, 0, 0]"), "camera.distortion");
+    let distortion = assert_input_error(
+        &edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0.1, 0, 0, 0, 0]"),
+        "camera.distortion",
+    );
     assert!(distortion.contains("not supported yet"), "{distortion}");
 }
 
@@ -320,8 +332,12 @@ fn marker_validation() {
     assert_input_error(&edit("marker", "size", "size = 0"), "marker.size");
     assert_input_error(&edit("marker", "size", ""), "marker.size");
     assert_input_error(&edit("marker", "size", "size = 1\ncorners = [[0, 0], [1, 0], [1, 1]]"), "marker.corners");
-    let scene = load(&edit("marker", "size", "size = 2\nfamily = \"tag36h11\"\nid = 7\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]"))
-        .expect("valid");
+    let scene = load(&edit(
+        "marker",
+        "size",
+        "size = 2\nfamily = \"tag36h11\"\nid = 7\ncorners = [[0, 0], [1, 0], [1, 1], [0, 1]]",
+    ))
+    .expect("valid");
     assert_eq!(scene.marker.family.as_deref(), Some("tag36h11"));
     assert_eq!(scene.marker.id, Some(7));
     assert_eq!(scene.marker.corners.map(|c| c.len()), Some(4));
@@ -349,7 +365,10 @@ fn inputs_validation() {
     assert_input_error(&edit("inputs", "mask", ""), "inputs.mask");
     assert_input_error(&edit("inputs", "mask", "mask = \"\""), "inputs.mask");
     assert_input_error(&edit("inputs", "mask", "mask = \"m.png\"\nmask_region = [0, 0, 0, 10]"), "inputs.mask_region");
-    assert_input_error(&edit("inputs", "mask", "mask = \"m.png\"\nmask_region = [0, nan, 5, 10]"), "inputs.mask_region");
+    assert_input_error(
+        &edit("inputs", "mask", "mask = \"m.png\"\nmask_region = [0, nan, 5, 10]"),
+        "inputs.mask_region",
+    );
     assert_input_error(&EXAMPLE.replace("[inputs]\nmask = \"mask.png\"", ""), "inputs");
 }
 

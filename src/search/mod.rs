@@ -52,7 +52,13 @@ impl SearchParams {
             return Err(bad("--n", "must be at least 1".into()));
         }
         if self.m as u64 * self.n as u64 > MAX_CAP_SAMPLES {
-            return Err(bad("--m", format!("m × n = {} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap", self.m as u64 * self.n as u64)));
+            return Err(bad(
+                "--m",
+                format!(
+                    "m × n = {} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap",
+                    self.m as u64 * self.n as u64
+                ),
+            ));
         }
         Ok(())
     }
@@ -71,7 +77,16 @@ pub enum SearchEvent<'a> {
     /// Every candidate direction scored; `best` indexes the initial estimate.
     Candidates { directions: &'a [DVec3], counts: &'a [Counts], best: usize },
     /// A cap sampled and scored.
-    CapScored { cap: usize, center: DVec3, alpha_rad: f64, m: usize, n: usize, samples: &'a [DVec3], counts: &'a [Counts], best: usize },
+    CapScored {
+        cap: usize,
+        center: DVec3,
+        alpha_rad: f64,
+        m: usize,
+        n: usize,
+        samples: &'a [DVec3],
+        counts: &'a [Counts],
+        best: usize,
+    },
     /// One level of the sector descent in a cap.
     SectorChosen { cap: usize, level: usize, sector: cap::ChosenSector },
     /// Directions scored so far out of the total planned.

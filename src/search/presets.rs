@@ -45,35 +45,17 @@ pub const PRESETS: [Preset; 3] = [
         name: "fast",
         description:
             "α 30°, r 2, s 2, 33 × 129: 4 % of the default's refinement, as accurate or more on synthetic scenes",
-        params: SearchParams {
-            alpha_deg: 30.0,
-            r: 2,
-            s: 2,
-            m: 33,
-            n: 129,
-        },
+        params: SearchParams { alpha_deg: 30.0, r: 2, s: 2, m: 33, n: 129 },
     },
     Preset {
         name: "default",
         description: "the thesis's parameters (α 30°, r 3, s 3, 129 × 513)",
-        params: SearchParams {
-            alpha_deg: 30.0,
-            r: 3,
-            s: 3,
-            m: 129,
-            n: 513,
-        },
+        params: SearchParams { alpha_deg: 30.0, r: 3, s: 3, m: 129, n: 513 },
     },
     Preset {
         name: "precise",
         description: "α 30°, r 3, s 1, 257 × 1025: a shallow descent on fine caps, about 4× the default's refinement",
-        params: SearchParams {
-            alpha_deg: 30.0,
-            r: 3,
-            s: 1,
-            m: 257,
-            n: 1025,
-        },
+        params: SearchParams { alpha_deg: 30.0, r: 3, s: 1, m: 257, n: 1025 },
     },
 ];
 

@@ -8,8 +8,8 @@ use std::time::Instant;
 use glam::DVec3;
 use serde::Serialize;
 
-use super::cap::{cap_samples, descend, next_cap, ChosenSector, IntegralImage};
 use super::candidates::candidate_directions;
+use super::cap::{cap_samples, descend, next_cap, ChosenSector, IntegralImage};
 use super::{Observer, SearchEvent, SearchParams};
 use crate::shadow::{best_index, Counts, Scorer};
 use crate::{Error, Result};
@@ -108,7 +108,11 @@ pub fn estimate_thesis(
     let counts = score_all(scorer, &directions, &mut done, total, cancel, observe)?;
     let Some(best) = best_index(&counts) else {
         // No candidate points up: B is empty or the object has no point above the plane.
-        return Err(Error::input("object", "object", "no candidate light direction: no object point lies above a shadow point"));
+        return Err(Error::input(
+            "object",
+            "object",
+            "no candidate light direction: no object point lies above a shadow point",
+        ));
     };
     observe(&SearchEvent::Candidates { directions: &directions, counts: &counts, best });
     let initial = ScoredLight { light: directions[best], counts: counts[best] };
@@ -129,7 +133,16 @@ pub fn estimate_thesis(
         // Samples at or below the horizon cast no shadow and are no light; a cap wide enough to
         // hold only such samples keeps the previous result.
         let best = best_above_plane(&samples, &counts);
-        observe(&SearchEvent::CapScored { cap, center, alpha_rad: alpha, m, n, samples: &samples, counts: &counts, best: best.unwrap_or(0) });
+        observe(&SearchEvent::CapScored {
+            cap,
+            center,
+            alpha_rad: alpha,
+            m,
+            n,
+            samples: &samples,
+            counts: &counts,
+            best: best.unwrap_or(0),
+        });
         let ious: Vec<f64> = counts.iter().map(Counts::iou).collect();
         let table = IntegralImage::new(&ious, m, n);
         let sectors = descend(&table, splits);

@@ -247,11 +247,7 @@ impl CpuScorer {
         } else {
             self.shadow_spans(light, scratch, count);
         }
-        Counts {
-            tp,
-            fp: visible - tp,
-            fn_: self.mask_pixels - tp,
-        }
+        Counts { tp, fp: visible - tp, fn_: self.mask_pixels - tp }
     }
 
     /// Emits disjoint row spans (row, x0, x1) covering the shadow's image on the plane,

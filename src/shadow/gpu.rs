@@ -267,7 +267,8 @@ impl GpuScorer {
         self.queue.write_buffer(&self.static_buffers[0], 0, bytemuck::bytes_of(&params));
         let mut encoder = self.device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("score") });
         {
-            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("score"), timestamp_writes: None });
+            let mut pass = encoder
+                .begin_compute_pass(&wgpu::ComputePassDescriptor { label: Some("score"), timestamp_writes: None });
             pass.set_pipeline(&self.pipeline);
             pass.set_bind_group(0, &b.bind_group, &[]);
             let x = n.min(65_535) as u32;
@@ -281,12 +282,8 @@ impl GpuScorer {
         slice.map_async(wgpu::MapMode::Read, move |r| {
             let _ = tx.send(r);
         });
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::Failed(e.to_string()))?;
-        rx.recv()
-            .map_err(|e| GpuError::Failed(e.to_string()))?
-            .map_err(|e| GpuError::Failed(e.to_string()))?;
+        self.device.poll(wgpu::PollType::wait_indefinitely()).map_err(|e| GpuError::Failed(e.to_string()))?;
+        rx.recv().map_err(|e| GpuError::Failed(e.to_string()))?.map_err(|e| GpuError::Failed(e.to_string()))?;
         let out = {
             let view = slice.get_mapped_range().map_err(|e| GpuError::Failed(e.to_string()))?;
             let raw: &[[u32; 2]] = bytemuck::cast_slice(&view);
@@ -320,8 +317,7 @@ impl Scorer for GpuScorer {
     /// A GPU that fails mid-search (device lost) scores nothing: every direction gets an
     /// empty shadow, which no search prefers; `try_score_batch` reports the failure itself.
     fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts> {
-        self.try_score_batch(directions).unwrap_or_else(|_| {
-            vec![Counts { tp: 0, fp: 0, fn_: self.mask_pixels }; directions.len()]
-        })
+        self.try_score_batch(directions)
+            .unwrap_or_else(|_| vec![Counts { tp: 0, fp: 0, fn_: self.mask_pixels }; directions.len()])
     }
 }

@@ -5,9 +5,9 @@
 //! Scoring is batched behind the `Scorer` trait so the search is one code path whatever scores
 //! the directions (the CPU reference here; a GPU scorer later).
 
-pub mod raster;
 mod cpu;
 mod gpu;
+pub mod raster;
 
 pub use cpu::CpuScorer;
 pub use gpu::{GpuError, GpuScorer};

@@ -92,9 +92,7 @@ pub fn brute_force_visible_shadow(camera: &Camera, mesh: &Mesh, light: DVec3) ->
     let (w, h) = (camera.width as usize, camera.height as usize);
     let light = light.normalize();
     let shadows: Vec<[DVec2; 3]> = (0..mesh.triangles.len())
-        .map(|t| {
-            mesh.triangle(t).map(|p| DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y))
-        })
+        .map(|t| mesh.triangle(t).map(|p| DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)))
         .collect();
     let images: Vec<[DVec2; 3]> = (0..mesh.triangles.len())
         .map(|t| mesh.triangle(t).map(|p| camera.project(p).expect("object in front of the camera")))
@@ -116,11 +114,7 @@ pub fn brute_force_visible_shadow(camera: &Camera, mesh: &Mesh, light: DVec3) ->
 
 /// Point in a triangle of either orientation (boundary counts as inside).
 pub fn inside_triangle(p: DVec2, t: &[DVec2; 3]) -> bool {
-    let d = [
-        (t[1] - t[0]).perp_dot(p - t[0]),
-        (t[2] - t[1]).perp_dot(p - t[1]),
-        (t[0] - t[2]).perp_dot(p - t[2]),
-    ];
+    let d = [(t[1] - t[0]).perp_dot(p - t[0]), (t[2] - t[1]).perp_dot(p - t[1]), (t[0] - t[2]).perp_dot(p - t[2])];
     let area = (t[1] - t[0]).perp_dot(t[2] - t[0]);
     if area.abs() < 1e-300 {
         return false;

@@ -79,8 +79,9 @@ fn primitives_have_the_documented_resolution() {
     assert_eq!(cylinder.vertices.len(), 96);
     assert_eq!(cylinder.triangles.len(), 96 + 2 * 46);
     let sphere = sphere_mesh(1.0);
-    assert_eq!(sphere.vertices.len(), 15 * 32 + 2);
-    assert_eq!(sphere.triangles.len(), 2 * 32 + 14 * 32 * 2);
+    let (n, rings) = (SPHERE_SEGMENTS as usize, SPHERE_RINGS as usize);
+    assert_eq!(sphere.vertices.len(), (rings - 1) * n + 2);
+    assert_eq!(sphere.triangles.len(), 2 * n + (rings - 2) * n * 2);
     assert_eq!(sphere.vertices.iter().filter(|v| v.z == 0.0).count(), 1, "the lowest pole is one vertex");
 }
 
@@ -387,9 +388,8 @@ fn weld_merges_within_tolerance_only() {
 fn bad_gltf_files_are_input_errors_on_object_path() {
     let dir = tempfile::tempdir().expect("temp dir");
     let fail = |path: PathBuf| -> String {
-        let err = spec(Shape::Gltf { path }, [0.0, 0.0], 0.0)
-            .build_mesh(Path::new("scene.toml"))
-            .expect_err("must fail");
+        let err =
+            spec(Shape::Gltf { path }, [0.0, 0.0], 0.0).build_mesh(Path::new("scene.toml")).expect_err("must fail");
         assert!(matches!(err, Error::Input { .. }));
         let message = err.to_string();
         assert!(message.contains("scene.toml: object.path"), "{message}");
@@ -426,7 +426,9 @@ fn bad_gltf_files_are_input_errors_on_object_path() {
 
 #[test]
 fn base64_matches_the_rfc_examples() {
-    for (input, output) in [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("foobar", "Zm9vYmFy")] {
+    for (input, output) in
+        [("", ""), ("f", "Zg=="), ("fo", "Zm8="), ("foo", "Zm9v"), ("foob", "Zm9vYg=="), ("foobar", "Zm9vYmFy")]
+    {
         assert_eq!(base64(input.as_bytes()), output);
     }
 }
