@@ -82,16 +82,8 @@ fn clip_small(src_in: array<vec3<f32>, 12>, n_in: u32, first: u32) -> u32 {
     var src = src_in;
     var n = n_in;
     var dst: array<vec3<f32>, 12>;
-    let w = f32(params.width);
-    let h = f32(params.height);
     for (var plane = 0u; plane < 4u; plane++) {
-        var f: vec3<f32>;
-        switch plane {
-            case 0u: { f = vec3<f32>(1.0, 0.0, 0.0); }
-            case 1u: { f = vec3<f32>(-1.0, 0.0, w); }
-            case 2u: { f = vec3<f32>(0.0, 1.0, 0.0); }
-            default: { f = vec3<f32>(0.0, -1.0, h); }
-        }
+        let f = cone_plane(plane);
         var m = 0u;
         for (var k = 0u; k < n; k++) {
             let a = src[k];
@@ -127,19 +119,11 @@ var<workgroup> hull_h: array<vec3<f32>, 2u * (MAX_HULL + 4u)>;
 // Clips hull_h[0..n] (homogeneous pixels) to the viewing cone, writing pixel coordinates to
 // poly[0..]; returns the vertex count.
 fn clip_hull_h(n_in: u32) -> u32 {
-    let w = f32(params.width);
-    let h = f32(params.height);
     var n = n_in;
     var src_base = 0u;
     var dst_base = MAX_HULL + 4u;
     for (var plane = 0u; plane < 4u; plane++) {
-        var f: vec3<f32>;
-        switch plane {
-            case 0u: { f = vec3<f32>(1.0, 0.0, 0.0); }
-            case 1u: { f = vec3<f32>(-1.0, 0.0, w); }
-            case 2u: { f = vec3<f32>(0.0, 1.0, 0.0); }
-            default: { f = vec3<f32>(0.0, -1.0, h); }
-        }
+        let f = cone_plane(plane);
         var m = 0u;
         for (var k = 0u; k < n; k++) {
             let a = hull_h[src_base + k];
@@ -171,6 +155,17 @@ fn clip_hull_h(n_in: u32) -> u32 {
         poly[k] = p.xy / p.z;
     }
     return n;
+}
+
+// The viewing cone's four sides as linear functions of a homogeneous pixel h, each ≥ 0
+// inside: x ≥ 0, x ≤ width·z, y ≥ 0, y ≤ height·z (together they imply z ≥ 0).
+fn cone_plane(i: u32) -> vec3<f32> {
+    switch i {
+        case 0u: { return vec3<f32>(1.0, 0.0, 0.0); }
+        case 1u: { return vec3<f32>(-1.0, 0.0, f32(params.width)); }
+        case 2u: { return vec3<f32>(0.0, 1.0, 0.0); }
+        default: { return vec3<f32>(0.0, -1.0, f32(params.height)); }
+    }
 }
 
 fn cross2(o: vec2<f32>, a: vec2<f32>, b: vec2<f32>) -> f32 {
