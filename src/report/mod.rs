@@ -41,3 +41,26 @@ pub fn azimuth_elevation_deg(v: glam::DVec3) -> (f64, f64) {
     let el = v.z.atan2(v.x.hypot(v.y)).to_degrees();
     (if az >= 360.0 { 0.0 } else { az }, el)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn atomic_write_makes_folders_and_leaves_no_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out/nested/result.json");
+        write_atomic(&path, b"first").unwrap();
+        write_atomic(&path, b"second").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"second");
+        let names: Vec<_> =
+            std::fs::read_dir(path.parent().unwrap()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("result.json")]);
+    }
+
+    #[test]
+    fn azimuth_and_elevation_follow_design_md() {
+        let (az, el) = azimuth_elevation_deg(glam::DVec3::new(0.0, -1.0, 1.0).normalize());
+        assert!((az - 270.0).abs() < 1e-9 && (el - 45.0).abs() < 1e-9);
+    }
+}
