@@ -86,17 +86,9 @@ pub fn run(args: AblateArgs) -> Result<()> {
         resolutions: parse_resolutions(&args.resolutions, "--resolutions")?,
     };
     let mut plan = ablate::plan(&set, method, args.mask.as_deref(), spec);
-    for c in &plan.configs {
-        c.params.validate()?;
-    }
-    plan.shard = args.shard;
-    plan.scorer = args.scorer.clone();
-    plan.scorer_choice()?;
-    let counts = super::eval::run_with_progress(&plan, &set, &args.out, args.force)?;
-    if plan.shard.is_some() {
-        super::eval::print_shard_done(&plan, &counts, &args.out);
+    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
         return Ok(());
-    }
+    };
     let s = ablate::write_reports(&args.out, &plan)?;
     println!(
         "ablate       {} scenes ({} failed), {} configurations, {} resumed",

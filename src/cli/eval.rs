@@ -95,14 +95,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
     let mut plan =
         eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
-    plan.shard = args.shard;
-    plan.scorer = args.search.scorer.clone();
-    plan.scorer_choice()?;
-    let counts = run_with_progress(&plan, &set, &args.out, args.force)?;
-    if plan.shard.is_some() {
-        print_shard_done(&plan, &counts, &args.out);
+    let Some(counts) = run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.search.scorer)? else {
         return Ok(());
-    }
+    };
     let s = eval::write_reports(&args.out, &plan)?;
     let deg = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}°"));
     println!("eval         {} scenes, {} failed ({} resumed)", s.scenes, s.failed, counts.resumed);
@@ -133,6 +128,31 @@ pub fn run(args: EvalArgs) -> Result<()> {
 }
 
 /// What a shard prints when it is done.
+/// The common run of eval, ablate and tradeoff: validates the plan's parameters, applies
+/// `--shard` and `--scorer`, and runs it with progress. `None` when this was one shard of
+/// several: its rows are written and `umbra merge` makes the reports.
+pub fn run_plan(
+    plan: &mut Plan,
+    set: &SceneSet,
+    out: &Path,
+    force: bool,
+    shard: Option<Shard>,
+    scorer: &str,
+) -> Result<Option<RunCounts>> {
+    for c in &plan.configs {
+        c.params.validate()?;
+    }
+    plan.shard = shard;
+    plan.scorer = scorer.to_string();
+    plan.scorer_choice()?;
+    let counts = run_with_progress(plan, set, out, force)?;
+    if plan.shard.is_some() {
+        print_shard_done(plan, &counts, out);
+        return Ok(None);
+    }
+    Ok(Some(counts))
+}
+
 pub fn print_shard_done(plan: &Plan, counts: &RunCounts, out: &Path) {
     if let Some(shard) = plan.shard {
         println!(

@@ -68,17 +68,9 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         return Err(Error::input("command line", "--mn", "every axis of the sweep needs at least one value").into());
     }
     let mut plan = tradeoff::plan(&set, method, args.mask.as_deref(), spec);
-    for c in &plan.configs {
-        c.params.validate()?;
-    }
-    plan.shard = args.shard;
-    plan.scorer = args.scorer.clone();
-    plan.scorer_choice()?;
-    let counts = super::eval::run_with_progress(&plan, &set, &args.out, args.force)?;
-    if plan.shard.is_some() {
-        super::eval::print_shard_done(&plan, &counts, &args.out);
+    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
         return Ok(());
-    }
+    };
     let s = tradeoff::write_reports(&args.out, &plan)?;
     println!("tradeoff     {} scenes, {} configurations, {} resumed", s.scenes, s.points.len(), counts.resumed);
     let front = s.points.iter().filter(|p| if s.measure == "angle" { p.front_angle } else { p.front_iou }).count();
