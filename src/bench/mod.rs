@@ -1,5 +1,5 @@
 //! `umbra bench`: how fast each scorer is, on scenes built here so every machine measures the
-//! same work: a unit cube and a non-convex L-shaped block, with 256 × 256 masks (the thesis's
+//! same work: a unit cube and the synthetic sets' non-convex L-shaped block, with 256 × 256 masks (the thesis's
 //! setting) and 1280 × 960 masks. Beside it, the thesis's Table 6 (one rendered frame per
 //! direction, about 5 ms each).
 
@@ -7,7 +7,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use glam::{DVec2, DVec3};
+use glam::DVec3;
 use serde::Serialize;
 
 use crate::scene::camera::Camera;
@@ -46,36 +46,10 @@ impl BenchObject {
     pub fn mesh(self) -> Mesh {
         match self {
             BenchObject::Cube => box_mesh(DVec3::ONE),
-            BenchObject::NonConvex => l_block(),
+            // The non-convex object the synthetic sets ship (assets/objects/l_block.gltf).
+            BenchObject::NonConvex => crate::synth::l_block_mesh(),
         }
     }
-}
-
-/// An L-shaped block (a unit square footprint with one quarter cut away), one unit high: the
-/// simplest closed non-convex solid, whose shadow is the union of its triangles' shadows.
-pub fn l_block() -> Mesh {
-    let outline = [
-        DVec2::new(0.0, 0.0), // the inner corner first: a fan from it covers the L exactly
-        DVec2::new(0.5, 0.0),
-        DVec2::new(0.5, -0.5),
-        DVec2::new(-0.5, -0.5),
-        DVec2::new(-0.5, 0.5),
-        DVec2::new(0.0, 0.5),
-    ];
-    let n = outline.len() as u32;
-    let mut vertices: Vec<DVec3> = outline.iter().map(|p| DVec3::new(p.x, p.y, 0.0)).collect();
-    vertices.extend(outline.iter().map(|p| DVec3::new(p.x, p.y, 1.0)));
-    let mut triangles = Vec::new();
-    for k in 1..n - 1 {
-        triangles.push([0, k + 1, k]);
-        triangles.push([n, n + k, n + k + 1]);
-    }
-    for k in 0..n {
-        let j = (k + 1) % n;
-        triangles.push([k, j, n + j]);
-        triangles.push([k, n + j, n + k]);
-    }
-    Mesh { vertices, triangles }
 }
 
 /// A benchmark scene: the thesis's viewing setup (camera about 10 units away, 35° up, a field
