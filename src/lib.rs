@@ -4,8 +4,9 @@
 //! The data flow, one module per stage:
 //! `scene` (scene file, camera, object) → `mask` (preprocessing to M) → `shadow` (the
 //! visible-shadow scorer) → `search` (candidates and the cap refinement) → `report` (result
-//! file, trace, overlay).
+//! file, trace, overlay). `app` is the desktop UI on top of them; nothing below it knows of it.
 
+pub mod app;
 pub mod bench;
 pub mod error;
 pub mod mask;

@@ -7,7 +7,8 @@ use clap::Parser;
 
 fn main() {
     let args = cli::Cli::parse();
-    let outcome = match args.command {
+    let outcome = match args.command.unwrap_or(cli::Command::App(cli::app::AppArgs { scene: None })) {
+        cli::Command::App(a) => cli::app::run(a),
         cli::Command::Estimate(a) => cli::estimate::run(a),
         cli::Command::Bench(a) => cli::bench::run(a),
         cli::Command::MakeDemo(a) => cli::demo::run(a),

@@ -1,6 +1,7 @@
 //! The command line: a thin client of the library. Each subcommand is one file.
 
 pub mod ablate;
+pub mod app;
 pub mod bench;
 pub mod demo;
 pub mod estimate;
@@ -18,12 +19,15 @@ use clap::{Parser, Subcommand};
     about = "Recover the main directional light of a scene from a marker, a known object and a shadow mask"
 )]
 pub struct Cli {
+    /// Without a command, the app opens on the bundled demo scene.
     #[command(subcommand)]
-    pub command: Command,
+    pub command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Open the desktop app on a scene (the bundled demo without one).
+    App(app::AppArgs),
     /// Estimate the light of one scene and report it.
     Estimate(estimate::EstimateArgs),
     /// Measure the scorers' speed beside the thesis's Table 6.

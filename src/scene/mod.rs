@@ -6,6 +6,7 @@
 //! `Error::Input` that names the scene file and the TOML path of the field at fault.
 
 pub mod camera;
+pub mod edit;
 pub mod file;
 pub mod mesh;
 pub mod object;
@@ -97,6 +98,20 @@ pub struct SearchSection {
     pub s: Option<u32>,
     pub m: Option<u32>,
     pub n: Option<u32>,
+}
+
+impl SearchSection {
+    /// The search parameters this section gives, the defaults of the search stage elsewhere.
+    pub fn params(&self) -> crate::search::SearchParams {
+        let d = crate::search::SearchParams::default();
+        crate::search::SearchParams {
+            alpha_deg: self.alpha_deg.unwrap_or(d.alpha_deg),
+            r: self.r.unwrap_or(d.r),
+            s: self.s.unwrap_or(d.s),
+            m: self.m.unwrap_or(d.m),
+            n: self.n.unwrap_or(d.n),
+        }
+    }
 }
 
 /// Methods `[search] method` may name.

@@ -400,12 +400,21 @@ pub fn turn_and_move(mut mesh: Mesh, yaw_deg: f64, position: DVec2) -> Mesh {
 /// (x, z, −y)) and stored as f32, indices as u32. Used to make assets and test fixtures; the
 /// file is written atomically.
 pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
-    let invalid = |message: &str| Error::input(path, "mesh", message.to_string());
+    let text = gltf_document(mesh, None).map_err(|message| Error::input(path, "mesh", message))?;
+    crate::report::write_atomic(path, text.as_bytes())
+}
+
+/// The .gltf text of `mesh` (as `write_gltf` writes it) and, when `light` is given (marker
+/// frame, toward the light), a directional light of the KHR_lights_punctual extension. Such a
+/// light shines along its node's local −Z axis, so the node's rotation maps +Z to the light
+/// vector in glTF axes: −Z then points along −v, from the light into the scene, as Blender and
+/// three.js expect.
+pub fn gltf_document(mesh: &Mesh, light: Option<DVec3>) -> std::result::Result<String, String> {
     if mesh.vertices.is_empty() || mesh.triangles.is_empty() {
-        return Err(invalid("a mesh without triangles cannot be written as glTF"));
+        return Err("a mesh without triangles cannot be written as glTF".into());
     }
     if mesh.triangles.iter().flatten().any(|&i| i as usize >= mesh.vertices.len()) {
-        return Err(invalid("a triangle indexes past the vertices"));
+        return Err("a triangle indexes past the vertices".into());
     }
     let positions: Vec<[f32; 3]> = mesh.vertices.iter().map(|&v| marker_to_gltf(v).as_vec3().to_array()).collect();
     let (lo, hi) = positions.iter().fold(([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]), |(lo, hi), p| {
@@ -424,7 +433,7 @@ pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
     }
     let index_bytes = data.len() - position_bytes;
 
-    let json = serde_json::json!({
+    let mut json = serde_json::json!({
         "asset": { "version": "2.0", "generator": "umbra" },
         "scene": 0,
         "scenes": [{ "nodes": [0] }],
@@ -444,21 +453,29 @@ pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
             { "bufferView": 1, "componentType": 5125, "count": mesh.triangles.len() * 3, "type": "SCALAR" },
         ],
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| invalid(&e.to_string()))?;
-    write_atomically(path, text.as_bytes())
-}
-
-/// Writes `bytes` to a temporary file beside `path`, then renames it over `path`, so a reader
-/// never sees half a file.
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let temp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
-    let failed = |source| Error::Write { path: path.to_path_buf(), error: source };
-    std::fs::write(&temp, bytes).map_err(failed)?;
-    std::fs::rename(&temp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&temp);
-        failed(e)
-    })
+    if let Some(v) = light {
+        let v = marker_to_gltf(v);
+        if !(v.is_finite() && v.length() > 0.0) {
+            return Err(format!("the light {v} is not a direction"));
+        }
+        let rotation = glam::DQuat::from_rotation_arc(DVec3::Z, v.normalize()).as_quat();
+        // Place the light above the object along v, so a viewer's gizmo shows where it comes from.
+        let (_, top) = mesh.bounds().unwrap_or((DVec3::ZERO, DVec3::ONE));
+        let distance = 3.0 * top.length().max(1e-3);
+        let translation = (v.normalize() * distance).as_vec3();
+        json["extensionsUsed"] = serde_json::json!(["KHR_lights_punctual"]);
+        json["extensions"] = serde_json::json!({
+            "KHR_lights_punctual": { "lights": [{ "name": "sun", "type": "directional", "color": [1.0, 1.0, 1.0], "intensity": 3.0 }] }
+        });
+        json["nodes"].as_array_mut().expect("nodes is an array").push(serde_json::json!({
+            "name": "sun",
+            "rotation": rotation.to_array(),
+            "translation": translation.to_array(),
+            "extensions": { "KHR_lights_punctual": { "light": 0 } },
+        }));
+        json["scenes"][0]["nodes"] = serde_json::json!([0, 1]);
+    }
+    serde_json::to_string_pretty(&json).map_err(|e| e.to_string())
 }
 
 /// Standard base64 with padding (RFC 4648), for glTF data URIs.

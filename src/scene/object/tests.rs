@@ -432,3 +432,25 @@ fn base64_matches_the_rfc_examples() {
         assert_eq!(base64(input.as_bytes()), output);
     }
 }
+
+#[test]
+fn light_gltf_points_minus_z_along_minus_v_and_loads() {
+    let mesh = box_mesh(DVec3::new(1.0, 1.0, 1.0));
+    for v in [DVec3::new(-0.4, -0.4, 0.8), DVec3::new(0.3, -0.9, 0.1), DVec3::Z] {
+        let v = v.normalize();
+        let text = gltf_document(&mesh, Some(v)).expect("document");
+        // A glTF reader accepts it.
+        gltf::Gltf::from_slice(text.as_bytes()).expect("valid glTF");
+        let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(json["extensionsUsed"][0], "KHR_lights_punctual");
+        assert_eq!(json["extensions"]["KHR_lights_punctual"]["lights"][0]["type"], "directional");
+        let sun = &json["nodes"][1];
+        assert_eq!(sun["extensions"]["KHR_lights_punctual"]["light"], 0);
+        let q: Vec<f64> = sun["rotation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let q = glam::DQuat::from_xyzw(q[0], q[1], q[2], q[3]);
+        // The light shines along the node's −Z: in marker axes that must be −v.
+        let shine_gltf = q * DVec3::NEG_Z;
+        let shine_marker = DVec3::new(shine_gltf.x, -shine_gltf.z, shine_gltf.y);
+        assert!((shine_marker + v).length() < 1e-6, "{shine_marker} vs −{v}");
+    }
+}

@@ -1,0 +1,155 @@
+//! The sky of the marker frame seen from above: a disk with the zenith at its center and the
+//! horizon on its rim, azimuth counterclockwise from +x (to the right), elevation linear in
+//! the radius. The light gizmo drags a light around it; the candidates view splats every
+//! candidate direction on it colored by IoU, with the caps' outlines.
+
+use egui::{Color32, ColorImage, Pos2, Rect, Sense, Shape, Stroke, Vec2};
+use glam::{DVec2, DVec3};
+
+use super::capview::viridis;
+use crate::search::cap::cap_direction;
+
+/// Disk coordinates (x right, y up, |p| ≤ 1 above the horizon) of a direction.
+pub fn to_disk(v: DVec3) -> DVec2 {
+    let az = v.y.atan2(v.x);
+    let el = v.z.atan2(v.x.hypot(v.y));
+    let rho = 1.0 - el / std::f64::consts::FRAC_PI_2;
+    DVec2::new(rho * az.cos(), rho * az.sin())
+}
+
+/// The direction at disk coordinates; points past the rim clamp to just above the horizon.
+pub fn from_disk(p: DVec2) -> DVec3 {
+    let rho = p.length().min(1.0 - 1e-4);
+    let el = (1.0 - rho) * std::f64::consts::FRAC_PI_2;
+    let az = p.y.atan2(p.x);
+    DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())
+}
+
+fn screen(rect: Rect, p: DVec2) -> Pos2 {
+    rect.center() + Vec2::new(p.x as f32, -p.y as f32) * (rect.width() / 2.0)
+}
+
+fn disk(rect: Rect, p: Pos2) -> DVec2 {
+    let d = (p - rect.center()) / (rect.width() / 2.0);
+    DVec2::new(d.x as f64, -d.y as f64)
+}
+
+fn grid(painter: &egui::Painter, rect: Rect) {
+    let c = rect.center();
+    let r = rect.width() / 2.0;
+    for el in [0.0f32, 30.0, 60.0] {
+        painter.circle_stroke(c, r * (1.0 - el / 90.0), Stroke::new(1.0, Color32::from_gray(80)));
+    }
+    for k in 0..4 {
+        let a = k as f32 * std::f32::consts::FRAC_PI_2;
+        painter.line_segment([c, c + Vec2::new(a.cos(), -a.sin()) * r], Stroke::new(1.0, Color32::from_gray(60)));
+    }
+    let font = egui::FontId::proportional(11.0);
+    painter.text(c + Vec2::new(r - 2.0, -2.0), egui::Align2::RIGHT_BOTTOM, "+x", font.clone(), Color32::GRAY);
+    painter.text(c + Vec2::new(2.0, -r + 2.0), egui::Align2::LEFT_TOP, "+y", font, Color32::GRAY);
+}
+
+/// A mark on the sky: a direction, its color and its name.
+pub struct Mark<'a> {
+    pub light: DVec3,
+    pub color: Color32,
+    pub name: &'a str,
+}
+
+/// What the gizmo did this frame.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct GizmoResponse {
+    pub drag_started: bool,
+    /// The light under the pointer while dragging (or at a click).
+    pub light: Option<DVec3>,
+}
+
+/// The light gizmo: drag (or click) anywhere on the disk to place the light there.
+pub fn light_gizmo(ui: &mut egui::Ui, light: DVec3, marks: &[Mark], size: f32) -> GizmoResponse {
+    let (rect, response) = ui.allocate_exact_size(Vec2::splat(size), Sense::click_and_drag());
+    let response = response.on_hover_text("Drag to set the light: center = zenith, rim = horizon");
+    let painter = ui.painter_at(rect.expand(1.0));
+    painter.circle_filled(rect.center(), size / 2.0, Color32::from_gray(30));
+    grid(&painter, rect);
+    for m in marks {
+        let p = screen(rect, to_disk(m.light));
+        painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color));
+        painter.text(
+            p + Vec2::new(7.0, 0.0),
+            egui::Align2::LEFT_CENTER,
+            m.name,
+            egui::FontId::proportional(11.0),
+            m.color,
+        );
+    }
+    let p = screen(rect, to_disk(light));
+    painter.line_segment([rect.center(), p], Stroke::new(1.5, Color32::from_rgb(255, 210, 40)));
+    painter.circle_filled(p, 6.0, Color32::from_rgb(255, 210, 40));
+    let mut out = GizmoResponse { drag_started: response.drag_started() || response.clicked(), light: None };
+    if response.dragged() || response.clicked() {
+        if let Some(pos) = response.interact_pointer_pos() {
+            out.light = Some(from_disk(disk(rect, pos)));
+        }
+    }
+    out
+}
+
+/// Every candidate direction splatted on the sky (highest IoU per texel), IoU normalized to
+/// the candidates' range.
+pub fn candidates_image(directions: &[DVec3], ious: &[f64], side: usize) -> ColorImage {
+    let mut best = vec![f64::NEG_INFINITY; side * side];
+    for (v, &iou) in directions.iter().zip(ious) {
+        let d = to_disk(*v);
+        let x = ((d.x + 1.0) / 2.0 * side as f64).floor();
+        let y = ((1.0 - d.y) / 2.0 * side as f64).floor();
+        if x >= 0.0 && y >= 0.0 && (x as usize) < side && (y as usize) < side {
+            let i = y as usize * side + x as usize;
+            best[i] = best[i].max(iou);
+        }
+    }
+    let (lo, hi) = ious.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+    let range = (hi - lo).max(1e-12);
+    let mut img = ColorImage::filled([side, side], Color32::TRANSPARENT);
+    for (px, b) in img.pixels.iter_mut().zip(&best) {
+        if b.is_finite() {
+            *px = viridis((b - lo) / range);
+        }
+    }
+    img
+}
+
+/// The candidates on the sky with the caps' outlines and marks.
+pub fn show_sky(
+    ui: &mut egui::Ui,
+    texture: Option<&egui::TextureHandle>,
+    caps: &[(DVec3, f64)],
+    marks: &[Mark],
+    size: f32,
+) {
+    let (rect, _) = ui.allocate_exact_size(Vec2::splat(size), Sense::hover());
+    let painter = ui.painter_at(rect.expand(1.0));
+    painter.circle_filled(rect.center(), size / 2.0, Color32::from_gray(20));
+    if let Some(t) = texture {
+        painter.image(t.id(), rect, Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0)), Color32::WHITE);
+    }
+    grid(&painter, rect);
+    for &(center, alpha) in caps {
+        let outline: Vec<Pos2> = (0..=72)
+            .map(|k| cap_direction(center, alpha, k as f64 / 72.0 * std::f64::consts::TAU))
+            .filter(|v| v.z > 0.0)
+            .map(|v| screen(rect, to_disk(v)))
+            .collect();
+        painter.add(Shape::line(outline, Stroke::new(1.5, Color32::from_rgb(255, 120, 120))));
+    }
+    for m in marks {
+        let p = screen(rect, to_disk(m.light));
+        painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color));
+        painter.text(
+            p + Vec2::new(7.0, 0.0),
+            egui::Align2::LEFT_CENTER,
+            m.name,
+            egui::FontId::proportional(11.0),
+            m.color,
+        );
+    }
+}

@@ -1,0 +1,284 @@
+//! The desktop app driven as a person would, through egui_kittest with wgpu (lavapipe in CI):
+//! parameters set by their labels, the search run, cancelled and stepped, a light annotated,
+//! saved and reloaded, and snapshots of the main views.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use egui_kittest::kittest::Queryable;
+use egui_kittest::Harness;
+use glam::{DVec2, DVec3};
+use umbra::app::recent::Recent;
+use umbra::app::UmbraApp;
+use umbra::pipeline::{self, Method};
+use umbra::report::azimuth_elevation_deg;
+use umbra::scene::{Scene, TruthKind};
+use umbra::search::cap::angle_between;
+use umbra::search::SearchParams;
+
+use egui::accesskit::Role;
+
+/// The demo scene copied into a temporary folder, so saving never touches the repository.
+fn demo_copy() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo");
+    for entry in std::fs::read_dir(&demo).expect("demo folder") {
+        let entry = entry.expect("entry");
+        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).expect("copy");
+    }
+    let scene = dir.path().join("scene.toml");
+    (dir, scene)
+}
+
+fn harness(scene: &Path) -> Harness<'static, UmbraApp> {
+    let scene = scene.to_path_buf();
+    Harness::builder()
+        .with_size(egui::Vec2::new(1440.0, 920.0))
+        .wgpu()
+        .build_eframe(move |cc| UmbraApp::new(cc, Some(scene), Recent::in_memory()))
+}
+
+/// Types `value` into the number field labelled `label` and presses Enter.
+fn set_number(h: &mut Harness<'_, UmbraApp>, label: &str, value: &str) {
+    h.get_by_role_and_label(Role::SpinButton, label).focus();
+    h.step();
+    h.get_by_role_and_label(Role::SpinButton, label).type_text(value);
+    h.step();
+    h.key_press(egui::Key::Enter);
+    h.step();
+    h.step();
+}
+
+fn step_until(h: &mut Harness<'_, UmbraApp>, what: &str, done: impl Fn(&UmbraApp) -> bool) {
+    let started = Instant::now();
+    // One frame first, so a click queued just before is handled.
+    h.step();
+    while !done(h.state()) {
+        assert!(started.elapsed() < Duration::from_secs(300), "timed out waiting for {what}");
+        h.step();
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    h.step();
+    h.step();
+}
+
+fn finished(app: &UmbraApp) -> bool {
+    app.live.as_ref().is_some_and(|l| l.is_finished())
+}
+
+fn has_label(h: &Harness<'_, UmbraApp>, text: &str) -> bool {
+    h.query_all_by_label(text).next().is_some()
+}
+
+#[test]
+fn search_run_in_the_app_shows_the_librarys_result() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    set_number(&mut h, "α (°)", "20");
+    set_number(&mut h, "r", "2");
+    set_number(&mut h, "s", "2");
+    set_number(&mut h, "m", "33");
+    set_number(&mut h, "n", "65");
+    let params = SearchParams { alpha_deg: 20.0, r: 2, s: 2, m: 33, n: 65 };
+    assert_eq!(h.state().params, params, "the fields set the parameters");
+
+    h.get_by_label("Run").click();
+    step_until(&mut h, "the search", finished);
+
+    // The same search through the library.
+    let prepared = pipeline::prepare(Scene::load(&scene).unwrap(), None).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let expected = pipeline::run(&prepared, Method::Thesis, &params, &cancel, &mut |_| {}).unwrap();
+
+    let app = h.state();
+    let shown = app.live.as_ref().and_then(|l| l.estimate.as_ref()).expect("an estimate");
+    assert_eq!(shown.result.light, expected.result.light);
+    assert_eq!(shown.result.counts, expected.result.counts);
+    assert_eq!(shown.evaluations, expected.evaluations);
+    assert_eq!(app.live.as_ref().unwrap().caps.len(), 2, "both caps reached the cap view");
+    // The viewport now shows the result.
+    assert_eq!(app.doc.as_ref().unwrap().light, expected.result.light);
+
+    // And the panel displays those numbers.
+    let (az, el) = azimuth_elevation_deg(expected.result.light);
+    assert!(has_label(&h, &format!("{:.5}", expected.result.counts.iou())), "IoU shown");
+    assert!(has_label(&h, &format!("{az:.3}°")), "azimuth shown");
+    assert!(has_label(&h, &format!("{el:.3}°")), "elevation shown");
+    let truth = prepared.scene.truth.unwrap().light;
+    let angle = angle_between(expected.result.light, truth).to_degrees();
+    assert!(has_label(&h, &format!("{angle:.4}°")), "angle to the truth shown");
+}
+
+#[test]
+fn a_search_can_be_stepped_and_cancelled_midway() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("Step by step (demo)").click();
+    h.step();
+    assert!(h.state().stepping);
+    h.get_by_label("Run").click();
+    // The worker pauses after the first candidate batch until "Next step".
+    step_until(&mut h, "the first step", |a| a.live.as_ref().is_some_and(|l| l.done > 0));
+    let done = h.state().live.as_ref().unwrap().done;
+    for _ in 0..20 {
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert_eq!(h.state().live.as_ref().unwrap().done, done, "paused between steps");
+    h.get_by_label("Next step").click();
+    step_until(&mut h, "the next step", |a| a.live.as_ref().is_some_and(|l| l.done > done));
+    assert!(h.state().is_running());
+
+    h.get_by_label("Cancel").click();
+    step_until(&mut h, "the cancel", finished);
+    let live = h.state().live.as_ref().unwrap();
+    assert!(live.cancelled, "the run reports a cancel");
+    assert!(live.estimate.is_none());
+    assert!(!h.state().is_running());
+    assert!(has_label(&h, "Cancelled."));
+    // The app still works: a new run completes.
+    h.get_by_label("Step by step (demo)").click();
+    set_number(&mut h, "m", "17");
+    set_number(&mut h, "n", "33");
+    h.get_by_label("Run").click();
+    step_until(&mut h, "a second search", finished);
+    let live = h.state().live.as_ref().unwrap();
+    assert!(
+        live.estimate.is_some(),
+        "second run: {:?} {} {} {:?} {}",
+        live.error,
+        live.caption,
+        live.cancelled,
+        live.seconds,
+        live.params.m
+    );
+}
+
+#[test]
+fn an_annotated_light_is_saved_as_egt_and_reloads() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    let before = h.state().doc.as_ref().unwrap().light;
+    set_number(&mut h, "Azimuth (°)", "123.5");
+    set_number(&mut h, "Elevation (°)", "33.25");
+    let doc = h.state().doc.as_ref().unwrap();
+    let (az, el) = azimuth_elevation_deg(doc.light);
+    assert!((az - 123.5).abs() < 1e-9 && (el - 33.25).abs() < 1e-9, "{az} {el}");
+    assert!(doc.is_dirty());
+    let annotated = doc.light;
+
+    // Undo goes back one edit, redo forward.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    let undone = h.state().doc.as_ref().unwrap().light;
+    assert!((azimuth_elevation_deg(undone).0 - 123.5).abs() < 1e-9, "the elevation edit is undone first");
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert!(angle_between(h.state().doc.as_ref().unwrap().light, before) < 1e-12);
+    for _ in 0..2 {
+        h.key_press_modifiers(egui::Modifiers::COMMAND | egui::Modifiers::SHIFT, egui::Key::Z);
+        h.step();
+    }
+    assert!(angle_between(h.state().doc.as_ref().unwrap().light, annotated) < 1e-12);
+
+    h.get_by_label("Save as truth (egt)").click();
+    h.step();
+    assert!(!h.state().doc.as_ref().unwrap().is_dirty());
+    let saved = Scene::load(&scene).expect("the saved scene loads");
+    let truth = saved.truth.expect("a truth");
+    assert_eq!(truth.kind, TruthKind::Egt);
+    assert!(angle_between(truth.light, annotated) < 1e-8);
+    // The rest of the file is kept.
+    assert_eq!(saved.inputs.masks.len(), 2);
+
+    // Reopened, the app shows the saved light.
+    let h2 = harness(&scene);
+    assert!(angle_between(h2.state().doc.as_ref().unwrap().light, annotated) < 1e-8);
+}
+
+#[test]
+fn clicking_a_vertex_shadow_sets_the_light_that_casts_it() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("Click the shadow of a vertex").click();
+    h.step();
+    h.step();
+    let app = h.state();
+    let doc = app.doc.as_ref().unwrap();
+    let vertex = doc.scene.mesh.vertices[app.annotate.vertex];
+    assert!(vertex.z > 0.0, "the default vertex stands above the plane");
+    let wanted = DVec3::new(-0.3, 0.5, 0.7).normalize();
+    let shadow = vertex - wanted * (vertex.z / wanted.z);
+    let pixel = doc.scene.camera.project(shadow).expect("visible");
+    let rect = app.viewport_rect.expect("a viewport");
+    let screen = app.view.to_screen(rect, DVec2::new(pixel.x, pixel.y));
+    h.hover_at(screen);
+    h.step();
+    h.event(egui::Event::PointerButton {
+        pos: screen,
+        button: egui::PointerButton::Primary,
+        pressed: true,
+        modifiers: Default::default(),
+    });
+    h.step();
+    h.event(egui::Event::PointerButton {
+        pos: screen,
+        button: egui::PointerButton::Primary,
+        pressed: false,
+        modifiers: Default::default(),
+    });
+    h.step();
+    h.step();
+    let light = h.state().doc.as_ref().unwrap().light;
+    // Screen positions are f32 points: a few thousandths of a pixel.
+    assert!(angle_between(light, wanted).to_degrees() < 0.05, "{light} vs {wanted}");
+}
+
+#[test]
+fn a_bad_scene_is_reported_in_the_app_which_keeps_running() {
+    let (dir, scene) = demo_copy();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, std::fs::read_to_string(&scene).unwrap().replace("size = 1.0", "size = -1.0")).unwrap();
+    let mut h = harness(&scene);
+    h.step();
+    h.state_mut().open_scene(&bad);
+    h.step();
+    let app = h.state();
+    let error = app.notices.iter().rev().find(|n| n.error).expect("an error notice");
+    assert!(error.text.contains("bad.toml") && error.text.contains("marker.size"), "{}", error.text);
+    // The scene that was open stays open.
+    assert_eq!(app.doc.as_ref().unwrap().path(), scene.as_path());
+    assert!(has_label(&h, &format!("Error: {}", error.text)), "the error is on screen");
+}
+
+/// Masks every widget whose label contains one of `parts` (paths and timings change between
+/// runs), so the snapshot compares only what is deterministic.
+fn mask_labels(h: &mut Harness<'_, UmbraApp>, parts: &[&str]) {
+    let rects: Vec<egui::Rect> =
+        parts.iter().flat_map(|p| h.query_all_by_label_contains(p).map(|n| n.rect()).collect::<Vec<_>>()).collect();
+    // To the window's right edge: a longer temporary path must not move the mask's edge.
+    for r in rects {
+        h.mask(egui::Rect::from_min_max(r.min - egui::Vec2::splat(2.0), egui::pos2(1440.0, r.max.y + 2.0)));
+    }
+}
+
+#[test]
+fn snapshots_of_the_main_views() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.step();
+    mask_labels(&mut h, &["scene.toml"]);
+    h.snapshot("app_demo_opened");
+
+    set_number(&mut h, "m", "33");
+    set_number(&mut h, "n", "129");
+    h.get_by_label("Run").click();
+    step_until(&mut h, "the search", finished);
+    mask_labels(&mut h, &["scene.toml", "directions", " s (candidates", "/s", "evaluations in"]);
+    h.snapshot("app_demo_after_search");
+}
