@@ -14,6 +14,7 @@ pub mod scene;
 pub use error::{Error, Result};
 pub mod experiments;
 pub mod pipeline;
+pub mod pose;
 pub mod render;
 pub mod report;
 pub mod search;

@@ -24,7 +24,14 @@ pub struct Scene {
     pub path: PathBuf,
     /// The folder relative paths in the scene file start from.
     pub dir: PathBuf,
+    /// The camera, pose included: from `R`, `t` in the file, else solved from the marker
+    /// (see `pose`).
     pub camera: camera::Camera,
+    /// Lens distortion, when the scene declares it (`camera.distortion` or the calibration
+    /// file); `camera.k` is then the pinhole part, and pixels are undistorted before use.
+    pub distortion: Option<crate::pose::Distortion>,
+    /// How the pose was solved, when the file gave no `R` and `t`.
+    pub pose: Option<crate::pose::PoseReport>,
     pub marker: Marker,
     /// The object as the file specifies it.
     pub object: ObjectSpec,
@@ -120,15 +127,50 @@ impl Scene {
         };
         let missing = |section: &str| Error::input(path, section, format!("missing [{section}] section"));
 
-        let camera = validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path)?;
+        let spec = validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path, &dir)?;
         let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
         let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
         let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
+        // No R and t in the file: the pose stage solves them from the marker.
+        let (r, t, pose, field) = match spec.pose {
+            Some((r, t)) => (r, t, None, "camera.t"),
+            None => {
+                let report = crate::pose::solve_scene_pose(&crate::pose::PoseInputs {
+                    scene_file: path,
+                    k: spec.k,
+                    width: spec.width,
+                    height: spec.height,
+                    distortion: spec.distortion.as_ref(),
+                    marker: &marker,
+                    frame: inputs.frame.as_deref(),
+                })?;
+                let field = match report.source {
+                    crate::pose::PoseSource::Corners => "marker.corners",
+                    crate::pose::PoseSource::Detected => "inputs.frame",
+                };
+                (report.rotation(), report.translation(), Some(report), field)
+            }
+        };
+        let camera = camera::Camera { k: spec.k, width: spec.width, height: spec.height, r, t };
+        check_pose(&camera, path, field)?;
+        let distortion = spec.distortion;
         let truth = table.truth.as_ref().map(|t| validate_truth(t, path)).transpose()?;
         let search = validate_search(table.search.as_ref(), path)?;
         let mesh = object.build_mesh(path)?;
 
-        Ok(Scene { path: path.to_path_buf(), dir, camera, marker, object, mesh, inputs, truth, search })
+        Ok(Scene {
+            path: path.to_path_buf(),
+            dir,
+            camera,
+            distortion,
+            pose,
+            marker,
+            object,
+            mesh,
+            inputs,
+            truth,
+            search,
+        })
     }
 
     /// The mask chosen with `--mask`: `None` is `[inputs] mask`; a name listed in
@@ -164,29 +206,53 @@ impl Scene {
 /// Largest entry of |RᵀR − I| a rotation read from a file may have (DESIGN.md).
 const ROTATION_TOLERANCE: f64 = 1e-3;
 
-fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera> {
+/// `[camera]` validated: intrinsics resolved (K, fov_y_deg or a calibration file), the pose as
+/// given (`None`: to be solved from the marker).
+struct CameraSpec {
+    k: glam::DMat3,
+    width: u32,
+    height: u32,
+    distortion: Option<crate::pose::Distortion>,
+    pose: Option<(glam::DMat3, DVec3)>,
+}
+
+fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<CameraSpec> {
     let err = |field: &str, message: String| Error::input(path, format!("camera.{field}"), message);
 
-    // Calibration files and distortion come with the marker work; refusing them beats
-    // estimating with a camera the scene does not describe.
-    if t.calibration.is_some() {
-        return Err(err("calibration", "calibration files are not supported yet; give K or fov_y_deg".into()));
-    }
-    if t.distortion.is_some() {
-        return Err(err("distortion", "lens distortion is not supported yet".into()));
-    }
+    let calibration = match &t.calibration {
+        Some(p) if p.trim().is_empty() => return Err(err("calibration", "is an empty path".into())),
+        Some(p) => Some(crate::pose::intrinsics::read_calibration(&dir.join(p))?),
+        None => None,
+    };
 
-    let [w, h] = t.image_size.ok_or_else(|| err("image_size", "missing ([width, height] in pixels)".into()))?;
+    let size = match (t.image_size, calibration.as_ref().and_then(|c| c.image_size)) {
+        (Some(s), _) => s,
+        (None, Some([w, h])) => [i64::from(w), i64::from(h)],
+        (None, None) => return Err(err("image_size", "missing ([width, height] in pixels)".into())),
+    };
+    let [w, h] = size;
     let size_ok = |v: i64| v > 0 && v <= i64::from(u32::MAX);
     if !(size_ok(w) && size_ok(h)) {
         return Err(err("image_size", format!("must be two positive integers, not [{w}, {h}]")));
     }
     let (width, height) = (w as u32, h as u32);
+    if let Some([cw, ch]) = calibration.as_ref().and_then(|c| c.image_size) {
+        if [cw, ch] != [width, height] {
+            return Err(err(
+                "image_size",
+                format!("is [{width}, {height}] but the calibration file is for {cw} × {ch} images"),
+            ));
+        }
+    }
 
-    let k = match (t.k, t.fov_y_deg) {
-        (Some(_), Some(_)) => return Err(err("K", "give either K or fov_y_deg, not both".into())),
-        (None, None) => return Err(err("K", "missing: give K or fov_y_deg".into())),
-        (Some(rows), None) => {
+    let k = match (t.k, t.fov_y_deg, &calibration) {
+        (Some(_), Some(_), _) => return Err(err("K", "give either K or fov_y_deg, not both".into())),
+        (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => {
+            return Err(err("calibration", "give one of K, fov_y_deg and calibration".into()))
+        }
+        (None, None, None) => return Err(err("K", "missing: give K, fov_y_deg or calibration".into())),
+        (None, None, Some(c)) => c.k,
+        (Some(rows), None, None) => {
             if rows.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(err("K", "entries must be finite".into()));
             }
@@ -203,7 +269,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera>
             }
             camera::mat3_from_rows(rows)
         }
-        (None, Some(fov)) => {
+        (None, Some(fov), None) => {
             if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
                 return Err(err("fov_y_deg", format!("must lie strictly between 0 and 180 degrees, not {fov}")));
             }
@@ -213,44 +279,64 @@ fn validate_camera(t: &file::CameraTable, path: &Path) -> Result<camera::Camera>
         }
     };
 
-    let (rows, tv) = match (t.r, t.t) {
-        (Some(r), Some(t)) => (r, t),
-        (None, None) => {
-            return Err(err("R", "no camera pose: R and t are required until marker detection is implemented".into()))
+    // Distortion only where declared: in the scene file or in the calibration file, not both.
+    let distortion = match (&t.distortion, calibration.as_ref().and_then(|c| c.distortion)) {
+        (Some(_), Some(_)) => {
+            return Err(err("distortion", "the calibration file declares distortion too: give it in one place".into()))
         }
+        (Some(c), None) => {
+            let d = crate::pose::Distortion::from_coefficients(c).map_err(|m| err("distortion", m))?;
+            (!d.is_zero()).then_some(d)
+        }
+        (None, d) => d,
+    };
+
+    let pose = match (t.r, t.t) {
+        (Some(r), Some(t)) => Some((r, t)),
+        (None, None) => None,
         (None, Some(_)) => return Err(err("R", "missing: R and t must be given together".into())),
         (Some(_), None) => return Err(err("t", "missing: R and t must be given together".into())),
     };
-    if rows.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(err("R", "entries must be finite".into()));
-    }
-    let r = camera::mat3_from_rows(rows);
-    let off = (r.transpose() * r - glam::DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    if off > ROTATION_TOLERANCE {
-        return Err(err("R", format!("not a rotation: |RᵀR − I| = {off:.3e} > {ROTATION_TOLERANCE:e}")));
-    }
-    if r.determinant() <= 0.0 {
-        return Err(err("R", "not a rotation: det R must be positive (R is a reflection)".into()));
-    }
-    let r = camera::orthonormalize(r);
-    if tv.iter().any(|v| !v.is_finite()) {
-        return Err(err("t", "entries must be finite".into()));
-    }
-    let camera = camera::Camera { k, width, height, r, t: DVec3::from_array(tv) };
+    let pose = match pose {
+        None => None,
+        Some((rows, tv)) => {
+            if rows.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(err("R", "entries must be finite".into()));
+            }
+            let r = camera::mat3_from_rows(rows);
+            let off =
+                (r.transpose() * r - glam::DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            if off > ROTATION_TOLERANCE {
+                return Err(err("R", format!("not a rotation: |RᵀR − I| = {off:.3e} > {ROTATION_TOLERANCE:e}")));
+            }
+            if r.determinant() <= 0.0 {
+                return Err(err("R", "not a rotation: det R must be positive (R is a reflection)".into()));
+            }
+            if tv.iter().any(|v| !v.is_finite()) {
+                return Err(err("t", "entries must be finite".into()));
+            }
+            Some((camera::orthonormalize(r), DVec3::from_array(tv)))
+        }
+    };
+    Ok(CameraSpec { k, width, height, distortion, pose })
+}
 
-    // The method needs the camera above the plane, looking at its upper side, with the marker
-    // in front of it. (R and t are finite here, so plain comparisons suffice.)
+/// The method needs the camera above the plane, looking at its upper side, with the marker in
+/// front of it. (R and t are finite here, so plain comparisons suffice.) `field` names where
+/// the pose came from.
+fn check_pose(camera: &camera::Camera, path: &Path, field: &str) -> Result<()> {
     let center = camera.center();
     if center.z <= 0.0 {
-        return Err(err(
-            "t",
+        return Err(Error::input(
+            path,
+            field,
             format!("the camera is not above the marker plane (its center is at z = {:.6})", center.z),
         ));
     }
     if camera.t.z <= 0.0 {
-        return Err(err("t", "the marker center is behind the camera (t.z must be positive)".into()));
+        return Err(Error::input(path, field, "the marker center is behind the camera (t.z must be positive)"));
     }
-    Ok(camera)
+    Ok(())
 }
 
 fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {

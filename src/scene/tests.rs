@@ -302,10 +302,7 @@ fn camera_validation() {
     assert_input_error(&edit("camera", "R", ""), "camera.R");
     let no_pose =
         assert_input_error(&edit("camera", "R", "").replace("t = [-0.447214, 0.498273, 10.027548]", ""), "camera.R");
-    assert!(
-        no_pose.contains("no camera pose: R and t are required until marker detection is implemented"),
-        "{no_pose}"
-    );
+    assert!(no_pose.contains("no camera pose: give R and t, [marker] corners, or inputs.frame"), "{no_pose}");
 
     // Identity R: the camera looks along +z of the marker; with t.z > 0 it sees the plane
     // from below.
@@ -317,13 +314,24 @@ fn camera_validation() {
     let message = assert_input_error(&behind, "camera.t");
     assert!(message.contains("behind"), "{message}");
 
-    let calibration = assert_input_error(&edit("camera", "K", "calibration = \"camera.yaml\""), "camera.calibration");
-    assert!(calibration.contains("not supported yet"), "{calibration}");
+    // A calibration file that is not there is a read error naming it.
+    let missing = load(&edit("camera", "K", "calibration = \"camera.yaml\"")).unwrap_err();
+    assert!(matches!(&missing, Error::Read { path, .. } if path.ends_with("camera.yaml")), "{missing}");
+    let both = assert_input_error(
+        &edit("camera", "K", "K = [[483.149, 0, 126.268], [0, 483.149, 128.863], [0, 0, 1]]\nfov_y_deg = 30"),
+        "camera.K",
+    );
+    assert!(both.contains("not both"), "{both}");
     let distortion = assert_input_error(
-        &edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0.1, 0, 0, 0, 0]"),
+        &edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0.1, 0, 0]"),
         "camera.distortion",
     );
-    assert!(distortion.contains("not supported yet"), "{distortion}");
+    assert!(distortion.contains("k1, k2, p1, p2"), "{distortion}");
+    let scene = load(&edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0.1, 0, 0, 0, 0]"))
+        .expect("distortion is accepted");
+    assert_eq!(scene.distortion.map(|d| d.k1), Some(0.1));
+    let zero = load(&edit("camera", "t", "t = [-0.447214, 0.498273, 10.027548]\ndistortion = [0, 0, 0, 0]")).unwrap();
+    assert!(zero.distortion.is_none(), "all-zero distortion is no distortion");
 }
 
 #[test]

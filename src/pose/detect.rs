@@ -1,0 +1,124 @@
+//! Marker detection: kornia-apriltag (pure Rust, AprilTag 3's pipeline) finds and decodes the
+//! tags; each tag's corners are then refined by [`super::refine`] (kornia's own corners are
+//! quad-fit corners, good to a few tenths of a pixel).
+//!
+//! kornia lists a tag's corners as [top-right, bottom-right, bottom-left, top-left] of the tag
+//! as printed (tag coordinates x right, y down; the decoded rotation is applied), with pixel
+//! centers on integers like the AprilTag C library. umbra's marker frame has +y toward the
+//! printed tag's top (`synth::marker`), so the marker-frame order (−, −), (+, −), (+, +), (−, +)
+//! is kornia's [2, 1, 0, 3], and + 0.5 moves kornia's pixels to umbra's convention.
+
+use glam::DVec2;
+use kornia_apriltag::family::{TagFamily, TagFamilyKind};
+use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
+use kornia_image::{Image, ImageSize};
+
+use super::refine::{refine_corners, GrayF};
+
+/// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
+/// square is a black border on white (which the edge refinement measures).
+pub struct FamilyInfo {
+    pub name: &'static str,
+    pub kind: TagFamilyKind,
+}
+
+/// Families by scene-file name (AprilTag's own names).
+pub fn families() -> Vec<FamilyInfo> {
+    vec![
+        FamilyInfo { name: "tag36h11", kind: TagFamilyKind::Tag36H11 },
+        FamilyInfo { name: "tag36h10", kind: TagFamilyKind::Tag36H10 },
+        FamilyInfo { name: "tag25h9", kind: TagFamilyKind::Tag25H9 },
+        FamilyInfo { name: "tag16h5", kind: TagFamilyKind::Tag16H5 },
+        FamilyInfo { name: "tagCircle21h7", kind: TagFamilyKind::TagCircle21H7 },
+        FamilyInfo { name: "tagCircle49h12", kind: TagFamilyKind::TagCircle49H12 },
+        FamilyInfo { name: "tagCustom48h12", kind: TagFamilyKind::TagCustom48H12 },
+        FamilyInfo { name: "tagStandard41h12", kind: TagFamilyKind::TagStandard41H12 },
+        FamilyInfo { name: "tagStandard52h13", kind: TagFamilyKind::TagStandard52H13 },
+    ]
+}
+
+/// Families searched when the scene names none: the classic square families with a black outer
+/// border (tag16h5 is left out: its short codes give false detections in textured scenes).
+pub const DEFAULT_FAMILIES: &[&str] = &["tag36h11", "tag36h10", "tag25h9"];
+
+/// The family named `name` (case and underscores ignored: "tag36_h11" = "tag36h11").
+pub fn family_by_name(name: &str) -> Option<FamilyInfo> {
+    let key = |s: &str| s.to_ascii_lowercase().replace(['_', '-'], "");
+    families().into_iter().find(|f| key(f.name) == key(name))
+}
+
+/// One decoded marker.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detected {
+    pub family: String,
+    pub id: u32,
+    pub hamming: u8,
+    pub decision_margin: f32,
+    /// kornia's corners, marker-frame order, umbra's pixel convention.
+    pub raw_corners: [DVec2; 4],
+    /// Refined corners (`None` when the refinement could not measure every edge, or the family
+    /// has no black outer border on white).
+    pub refined: Option<[DVec2; 4]>,
+    /// RMS distance of the edge points to the fitted lines, pixels.
+    pub edge_rms_px: Option<f64>,
+    /// Area of the corners' quadrilateral, square pixels.
+    pub area_px: f64,
+}
+
+impl Detected {
+    /// The corners a pose should use: refined when available.
+    pub fn corners(&self) -> [DVec2; 4] {
+        self.refined.unwrap_or(self.raw_corners)
+    }
+}
+
+/// Area of a quadrilateral (shoelace).
+pub fn quad_area(c: &[DVec2; 4]) -> f64 {
+    (0..4).map(|i| c[i].perp_dot(c[(i + 1) % 4])).sum::<f64>().abs() / 2.0
+}
+
+/// Detects every marker of `family_names` in `gray`; the corners of black-bordered families are
+/// refined. Errors carry kornia's message.
+pub fn detect(gray: &image::GrayImage, family_names: &[&str]) -> Result<Vec<Detected>, String> {
+    let infos: Vec<FamilyInfo> = family_names
+        .iter()
+        .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
+        .collect::<Result<_, _>>()?;
+    let config = DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
+    let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
+    let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
+    let image = Image::<u8, 1>::new(size, gray.as_raw().clone()).map_err(|e| e.to_string())?;
+    let found = decoder.decode(&image).map_err(|e| e.to_string())?;
+    let gray_f = GrayF::from_luma(gray);
+    let mut out = Vec::with_capacity(found.len());
+    for d in found {
+        let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
+        let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
+        let k = d.quad.corners;
+        let raw = [2, 1, 0, 3].map(|i| DVec2::new(f64::from(k[i].x) + 0.5, f64::from(k[i].y) + 0.5));
+        let refined = if family.reversed_border { None } else { refine_corners(&gray_f, raw, family.width_at_border) };
+        let corners = refined.map_or(raw, |r| r.corners);
+        out.push(Detected {
+            family: info.name.to_string(),
+            id: u32::from(d.id),
+            hamming: d.hamming,
+            decision_margin: d.decision_margin,
+            raw_corners: raw,
+            refined: refined.map(|r| r.corners),
+            edge_rms_px: refined.map(|r| r.edge_rms_px),
+            area_px: quad_area(&corners),
+        });
+    }
+    Ok(out)
+}
+
+/// A copy of `gray` with `pad` pixels of edge replication on every side, so a tag cut by the
+/// frame's edge can still be found (and reported as partly out of the frame).
+pub fn padded(gray: &image::GrayImage, pad: u32) -> image::GrayImage {
+    let (w, h) = gray.dimensions();
+    image::GrayImage::from_fn(w + 2 * pad, h + 2 * pad, |x, y| {
+        let sx = (x as i64 - pad as i64).clamp(0, w as i64 - 1) as u32;
+        let sy = (y as i64 - pad as i64).clamp(0, h as i64 - 1) as u32;
+        *gray.get_pixel(sx, sy)
+    })
+}

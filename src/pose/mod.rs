@@ -1,0 +1,279 @@
+//! Stage 0b: the AR system of thesis 4.1.1 — the camera pose from the marker in the frame.
+//!
+//! `detect` finds and decodes AprilTags (kornia-apriltag) and `refine` moves their corners to
+//! lines fitted to the outer square's edges; `solve` turns four corners into R, t (homography,
+//! IPPE's two-fold ambiguity, Levenberg–Marquardt); `intrinsics` reads OpenCV calibration files
+//! and applies lens distortion; `prepare` renders the estimator's inputs (composite, object
+//! mask, 256 × 256 crop). [`solve_scene_pose`] is what `Scene::load` calls when the scene file
+//! gives no R and t; [`pose_from_corners`] is what the app calls with four clicked corners.
+
+pub mod detect;
+pub mod intrinsics;
+pub mod prepare;
+pub mod refine;
+pub mod solve;
+
+use std::path::Path;
+
+use glam::{DMat3, DVec2, DVec3};
+use serde::Serialize;
+
+pub use intrinsics::Distortion;
+pub use solve::{SolveError, SquarePose};
+
+use crate::{Error, Result};
+
+/// How a pose was obtained.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PoseSource {
+    /// `[marker] corners` of the scene file (clicked by hand).
+    Corners,
+    /// The marker detected in `inputs.frame`.
+    Detected,
+}
+
+/// A marker seen in the frame (all of them are listed, the chosen one included).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FoundMarker {
+    pub family: String,
+    pub id: u32,
+    pub area_px: f64,
+}
+
+/// What the pose stage did: written by `umbra pose`, kept in `Scene.pose`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PoseReport {
+    pub source: PoseSource,
+    /// Rotation marker → camera, row by row.
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    /// Translation marker → camera.
+    pub t: [f64; 3],
+    /// RMS distance between the corners (undistorted) and the pose's reprojection, pixels.
+    pub reprojection_error_px: f64,
+    /// The same for the other solution of the planar two-fold ambiguity.
+    pub alternative_error_px: Option<f64>,
+    pub family: Option<String>,
+    pub id: Option<u32>,
+    /// The corners the pose used, frame pixels (umbra's convention, as seen: distorted),
+    /// marker-frame order (−, −), (+, −), (+, +), (−, +).
+    pub corners: [[f64; 2]; 4],
+    /// The detector's own corners before refinement (detected markers only).
+    pub detector_corners: Option<[[f64; 2]; 4]>,
+    /// RMS distance of the edge points to the fitted edge lines, pixels.
+    pub edge_rms_px: Option<f64>,
+    /// Why this marker: "scene id", "largest of N", "only marker", "scene corners".
+    pub chosen_by: String,
+    /// Every marker found in the frame.
+    pub markers_found: Vec<FoundMarker>,
+}
+
+impl PoseReport {
+    pub fn rotation(&self) -> DMat3 {
+        crate::scene::camera::mat3_from_rows(self.r)
+    }
+    pub fn translation(&self) -> DVec3 {
+        DVec3::from_array(self.t)
+    }
+}
+
+/// The pose of a marker of side `size` from four corners seen in the frame (marker-frame order
+/// (−, −), (+, −), (+, +), (−, +), umbra's pixel convention), for a camera with intrinsics `k`
+/// and, if declared, lens distortion (removed from the corners first). The app calls this with
+/// four clicked corners.
+pub fn pose_from_corners(
+    k: &DMat3,
+    distortion: Option<&Distortion>,
+    size: f64,
+    corners: &[[f64; 2]; 4],
+) -> std::result::Result<SquarePose, SolveError> {
+    let seen = corners.map(DVec2::from_array);
+    solve::check_corners(&seen, 2.0)?;
+    let pinhole = match distortion {
+        Some(d) => seen.map(|c| d.undistort_pixel(k, c)),
+        None => seen,
+    };
+    solve::solve_square(k, size, &pinhole)
+}
+
+/// What [`solve_scene_pose`] needs of a scene (the intrinsics are resolved, the pose is not).
+pub struct PoseInputs<'a> {
+    /// The scene file, named in errors.
+    pub scene_file: &'a Path,
+    pub k: DMat3,
+    pub width: u32,
+    pub height: u32,
+    pub distortion: Option<&'a Distortion>,
+    pub marker: &'a crate::scene::Marker,
+    pub frame: Option<&'a Path>,
+}
+
+/// Margin, pixels, a marker's corners must keep from the frame's edge.
+pub const EDGE_MARGIN_PX: f64 = 1.0;
+
+/// Solves the scene's camera pose: from `[marker] corners` when given, else by detecting the
+/// marker in `inputs.frame` (the scene's `id` if given, else the largest marker).
+pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
+    let file = p.scene_file;
+    let size = p.marker.size;
+    let to_report = |pose: &SquarePose| {
+        (
+            crate::scene::camera::mat3_rows(pose.r),
+            pose.t.to_array(),
+            pose.reprojection_error_px,
+            pose.alternative_error_px,
+        )
+    };
+    let in_frame = |c: &DVec2| {
+        c.x >= EDGE_MARGIN_PX
+            && c.y >= EDGE_MARGIN_PX
+            && c.x <= f64::from(p.width) - EDGE_MARGIN_PX
+            && c.y <= f64::from(p.height) - EDGE_MARGIN_PX
+    };
+
+    if let Some(corners) = &p.marker.corners {
+        let corners: [[f64; 2]; 4] = [corners[0], corners[1], corners[2], corners[3]];
+        if let Some((i, c)) = corners.iter().enumerate().find(|(_, c)| !in_frame(&DVec2::from_array(**c))) {
+            return Err(Error::input(
+                file,
+                "marker.corners",
+                format!(
+                    "corner {} at [{}, {}] lies outside the {} × {} frame: the marker is partly out of the frame",
+                    i + 1,
+                    c[0],
+                    c[1],
+                    p.width,
+                    p.height
+                ),
+            ));
+        }
+        let pose = pose_from_corners(&p.k, p.distortion, size, &corners)
+            .map_err(|e| Error::input(file, "marker.corners", e.to_string()))?;
+        let (r, t, err, alt) = to_report(&pose);
+        return Ok(PoseReport {
+            source: PoseSource::Corners,
+            r,
+            t,
+            reprojection_error_px: err,
+            alternative_error_px: alt,
+            family: p.marker.family.clone(),
+            id: p.marker.id,
+            corners,
+            detector_corners: None,
+            edge_rms_px: None,
+            chosen_by: "scene corners".into(),
+            markers_found: Vec::new(),
+        });
+    }
+
+    let frame = p.frame.ok_or_else(|| {
+        Error::input(
+            file,
+            "camera.R",
+            "no camera pose: give R and t, [marker] corners, or inputs.frame to detect the marker in",
+        )
+    })?;
+    let img = image::open(frame)
+        .map_err(|e| Error::input(file, "inputs.frame", format!("cannot read {}: {e}", frame.display())))?;
+    let gray = img.to_luma8();
+    if gray.dimensions() != (p.width, p.height) {
+        return Err(Error::input(
+            file,
+            "inputs.frame",
+            format!(
+                "the frame is {} × {} pixels but camera.image_size is {} × {}",
+                gray.width(),
+                gray.height(),
+                p.width,
+                p.height
+            ),
+        ));
+    }
+    let family_names: Vec<&str> = match &p.marker.family {
+        Some(name) => {
+            let info = detect::family_by_name(name).ok_or_else(|| {
+                let known: Vec<&str> = detect::families().iter().map(|f| f.name).collect();
+                Error::input(file, "marker.family", format!("unknown family {name:?} (known: {})", known.join(", ")))
+            })?;
+            vec![info.name]
+        }
+        None => detect::DEFAULT_FAMILIES.to_vec(),
+    };
+    let found = detect::detect(&gray, &family_names).map_err(|e| Error::input(file, "inputs.frame", e))?;
+    let frame_name = frame.display().to_string();
+    if found.is_empty() {
+        // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
+        // edges it often is, which tells the two failures apart.
+        let pad = (p.width.max(p.height) / 8).max(16);
+        let cut = detect::detect(&detect::padded(&gray, pad), &family_names).unwrap_or_default();
+        if let Some(m) = cut.first() {
+            return Err(Error::input(
+                file,
+                "inputs.frame",
+                format!("{frame_name}: marker {} id {} is partly out of the frame", m.family, m.id),
+            ));
+        }
+        return Err(Error::input(
+            file,
+            "inputs.frame",
+            format!(
+                "{frame_name}: no marker found (families searched: {}); if no detector can find it, click its corners \
+                 ([marker] corners)",
+                family_names.join(", ")
+            ),
+        ));
+    }
+    let markers_found: Vec<FoundMarker> =
+        found.iter().map(|m| FoundMarker { family: m.family.clone(), id: m.id, area_px: m.area_px }).collect();
+    let list = || markers_found.iter().map(|m| format!("{} id {}", m.family, m.id)).collect::<Vec<_>>().join(", ");
+    let (chosen, chosen_by) = match p.marker.id {
+        Some(id) => {
+            let m = found.iter().filter(|m| m.id == id).max_by(|a, b| a.area_px.total_cmp(&b.area_px)).ok_or_else(
+                || Error::input(file, "marker.id", format!("{frame_name}: no marker with id {id} (found: {})", list())),
+            )?;
+            (m, "scene id".to_string())
+        }
+        None => {
+            let m = found
+                .iter()
+                .max_by(|a, b| a.area_px.total_cmp(&b.area_px))
+                .ok_or_else(|| Error::input(file, "inputs.frame", format!("{frame_name}: no marker found")))?;
+            (m, if found.len() == 1 { "only marker".to_string() } else { format!("largest of {}", found.len()) })
+        }
+    };
+    let corners = chosen.corners();
+    if let Some((i, c)) = corners.iter().enumerate().find(|(_, c)| !in_frame(c)) {
+        return Err(Error::input(
+            file,
+            "inputs.frame",
+            format!(
+                "{frame_name}: marker {} id {} is partly out of the frame (corner {} at [{:.1}, {:.1}])",
+                chosen.family,
+                chosen.id,
+                i + 1,
+                c.x,
+                c.y
+            ),
+        ));
+    }
+    let corners = corners.map(|c| c.to_array());
+    let pose = pose_from_corners(&p.k, p.distortion, size, &corners).map_err(|e| {
+        Error::input(file, "inputs.frame", format!("{frame_name}: marker {} id {}: {e}", chosen.family, chosen.id))
+    })?;
+    let (r, t, err, alt) = to_report(&pose);
+    Ok(PoseReport {
+        source: PoseSource::Detected,
+        r,
+        t,
+        reprojection_error_px: err,
+        alternative_error_px: alt,
+        family: Some(chosen.family.clone()),
+        id: Some(chosen.id),
+        corners,
+        detector_corners: Some(chosen.raw_corners.map(|c| c.to_array())),
+        edge_rms_px: chosen.edge_rms_px,
+        chosen_by,
+        markers_found,
+    })
+}

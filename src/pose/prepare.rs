@@ -1,0 +1,1 @@
+//! The shadow estimator's inputs (thesis 4.1.1).

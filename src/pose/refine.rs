@@ -1,0 +1,232 @@
+//! Sub-pixel corners: lines fitted to the four edges of the marker's outer square, intersected.
+//!
+//! Each edge is sampled along its middle (15 %–85 % of its length) by intensity profiles across
+//! it, each a window of ±0.6 cell (the black border is one cell wide and the white margin at
+//! least one, so a window sees only the border and the paper). On a profile s ∈ [−a, a] (s grows
+//! outward) with the inside level I_in and the outside level I_out, the edge sits at
+//!
+//!   e = a − ∫ (I(s) − I_in) / (I_out − I_in) ds,
+//!
+//! the position of the step with the same area. A symmetric blur and the pixels' own area
+//! sampling move area from one side of the edge to the other without changing it, and the
+//! integral of bilinearly interpolated pixel values equals the sum of the pixels, so e is
+//! unbiased for blurred, area-sampled edges, and noise averages out over the profiles. Levels are
+//! the medians of the profiles' ends over the whole edge. A total-least-squares line through the
+//! edge points (one pass of outlier rejection) gives each side; adjacent sides meet at the
+//! corners. Two rounds: the second samples along the first round's lines.
+
+use glam::{DMat3, DVec2, DVec3};
+
+use super::solve::homography;
+
+/// A gray image as f32 values, pixel (i, j) centered at (i + 0.5, j + 0.5).
+pub struct GrayF {
+    pub width: usize,
+    pub height: usize,
+    pub data: Vec<f32>,
+}
+
+impl GrayF {
+    pub fn from_luma(img: &image::GrayImage) -> GrayF {
+        GrayF {
+            width: img.width() as usize,
+            height: img.height() as usize,
+            data: img.as_raw().iter().map(|&v| f32::from(v)).collect(),
+        }
+    }
+
+    /// Bilinear value at continuous coordinates (umbra's pixel-center convention); `None`
+    /// outside the span of pixel centers.
+    pub fn sample(&self, p: DVec2) -> Option<f64> {
+        let (x, y) = (p.x - 0.5, p.y - 0.5);
+        if !(x >= 0.0 && y >= 0.0 && x <= (self.width - 1) as f64 && y <= (self.height - 1) as f64) {
+            return None;
+        }
+        let (x0, y0) = (
+            (x.floor() as usize).min(self.width.saturating_sub(2)),
+            (y.floor() as usize).min(self.height.saturating_sub(2)),
+        );
+        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+        let at = |i: usize, j: usize| f64::from(self.data[j * self.width + i]);
+        let x1 = (x0 + 1).min(self.width - 1);
+        let y1 = (y0 + 1).min(self.height - 1);
+        Some(
+            at(x0, y0) * (1.0 - fx) * (1.0 - fy)
+                + at(x1, y0) * fx * (1.0 - fy)
+                + at(x0, y1) * (1.0 - fx) * fy
+                + at(x1, y1) * fx * fy,
+        )
+    }
+}
+
+/// The refined corners and what the fit saw.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Refined {
+    pub corners: [DVec2; 4],
+    /// RMS distance of the edge points to their lines, pixels, over all four edges.
+    pub edge_rms_px: f64,
+    /// Edge points used, all four edges.
+    pub points: usize,
+}
+
+/// Refines the corners (marker-frame order: (−, −), (+, −), (+, +), (−, +)) of a square whose
+/// border is `cells` cells wide per side and one cell thick. `None` when an edge cannot be
+/// measured (out of the image, too small, no contrast).
+pub fn refine_corners(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined> {
+    let mut current = corners;
+    let mut result = None;
+    for _round in 0..3 {
+        let r = refine_once(img, current, cells)?;
+        let moved = r.corners.iter().zip(&current).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
+        current = r.corners;
+        result = Some(r);
+        if moved < 1e-3 {
+            break;
+        }
+    }
+    result
+}
+
+fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined> {
+    // Unit square (0,0), (1,0), (1,1), (0,1) in the corners' order → image.
+    let unit = [DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(1.0, 1.0), DVec2::new(0.0, 1.0)];
+    let h = homography(&unit, &corners)?;
+    let map = |m: &DMat3, q: DVec2| -> DVec2 {
+        let v = *m * DVec3::new(q.x, q.y, 1.0);
+        DVec2::new(v.x / v.z, v.y / v.z)
+    };
+    let cell = 1.0 / cells as f64;
+    let center = corners.iter().copied().sum::<DVec2>() / 4.0;
+    let mut lines: Vec<(DVec2, DVec2)> = Vec::with_capacity(4); // (point, unit direction)
+    let mut sq_sum = 0.0;
+    let mut count = 0usize;
+    for e in 0..4 {
+        let (qa, qb) = (unit[e], unit[(e + 1) % 4]);
+        let (pa, pb) = (corners[e], corners[(e + 1) % 4]);
+        let dir = (pb - pa).normalize_or_zero();
+        if dir == DVec2::ZERO {
+            return None;
+        }
+        let mut normal = dir.perp();
+        if normal.dot((pa + pb) * 0.5 - center) < 0.0 {
+            normal = -normal; // outward
+        }
+        let q_out = {
+            let m = (qa + qb) * 0.5;
+            let c = DVec2::splat(0.5);
+            (m - c).normalize()
+        };
+        let length = pa.distance(pb);
+        let n_samples = ((length * 0.7) / 0.5).ceil().max(6.0) as usize;
+        let mut profiles: Vec<(DVec2, f64, Vec<f64>)> = Vec::with_capacity(n_samples);
+        for k in 0..n_samples {
+            let s = 0.15 + 0.7 * (k as f64 + 0.5) / n_samples as f64;
+            let q = qa + (qb - qa) * s;
+            // The profile's foot (on the current line: a homography keeps lines straight) and
+            // its half-width from the local cell size.
+            let p = map(&h, q);
+            let out = (map(&h, q + q_out * 0.6 * cell) - map(&h, q)).dot(normal);
+            let inn = (map(&h, q) - map(&h, q - q_out * 0.6 * cell)).dot(normal);
+            let a = out.min(inn).min(8.0);
+            if !(a >= 0.8) {
+                continue;
+            }
+            let steps = ((2.0 * a) / 0.2).ceil() as usize;
+            let ds = 2.0 * a / steps as f64;
+            let mut values = Vec::with_capacity(steps + 1);
+            let mut inside = true;
+            for i in 0..=steps {
+                match img.sample(p + normal * (-a + i as f64 * ds)) {
+                    Some(v) => values.push(v),
+                    None => {
+                        inside = false;
+                        break;
+                    }
+                }
+            }
+            if inside {
+                profiles.push((p, a, values));
+            }
+        }
+        if profiles.len() < 4 {
+            return None;
+        }
+        let ends = |take_inside: bool| -> f64 {
+            let mut v: Vec<f64> = profiles
+                .iter()
+                .flat_map(|(_, _, vals)| {
+                    let n = (vals.len() / 6).max(1);
+                    if take_inside {
+                        vals[..n].to_vec()
+                    } else {
+                        vals[vals.len() - n..].to_vec()
+                    }
+                })
+                .collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let (level_in, level_out) = (ends(true), ends(false));
+        if (level_out - level_in).abs() < 8.0 {
+            return None; // no contrast across the edge
+        }
+        let points: Vec<DVec2> = profiles
+            .iter()
+            .map(|(p, a, vals)| {
+                let ds = 2.0 * a / (vals.len() - 1) as f64;
+                let f = |v: f64| (v - level_in) / (level_out - level_in);
+                let integral: f64 = vals.windows(2).map(|w| 0.5 * (f(w[0]) + f(w[1])) * ds).sum();
+                *p + normal * (a - integral)
+            })
+            .collect();
+        let (point, direction, rms) = fit_line(&points)?;
+        sq_sum += rms * rms * points.len() as f64;
+        count += points.len();
+        lines.push((point, direction));
+    }
+    let mut out = [DVec2::ZERO; 4];
+    for (i, c) in out.iter_mut().enumerate() {
+        // Corner i joins edge i−1 (into it) and edge i (out of it).
+        let (p1, d1) = lines[(i + 3) % 4];
+        let (p2, d2) = lines[i];
+        let den = d1.perp_dot(d2);
+        if den.abs() < 1e-9 {
+            return None;
+        }
+        let s = (p2 - p1).perp_dot(d2) / den;
+        *c = p1 + d1 * s;
+        if !c.is_finite() || c.distance(corners[i]) > 3.0 + 0.1 * corners[i].distance(center) {
+            return None;
+        }
+    }
+    Some(Refined { corners: out, edge_rms_px: (sq_sum / count.max(1) as f64).sqrt(), points: count })
+}
+
+/// Total-least-squares line: (centroid, unit direction, RMS residual), after dropping points
+/// farther than 3 × the RMS (at least 0.3 px) from a first fit.
+fn fit_line(points: &[DVec2]) -> Option<(DVec2, DVec2, f64)> {
+    let fit = |pts: &[DVec2]| -> Option<(DVec2, DVec2, f64)> {
+        if pts.len() < 2 {
+            return None;
+        }
+        let c = pts.iter().copied().sum::<DVec2>() / pts.len() as f64;
+        let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+        for p in pts {
+            let d = *p - c;
+            sxx += d.x * d.x;
+            sxy += d.x * d.y;
+            syy += d.y * d.y;
+        }
+        let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+        let dir = DVec2::new(angle.cos(), angle.sin());
+        let rms = (pts.iter().map(|p| (*p - c).perp_dot(dir).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
+        Some((c, dir, rms))
+    };
+    let (c, dir, rms) = fit(points)?;
+    let limit = (3.0 * rms).max(0.3);
+    let kept: Vec<DVec2> = points.iter().copied().filter(|p| (*p - c).perp_dot(dir).abs() <= limit).collect();
+    if kept.len() < points.len() / 2 {
+        return Some((c, dir, rms));
+    }
+    fit(&kept)
+}
