@@ -2,11 +2,14 @@
 //! tags; each tag's corners are then refined by [`super::refine`] (kornia's own corners are
 //! quad-fit corners, good to a few tenths of a pixel).
 //!
-//! kornia lists a tag's corners as [top-right, bottom-right, bottom-left, top-left] of the tag
-//! as printed (tag coordinates x right, y down; the decoded rotation is applied), with pixel
-//! centers on integers like the AprilTag C library. umbra's marker frame has +y toward the
-//! printed tag's top (`synth::marker`), so the marker-frame order (−, −), (+, −), (+, +), (−, +)
-//! is kornia's [2, 1, 0, 3], and + 0.5 moves kornia's pixels to umbra's convention.
+//! kornia keeps a tag's quad corners in the order it found them and applies the decoded rotation
+//! to the quad's homography only (tag coordinates in [−1, 1]², x right, y down, as AprilTag's
+//! own `apriltag_detection.p`). umbra's marker frame has +y toward the printed tag's top
+//! (`synth::marker`), so the marker-frame corners (−, −), (+, −), (+, +), (−, +) are the
+//! homography's images of (−1, 1), (1, 1), (1, −1), (−1, −1) — bottom-left, bottom-right,
+//! top-right, top-left of the printed tag. kornia's gradient positions already carry the + 0.5
+//! of pixel centers (`quad.rs`), so its corners are in umbra's convention: measured on rendered
+//! frames (tests/pose.rs) they sit 0.07 px from the true corners in the median, with no offset.
 
 use glam::DVec2;
 use kornia_apriltag::family::{TagFamily, TagFamilyKind};
@@ -46,6 +49,9 @@ pub fn family_by_name(name: &str) -> Option<FamilyInfo> {
     let key = |s: &str| s.to_ascii_lowercase().replace(['_', '-'], "");
     families().into_iter().find(|f| key(f.name) == key(name))
 }
+
+/// Added to kornia's pixel coordinates to get umbra's (pixel centers at i + 0.5): none, measured.
+pub const KORNIA_OFFSET: f64 = 0.0;
 
 /// One decoded marker.
 #[derive(Debug, Clone, PartialEq)]
@@ -94,8 +100,10 @@ pub fn detect(gray: &image::GrayImage, family_names: &[&str]) -> Result<Vec<Dete
     for d in found {
         let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
         let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
-        let k = d.quad.corners;
-        let raw = [2, 1, 0, 3].map(|i| DVec2::new(f64::from(k[i].x) + 0.5, f64::from(k[i].y) + 0.5));
+        let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
+            let c = d.quad.homography_project(x, y);
+            DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
+        });
         let refined = if family.reversed_border { None } else { refine_corners(&gray_f, raw, family.width_at_border) };
         let corners = refined.map_or(raw, |r| r.corners);
         out.push(Detected {
