@@ -16,6 +16,8 @@ fn main() {
         cli::Command::Tradeoff(a) => cli::tradeoff::run(a),
         cli::Command::Merge(a) => cli::merge::run(a),
         cli::Command::Synth(a) => cli::synth::run(a),
+        cli::Command::Pose(a) => cli::pose::run(a),
+        cli::Command::Prepare(a) => cli::prepare::run(a),
     };
     if let Err(err) = outcome {
         eprintln!("umbra: error: {err:#}");

@@ -141,6 +141,14 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
             scene.camera
         }
     };
+    // Lens distortion (only where declared): the mask is resampled into the pinhole image.
+    let gray = match &scene.distortion {
+        Some(d) => {
+            let outside = if scene.inputs.mask_black { 255 } else { 0 };
+            crate::pose::intrinsics::undistort_mask(&gray, &scene.camera, scene.inputs.mask_region, d, outside)
+        }
+        None => gray,
+    };
     let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
     let (mask, preprocess) = mask::preprocess(&gray, polarity, &mask_path, &field)?;
     let a = scene.mesh.object_points();

@@ -6,6 +6,8 @@ pub mod demo;
 pub mod estimate;
 pub mod eval;
 pub mod merge;
+pub mod pose;
+pub mod prepare;
 pub mod synth;
 pub mod tradeoff;
 
@@ -38,6 +40,10 @@ pub enum Command {
     Tradeoff(tradeoff::TradeoffArgs),
     /// Combine the outputs of `--shard K/N` runs of eval, ablate or tradeoff.
     Merge(merge::MergeArgs),
+    /// Solve the camera pose from the marker (detected in the frame, or clicked corners).
+    Pose(pose::PoseArgs),
+    /// Render the shadow estimator's inputs (composite, object mask, 256 × 256 crop) and a scene for its output.
+    Prepare(prepare::PrepareArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.
     #[command(hide = true)]
     MakeDemo(demo::MakeDemoArgs),

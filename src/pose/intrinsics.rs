@@ -115,6 +115,33 @@ impl Distortion {
     }
 }
 
+/// The mask resampled into the undistorted (pinhole) image, so the scorer and the
+/// back-projection of B, which assume a pinhole camera, stay exact: each pixel center of the
+/// result is distorted into the mask as seen and takes the value of the pixel it falls in
+/// (nearest; outside the mask: `outside`, the no-shadow value). `camera` is the scene's full-frame camera and
+/// `region` the mask's `mask_region` (pixel centers map linearly, as in `Camera::cropped`).
+pub fn undistort_mask(
+    gray: &image::GrayImage,
+    camera: &crate::scene::camera::Camera,
+    region: Option<[f64; 4]>,
+    distortion: &Distortion,
+    outside: u8,
+) -> image::GrayImage {
+    let (w, h) = gray.dimensions();
+    let [x0, y0, rw, rh] = region.unwrap_or([0.0, 0.0, f64::from(camera.width), f64::from(camera.height)]);
+    let (sx, sy) = (f64::from(w) / rw, f64::from(h) / rh);
+    image::GrayImage::from_fn(w, h, |i, j| {
+        let frame = DVec2::new(x0 + (f64::from(i) + 0.5) / sx, y0 + (f64::from(j) + 0.5) / sy);
+        let seen = distortion.distort_pixel(&camera.k, frame);
+        let (mx, my) = (((seen.x - x0) * sx).floor(), ((seen.y - y0) * sy).floor());
+        if mx >= 0.0 && my >= 0.0 && mx < f64::from(w) && my < f64::from(h) {
+            *gray.get_pixel(mx as u32, my as u32)
+        } else {
+            image::Luma([outside])
+        }
+    })
+}
+
 /// What an OpenCV calibration file holds, in umbra's pixel convention.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {

@@ -1,0 +1,143 @@
+//! `umbra pose SCENE`: the camera pose from the marker (thesis 4.1.1) — from `[marker] corners`
+//! when the scene gives them, else detected in `inputs.frame` — printed, and written as JSON
+//! with `--json` (R, t marker → camera, the reprojection error, the marker's family, id and
+//! corners). When the scene file also gives R and t, the difference to them is reported.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+
+use umbra::pose::{self, PoseInputs, PoseReport};
+use umbra::report::write_atomic;
+use umbra::scene::camera::mat3_rows;
+use umbra::scene::Scene;
+use umbra::Error;
+
+#[derive(Debug, Args)]
+pub struct PoseArgs {
+    /// The scene file (scene.toml).
+    pub scene: PathBuf,
+    /// Write the pose as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// Loads a scene for the pose tools: a scene of a photo may have no shadow mask yet, so a
+/// missing `inputs.mask` is filled with the estimator's output file (it is not read here).
+/// Returns the scene and the text it was read from.
+pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
+    let text = std::fs::read_to_string(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
+    let mut table: toml::Table =
+        toml::from_str(&text).map_err(|e| Error::input(path, "scene", format!("not valid TOML: {e}")))?;
+    let needs_mask = match table.get("inputs") {
+        Some(toml::Value::Table(t)) => !t.contains_key("mask"),
+        _ => false,
+    };
+    let text = if needs_mask {
+        if let Some(toml::Value::Table(t)) = table.get_mut("inputs") {
+            t.insert("mask".into(), toml::Value::String(pose::prepare::SHADOW_MASK_FILE.into()));
+        }
+        toml::to_string(&table)?
+    } else {
+        text
+    };
+    Ok((Scene::from_toml_str(&text, path)?, text))
+}
+
+#[derive(Serialize)]
+struct SceneDifference {
+    /// The scene file's R and t.
+    #[serde(rename = "R")]
+    r: [[f64; 3]; 3],
+    t: [f64; 3],
+    rotation_error_deg: f64,
+    /// |t − t_scene| / |t_scene|, percent.
+    translation_error_percent: f64,
+}
+
+#[derive(Serialize)]
+struct PoseFile<'a> {
+    schema: u32,
+    umbra_version: &'static str,
+    scene: String,
+    #[serde(flatten)]
+    report: &'a PoseReport,
+    /// Present when the scene file gives R and t too.
+    scene_pose: Option<&'a SceneDifference>,
+}
+
+pub fn run(args: PoseArgs) -> Result<()> {
+    let (scene, _) = load_scene(&args.scene)?;
+    // The scene's own pose when the file gave none; otherwise solve anyway and compare.
+    let (report, difference) = match &scene.pose {
+        Some(r) => (r.clone(), None),
+        None => {
+            let report = pose::solve_scene_pose(&PoseInputs {
+                scene_file: &scene.path,
+                k: scene.camera.k,
+                width: scene.camera.width,
+                height: scene.camera.height,
+                distortion: scene.distortion.as_ref(),
+                marker: &scene.marker,
+                frame: scene.inputs.frame.as_deref(),
+            })?;
+            let (r, t) = (report.rotation(), report.translation());
+            let m = scene.camera.r.transpose() * r;
+            let axis = glam::DVec3::new(m.y_axis.z - m.z_axis.y, m.z_axis.x - m.x_axis.z, m.x_axis.y - m.y_axis.x);
+            let trace = m.x_axis.x + m.y_axis.y + m.z_axis.z;
+            let diff = SceneDifference {
+                r: mat3_rows(scene.camera.r),
+                t: scene.camera.t.to_array(),
+                rotation_error_deg: axis.length().atan2(trace - 1.0).to_degrees(),
+                translation_error_percent: (t - scene.camera.t).length() / scene.camera.t.length() * 100.0,
+            };
+            (report, Some(diff))
+        }
+    };
+    if let Some(path) = &args.json {
+        let file = PoseFile {
+            schema: 1,
+            umbra_version: env!("CARGO_PKG_VERSION"),
+            scene: scene.path.display().to_string(),
+            report: &report,
+            scene_pose: difference.as_ref(),
+        };
+        write_atomic(path, &serde_json::to_vec_pretty(&file)?)?;
+    }
+    print_summary(&scene, &report, difference.as_ref());
+    Ok(())
+}
+
+fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&SceneDifference>) {
+    println!("scene        {}", scene.path.display());
+    let marker = match (&r.family, r.id) {
+        (Some(f), Some(id)) => format!("{f} id {id}"),
+        (Some(f), None) => f.clone(),
+        (None, Some(id)) => format!("id {id}"),
+        (None, None) => "marker".to_string(),
+    };
+    let source = match r.source {
+        pose::PoseSource::Corners => "scene corners",
+        pose::PoseSource::Detected => "detected",
+    };
+    println!("marker       {marker} ({source}, {}), side {}", r.chosen_by, scene.marker.size);
+    if r.markers_found.len() > 1 {
+        let all: Vec<String> = r.markers_found.iter().map(|m| format!("{} id {}", m.family, m.id)).collect();
+        println!("found        {}", all.join(", "));
+    }
+    let c = r.corners.map(|c| format!("[{:.3}, {:.3}]", c[0], c[1]));
+    println!("corners      {}", c.join(" "));
+    let row = |i: usize| format!("[{:.6}, {:.6}, {:.6}]", r.r[i][0], r.r[i][1], r.r[i][2]);
+    println!("R            {} {} {}", row(0), row(1), row(2));
+    println!("t            [{:.6}, {:.6}, {:.6}]", r.t[0], r.t[1], r.t[2]);
+    let alt = r.alternative_error_px.map_or("none".to_string(), |e| format!("{e:.4} px"));
+    println!("reprojection {:.4} px RMS (other solution of the planar ambiguity: {alt})", r.reprojection_error_px);
+    if let Some(d) = difference {
+        println!(
+            "scene pose   rotation differs by {:.4}°, translation by {:.3} %",
+            d.rotation_error_deg, d.translation_error_percent
+        );
+    }
+}
