@@ -175,3 +175,313 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
     assert!(max_trans <= 2.0, "max translation error {max_trans}%");
     assert!(mc <= 0.1, "median corner error {mc} px");
 }
+
+// ---------------------------------------------------------------------------------------------
+// Scenes on disk: the pose solved at load, manual corners, the error cases.
+
+/// Writes a scene without R and t (plus `extra_marker` lines in [marker] and `extra_camera` in
+/// [camera]) and the frame into a fresh folder; returns the folder and the scene path.
+fn write_scene(frame: &RgbImage, cam: &Camera, extra_marker: &str, extra_camera: &str) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    frame.save(dir.path().join("frame.png")).unwrap();
+    let k = mat3_rows(cam.k);
+    let text = format!(
+        "[camera]\nimage_size = [{W}, {H}]\nK = {k:?}\n{extra_camera}\n\n[marker]\nsize = {SIZE}\n{extra_marker}\n\n\
+         [object]\nkind = \"box\"\nsize = [0.04, 0.04, 0.05]\n\n[inputs]\nmask = \"mask.png\"\nframe = \"frame.png\"\n"
+    );
+    let path = dir.path().join("scene.toml");
+    std::fs::write(&path, text).unwrap();
+    (dir, path)
+}
+
+fn input_error(path: &Path) -> (String, String) {
+    match Scene::load(path) {
+        Err(umbra::Error::Input { field, message, .. }) => (field, message),
+        Err(e) => panic!("expected an input error, got {e}"),
+        Ok(_) => panic!("expected an input error, got a scene"),
+    }
+}
+
+fn test_frame(id: u32) -> (Camera, RgbImage) {
+    let cam = camera(0.7, 48.0, 30.0, 50.0, DVec3::new(0.01, 0.0, 0.0));
+    let img = render(&cam, &TagPattern::tag36h11(id).unwrap(), 0.6, 2.0, 7);
+    (cam, img)
+}
+
+#[test]
+fn scene_without_r_and_t_detects_the_marker() {
+    let (cam, img) = test_frame(17);
+    let (_dir, path) = write_scene(&img, &cam, "family = \"tag36h11\"\nid = 17", "");
+    let scene = Scene::load(&path).expect("pose solved");
+    let report = scene.pose.as_ref().expect("a pose report");
+    assert_eq!(report.source, pose::PoseSource::Detected);
+    assert_eq!((report.family.as_deref(), report.id), (Some("tag36h11"), Some(17)));
+    assert_eq!(report.chosen_by, "scene id");
+    assert!(report.reprojection_error_px < 0.2, "{}", report.reprojection_error_px);
+    assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
+    assert!((scene.camera.t - cam.t).length() / cam.t.length() < 0.005);
+    // Without an id: the only (largest) marker.
+    let (_dir, path) = write_scene(&img, &cam, "", "");
+    assert_eq!(Scene::load(&path).unwrap().pose.unwrap().chosen_by, "only marker");
+}
+
+#[test]
+fn manual_corners_solve_the_pose() {
+    let (cam, img) = test_frame(3);
+    let corners = true_corners(&cam).map(|c| [c.x, c.y]);
+    let (_dir, path) = write_scene(&img, &cam, &format!("corners = {corners:?}"), "");
+    let scene = Scene::load(&path).expect("pose from corners");
+    let report = scene.pose.unwrap();
+    assert_eq!(report.source, pose::PoseSource::Corners);
+    assert!(report.reprojection_error_px < 1e-6);
+    assert!(angle_deg(&scene.camera.r, &cam.r) < 1e-6);
+    assert!((scene.camera.t - cam.t).length() < 1e-9);
+    // The library call the app makes with four clicked corners.
+    let p = pose::pose_from_corners(&cam.k, None, SIZE, &corners).unwrap();
+    assert!(angle_deg(&p.r, &cam.r) < 1e-6);
+}
+
+#[test]
+fn error_cases_are_clear() {
+    let (cam, img) = test_frame(5);
+    // The scene's id absent.
+    let (_d, path) = write_scene(&img, &cam, "id = 6", "");
+    let (field, message) = input_error(&path);
+    assert_eq!(field, "marker.id");
+    assert!(message.contains("no marker with id 6") && message.contains("tag36h11 id 5"), "{message}");
+    // No marker at all.
+    let blank = RgbImage::from_pixel(W, H, image::Rgb([120, 110, 100]));
+    let (_d, path) = write_scene(&blank, &cam, "", "");
+    let (field, message) = input_error(&path);
+    assert_eq!(field, "inputs.frame");
+    assert!(message.contains("no marker found"), "{message}");
+    // Partly out of the frame: the camera aimed off the marker so a corner leaves the image.
+    let mut found_cut = false;
+    let base = camera(0.55, 50.0, 30.0, 50.0, DVec3::ZERO);
+    let right = base.r.row(0); // the camera's x axis in the marker frame
+    let mut tried = 0;
+    for step in 0..40 {
+        // Aim to the right of the marker until it crosses the frame's left edge.
+        let cut_cam = Camera::look_at(base.center(), right * (0.2 + 0.005 * step as f64), base.k, W, H);
+        let corners = true_corners(&cut_cam);
+        let outside = corners.iter().filter(|c| c.x < 0.0 || c.x > W as f64 || c.y < 0.0 || c.y > H as f64).count();
+        if outside == 0 || outside > 2 {
+            continue;
+        }
+        tried += 1;
+        let frame = render(&cut_cam, &TagPattern::tag36h11(5).unwrap(), 0.0, 0.0, 1);
+        let (_d, path) = write_scene(&frame, &cut_cam, "", "");
+        let (field, message) = input_error(&path);
+        assert_eq!(field, "inputs.frame");
+        assert!(message.contains("partly out of the frame") || message.contains("no marker found"), "{message}");
+        found_cut |= message.contains("partly out of the frame");
+    }
+    assert!(tried > 0, "no camera put the marker across the frame's edge");
+    assert!(found_cut, "no cut marker was reported as partly out of the frame");
+    // Clicked corners outside the frame.
+    let (_d, path) = write_scene(&img, &cam, "corners = [[-5, 10], [100, 10], [100, 100], [10, 100]]", "");
+    let (field, message) = input_error(&path);
+    assert_eq!(field, "marker.corners");
+    assert!(message.contains("partly out of the frame"), "{message}");
+    // Degenerate corners: collinear, repeated, crossed, mirrored.
+    for (corners, what) in [
+        ("[[10, 10], [50, 10], [90, 10], [130, 10]]", "one line"),
+        ("[[10, 10], [10, 10], [90, 90], [10, 90]]", "long"),
+        ("[[10, 10], [90, 90], [90, 10], [10, 90]]", "convex"),
+    ] {
+        let (_d, path) = write_scene(&img, &cam, &format!("corners = {corners}"), "");
+        let (field, message) = input_error(&path);
+        assert_eq!(field, "marker.corners");
+        assert!(message.contains("degenerate") && message.contains(what), "{message}");
+    }
+    let mut mirrored = true_corners(&cam).map(|c| [c.x, c.y]);
+    mirrored.reverse();
+    let (_d, path) = write_scene(&img, &cam, &format!("corners = {mirrored:?}"), "");
+    let (field, _) = input_error(&path);
+    assert_eq!(field, "marker.corners");
+    // An unknown family.
+    let (_d, path) = write_scene(&img, &cam, "family = \"tag99h99\"", "");
+    assert_eq!(input_error(&path).0, "marker.family");
+}
+
+#[test]
+fn several_markers_pick_the_scene_id_else_the_largest() {
+    let cam = camera(0.7, 60.0, 10.0, 50.0, DVec3::ZERO);
+    let big = TagPattern::tag36h11(11).unwrap();
+    let small = TagPattern::tag36h11(22).unwrap();
+    let offset = DVec2::new(0.0, 0.13);
+    let ground = |q: DVec2| {
+        big.color_at(q, SIZE).or_else(|| small.color_at((q - offset) * 1.6, SIZE)).unwrap_or([0.45, 0.45, 0.45])
+    };
+    let scenery = Scenery { ground: &ground, object_color: [0.5; 3], shadow_factor: 0.5, sky: [0.6; 3] };
+    let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
+    let img = render_frame_with(
+        &cam,
+        &empty,
+        FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z },
+        &scenery,
+    );
+    let (_d, path) = write_scene(&img, &cam, "", "");
+    let report = Scene::load(&path).unwrap().pose.unwrap();
+    assert_eq!(report.markers_found.len(), 2, "{:?}", report.markers_found);
+    assert_eq!((report.id, report.chosen_by.as_str()), (Some(11), "largest of 2"));
+    let (_d, path) = write_scene(&img, &cam, "id = 22", "");
+    let report = Scene::load(&path).unwrap().pose.unwrap();
+    assert_eq!((report.id, report.chosen_by.as_str()), (Some(22), "scene id"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Distortion
+
+/// The pinhole frame `img` of `cam` warped into the image of a lens with distortion `d`: each
+/// output pixel center is undistorted and the pinhole frame sampled there (bilinear).
+fn distort_frame(img: &RgbImage, cam: &Camera, d: &Distortion) -> RgbImage {
+    RgbImage::from_fn(W, H, |x, y| {
+        let u = d.undistort_pixel(&cam.k, DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+        let (fx, fy) = ((u.x - 0.5).clamp(0.0, (W - 2) as f64), (u.y - 0.5).clamp(0.0, (H - 2) as f64));
+        let (ix, iy) = (fx.floor() as u32, fy.floor() as u32);
+        let (ax, ay) = (fx - ix as f64, fy - iy as f64);
+        let at = |i: u32, j: u32, c: usize| img.get_pixel(i.min(W - 1), j.min(H - 1)).0[c] as f64;
+        image::Rgb([0, 1, 2].map(|c| {
+            (at(ix, iy, c) * (1.0 - ax) * (1.0 - ay)
+                + at(ix + 1, iy, c) * ax * (1.0 - ay)
+                + at(ix, iy + 1, c) * (1.0 - ax) * ay
+                + at(ix + 1, iy + 1, c) * ax * ay)
+                .round() as u8
+        }))
+    })
+}
+
+#[test]
+fn distortion_round_trip() {
+    let d = Distortion { k1: -0.25, k2: 0.08, p1: 0.0012, p2: -0.0008, k3: 0.0 };
+    // Pixels: distort ∘ undistort is the identity over the frame.
+    let k = Camera::k_from_fov_y(50.0, W, H);
+    for (x, y) in [(0.5, 0.5), (320.0, 240.0), (639.5, 479.5), (100.25, 400.75)] {
+        let p = DVec2::new(x, y);
+        assert!((d.distort_pixel(&k, d.undistort_pixel(&k, p)) - p).length() < 1e-9);
+        assert!((d.undistort_pixel(&k, d.distort_pixel(&k, p)) - p).length() < 1e-9);
+    }
+    // A marker off-center, where the lens bends it most: with the distortion declared the pose
+    // is as good as without a lens; without it, it is off.
+    let cam = camera(0.6, 45.0, 200.0, 50.0, DVec3::new(0.06, 0.05, 0.0));
+    let pinhole = render(&cam, &TagPattern::tag36h11(9).unwrap(), 0.5, 1.0, 3);
+    let seen = distort_frame(&pinhole, &cam, &d);
+    let coeffs = format!("distortion = {:?}", d.coefficients());
+    let (_d1, path) = write_scene(&seen, &cam, "", &coeffs);
+    let scene = Scene::load(&path).expect("pose with distortion");
+    let rot = angle_deg(&scene.camera.r, &cam.r);
+    let trans = (scene.camera.t - cam.t).length() / cam.t.length() * 100.0;
+    let (_d2, path) = write_scene(&seen, &cam, "", "");
+    let ignored = Scene::load(&path).expect("pose without distortion");
+    let rot_ignored = angle_deg(&ignored.camera.r, &cam.r);
+    let trans_ignored = (ignored.camera.t - cam.t).length() / cam.t.length() * 100.0;
+    eprintln!("distortion declared: rot {rot:.4}° trans {trans:.3}%; ignored: rot {rot_ignored:.4}° trans {trans_ignored:.3}%");
+    assert!(rot < 0.3 && trans < 0.5, "rot {rot}, trans {trans}");
+    assert!(rot_ignored > 2.0 * rot || trans_ignored > 2.0 * trans);
+    // The mask is resampled into the pinhole image: a mask drawn through the lens comes back
+    // where the pinhole camera sees it.
+    let mut mask = GrayImage::new(W, H);
+    for (x, y, p) in mask.enumerate_pixels_mut() {
+        let u = d.undistort_pixel(&cam.k, DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
+        p.0[0] = if (u - DVec2::new(500.0, 380.0)).length() < 40.0 { 255 } else { 0 };
+    }
+    let back = umbra::pose::intrinsics::undistort_mask(&mask, &cam, None, &d, 0);
+    let mut wrong = 0;
+    for (x, y, p) in back.enumerate_pixels() {
+        let inside = (DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - DVec2::new(500.0, 380.0)).length() < 40.0;
+        wrong += usize::from(inside != (p.0[0] > 0));
+    }
+    assert!(wrong < 150, "{wrong} pixels differ");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The light with the detected pose against the light with the true pose.
+
+#[test]
+fn light_with_detected_pose_matches_light_with_true_pose() {
+    use umbra::pipeline;
+    use umbra::search::SearchParams;
+    let mut rng = common::Rng(5);
+    let mut angles = Vec::new();
+    for i in 0..6 {
+        let distance = 0.5 + 0.08 * i as f64;
+        let cam = camera(distance, rng.range(35.0, 62.0), rng.range(0.0, 360.0), 50.0, DVec3::ZERO);
+        let light = common::light(rng.range(0.0, 360.0), rng.range(30.0, 70.0));
+        let img = render(&cam, &TagPattern::tag36h11(i).unwrap(), 0.6, 2.0, i as u64);
+        let (dir, detected_path) = write_scene(&img, &cam, "", "");
+        let detected = Scene::load(&detected_path).unwrap();
+        // The true pose's scene and its exact visible-shadow mask.
+        let text = std::fs::read_to_string(&detected_path).unwrap().replacen(
+            "\n\n[marker]",
+            &format!("\nR = {:?}\nt = {:?}\n\n[marker]", mat3_rows(cam.r), cam.t.to_array()),
+            1,
+        );
+        let true_path = dir.path().join("true.toml");
+        std::fs::write(&true_path, text).unwrap();
+        let truth = Scene::load(&true_path).unwrap();
+        let shadow = umbra::shadow::CpuScorer::new(&truth.camera, &truth.mesh, &vec![false; (W * H) as usize])
+            .visible_shadow(light);
+        let mask = GrayImage::from_fn(W, H, |x, y| image::Luma([if shadow[(y * W + x) as usize] { 255 } else { 0 }]));
+        mask.save(dir.path().join("mask.png")).unwrap();
+        let params = SearchParams { m: 33, n: 65, ..SearchParams::default() };
+        let never = std::sync::atomic::AtomicBool::new(false);
+        let estimate = |scene: Scene| {
+            let prepared = pipeline::prepare(scene, None).unwrap();
+            pipeline::run(&prepared, pipeline::Method::Thesis, &params, &never, &mut |_| {}).unwrap().result.light
+        };
+        let (a, b) = (estimate(truth), estimate(detected));
+        angles.push(a.cross(b).length().atan2(a.dot(b)).to_degrees());
+    }
+    let mean = angles.iter().sum::<f64>() / angles.len() as f64;
+    eprintln!("light angle, detected vs true pose: mean {mean:.3}° max {:.3}° ({angles:?})", max(&angles));
+    assert!(mean <= 1.0, "mean angle {mean}°");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The commands.
+
+#[test]
+fn pose_and_prepare_commands() {
+    let bin = env!("CARGO_BIN_EXE_umbra");
+    let (cam, img) = test_frame(42);
+    let (dir, path) = write_scene(&img, &cam, "family = \"tag36h11\"", "");
+    let json = dir.path().join("pose.json");
+    let out = std::process::Command::new(bin).arg("pose").arg(&path).arg("--json").arg(&json).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for key in ["R", "t", "reprojection_error_px", "family", "id", "corners"] {
+        assert!(v.get(key).is_some(), "{key} missing in {v}");
+    }
+    assert_eq!(v["id"], 42);
+    assert_eq!(v["family"], "tag36h11");
+    // An error: exit status 2, nothing written.
+    let bad = dir.path().join("bad.json");
+    let (_d2, bad_scene) = write_scene(&img, &cam, "id = 1", "");
+    let out = std::process::Command::new(bin).arg("pose").arg(&bad_scene).arg("--json").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("marker.id"));
+    assert!(!bad.exists());
+    // prepare: composite, object mask, crop and a scene that loads with the solved pose.
+    let prep = dir.path().join("prep");
+    let out = std::process::Command::new(bin)
+        .args(["prepare"])
+        .arg(&path)
+        .arg("--out")
+        .arg(&prep)
+        .arg("--crop256")
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["composite.png", "object_mask.png", "composite_256.png", "object_mask_256.png", "scene.toml"] {
+        assert!(prep.join(f).is_file(), "{f}");
+    }
+    let crop = image::open(prep.join("object_mask_256.png")).unwrap().to_luma8();
+    assert_eq!(crop.dimensions(), (256, 256));
+    assert!(crop.pixels().any(|p| p.0[0] == 255), "the object is in the crop");
+    let scene = Scene::load(&prep.join("scene.toml")).expect("the prepared scene loads");
+    assert!(scene.pose.is_none(), "R and t are written");
+    assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
+    assert!(scene.inputs.mask_region.is_some());
+    assert!(scene.inputs.mask.ends_with("shadow_mask.png"));
+}
