@@ -282,3 +282,45 @@ fn snapshots_of_the_main_views() {
     mask_labels(&mut h, &["scene.toml", "directions", " s (candidates", "/s", "evaluations in"]);
     h.snapshot("app_demo_after_search");
 }
+
+fn click_at(h: &mut Harness<'_, UmbraApp>, screen: egui::Pos2) {
+    h.hover_at(screen);
+    h.step();
+    for pressed in [true, false] {
+        h.event(egui::Event::PointerButton {
+            pos: screen,
+            button: egui::PointerButton::Primary,
+            pressed,
+            modifiers: Default::default(),
+        });
+        h.step();
+    }
+}
+
+#[test]
+fn four_clicked_corners_give_the_camera_pose() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    let original = h.state().doc.as_ref().unwrap().scene.camera;
+    h.get_by_label("Click the marker's 4 corners").click();
+    h.step();
+    h.step();
+    let half = h.state().doc.as_ref().unwrap().scene.marker.size / 2.0;
+    for (x, y) in [(-half, -half), (half, -half), (half, half), (-half, half)] {
+        let app = h.state();
+        let pixel = original.project(DVec3::new(x, y, 0.0)).expect("corner in view");
+        let screen = app.view.to_screen(app.viewport_rect.expect("viewport"), DVec2::new(pixel.x, pixel.y));
+        click_at(&mut h, screen);
+    }
+    h.step();
+    let doc = h.state().doc.as_ref().unwrap();
+    let pose = doc.scene.pose.as_ref().expect("the pose now comes from the corners");
+    assert_eq!(pose.source, umbra::pose::PoseSource::Corners);
+    assert!(pose.reprojection_error_px < 0.05, "{}", pose.reprojection_error_px);
+    let r = doc.scene.camera.r * original.r.transpose();
+    let angle = ((r.x_axis.x + r.y_axis.y + r.z_axis.z - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees();
+    assert!(angle < 0.05, "rotation differs by {angle}°");
+    assert!((doc.scene.camera.t - original.t).length() < 0.01 * original.t.length());
+    assert!(doc.is_dirty(), "the corners wait to be saved");
+}

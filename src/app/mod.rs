@@ -47,6 +47,8 @@ pub struct Annotate {
     pub click_mode: bool,
     /// Index into the object's vertices.
     pub vertex: usize,
+    /// Clicking the viewport collects the marker's corners (the manual pose), when `Some`.
+    pub corners: Option<Vec<[f64; 2]>>,
 }
 
 /// The "New scene" form.
@@ -190,7 +192,7 @@ impl UmbraApp {
                 }
                 self.view.refit();
                 self.backdrop = Backdrop::Frame;
-                self.annotate = Annotate { click_mode: false, vertex: top_vertex(&doc.scene.mesh) };
+                self.annotate = Annotate { click_mode: false, vertex: top_vertex(&doc.scene.mesh), corners: None };
                 self.recent.add(path);
                 self.info(format!("opened {}", path.display()));
                 self.doc = Some(doc);
@@ -313,6 +315,8 @@ impl UmbraApp {
                 panels::result_panel(self, ui);
                 ui.separator();
                 panels::annotation_panel(self, ui);
+                ui.separator();
+                panels::pose_panel(self, ui);
             });
         });
         egui::Panel::bottom("caps").resizable(true).default_size(300.0).show(ui, |ui| panels::cap_panel(self, ui));

@@ -656,6 +656,26 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
     };
     app.viewport_rect = Some(ui.available_rect_before_wrap());
     let interaction = viewport::show(ui, &mut app.view, &app.layers, &scenery, app.gpu);
+    if let Some(corners) = &mut app.annotate.corners {
+        draw_clicked_corners(ui, &app.view, app.viewport_rect, corners);
+        if let Some(click) = interaction.clicked {
+            corners.push([click.x, click.y]);
+            if corners.len() == 4 {
+                let corners = [corners[0], corners[1], corners[2], corners[3]];
+                app.annotate.corners = None;
+                let result = crate::scene::edit::with_pose_from_corners(&doc.text, doc.path(), &corners)
+                    .and_then(|text| doc.replace_text(text));
+                match result {
+                    Ok(()) => {
+                        let e = doc.scene.pose.as_ref().map_or(0.0, |p| p.reprojection_error_px);
+                        app.info(format!("pose solved from the clicked corners, reprojection error {e:.3} px"));
+                    }
+                    Err(e) => app.error(format!("no pose from those corners: {e}")),
+                }
+            }
+        }
+        return;
+    }
     if let (Some(click), Some(vertex)) = (interaction.clicked, chosen_vertex) {
         // The light that casts the chosen vertex's shadow onto the clicked point of the plane.
         match doc.scene.camera.back_project_to_plane(glam::DVec2::new(click.x, click.y)) {
@@ -870,4 +890,73 @@ fn build_new_scene(form: &NewSceneForm) -> Result<PathBuf, String> {
     };
     new.save(&scene_path).map_err(|e| e.to_string())?;
     Ok(scene_path)
+}
+
+/// The corners clicked so far, numbered in the order the pose needs them.
+fn draw_clicked_corners(ui: &Ui, view: &viewport::View, rect: Option<egui::Rect>, corners: &[[f64; 2]]) {
+    let Some(rect) = rect else { return };
+    let painter = ui.painter_at(rect);
+    let color = Color32::from_rgb(0, 230, 230);
+    let points: Vec<egui::Pos2> = corners.iter().map(|c| view.to_screen(rect, glam::DVec2::new(c[0], c[1]))).collect();
+    for (i, p) in points.iter().enumerate() {
+        painter.circle_stroke(*p, 6.0, egui::Stroke::new(2.0, color));
+        painter.text(
+            *p + egui::vec2(8.0, -8.0),
+            egui::Align2::LEFT_BOTTOM,
+            (i + 1).to_string(),
+            egui::FontId::proportional(14.0),
+            color,
+        );
+        if i > 0 {
+            painter.line_segment([points[i - 1], *p], egui::Stroke::new(1.0, color));
+        }
+    }
+}
+
+/// The camera pose: where it comes from, and the manual corners tool.
+pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
+    ui.heading("Camera pose");
+    let Some(doc) = &app.doc else { return };
+    match &doc.scene.pose {
+        None => {
+            ui.label("R and t from the scene file.");
+        }
+        Some(p) => {
+            let what = match p.source {
+                crate::pose::PoseSource::Corners => "from the clicked corners".to_string(),
+                crate::pose::PoseSource::Detected => format!(
+                    "detected: {} id {} ({})",
+                    p.family.as_deref().unwrap_or("?"),
+                    p.id.map_or("?".to_string(), |i| i.to_string()),
+                    p.chosen_by
+                ),
+            };
+            ui.label(what);
+            ui.label(format!("reprojection error {:.3} px", p.reprojection_error_px));
+        }
+    }
+    match &app.annotate.corners {
+        Some(c) => {
+            ui.label(
+                RichText::new(format!(
+                    "Click corner {} of 4 in the viewport: the marker's (−x, −y), (+x, −y), (+x, +y), (−x, +y) corners.",
+                    c.len() + 1
+                ))
+                .color(Color32::from_rgb(0, 230, 230)),
+            );
+            if ui.button("Stop clicking corners").clicked() {
+                app.annotate.corners = None;
+            }
+        }
+        None => {
+            if ui
+                .button("Click the marker's 4 corners")
+                .on_hover_text("for pattern markers (ARToolKit's hiro, kanji) or when detection fails")
+                .clicked()
+            {
+                app.annotate.corners = Some(Vec::new());
+                app.annotate.click_mode = false;
+            }
+        }
+    }
 }

@@ -48,6 +48,17 @@ pub fn with_marker_corners(text: &str, path: &Path, corners: &[[f64; 2]; 4]) -> 
     Ok(doc.to_string())
 }
 
+/// The scene file's text with the pose to be solved from four clicked corners: `[marker]
+/// corners` set, `[camera] R` and `t` removed (a pose in the file would take precedence).
+pub fn with_pose_from_corners(text: &str, path: &Path, corners: &[[f64; 2]; 4]) -> Result<String> {
+    let text = with_marker_corners(text, path, corners)?;
+    let mut doc = parse(&text, path)?;
+    let camera = table_mut(&mut doc, "camera", path)?;
+    camera.remove("R");
+    camera.remove("t");
+    Ok(doc.to_string())
+}
+
 /// The scene file's text with `table.key` set to `file`, written relative to the scene's
 /// folder when it lies below it.
 pub fn with_path(text: &str, path: &Path, table: &str, key: &str, file: &Path) -> Result<String> {
