@@ -11,27 +11,36 @@ use crate::mask::{self, Polarity, PreprocessReport, ShadowMask};
 use crate::scene::camera::Camera;
 use crate::scene::Scene;
 use crate::search::candidates::shadow_points;
-use crate::search::{estimate_thesis, Estimate, Observer, SearchParams};
-use crate::shadow::{CpuScorer, GpuScorer, Scorer};
+use crate::search::{estimate_thesis, estimate_umbra, Estimate, Observer, SearchParams, UmbraOptions, UmbraView};
+use crate::shadow::{CpuScorer, GpuScorer, Scorer, SoftScorer, DEFAULT_SUBROWS};
 use crate::{Error, Result};
 
 /// Methods `--method` accepts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Method {
-    /// The thesis's method exactly (DESIGN.md).
+    /// The thesis's method exactly (DESIGN.md): the baseline.
     Thesis,
+    /// umbra's own method (README, "umbra's method"): global stage, continuous score and
+    /// optimizer, near-best region. The default.
+    #[default]
+    Umbra,
 }
+
+/// The names `--method` accepts, the default first.
+pub const METHOD_NAMES: &[&str] = &["umbra", "thesis"];
 
 impl Method {
     pub fn parse(name: &str) -> Option<Method> {
         match name {
             "thesis" => Some(Method::Thesis),
+            "umbra" => Some(Method::Umbra),
             _ => None,
         }
     }
     pub fn name(self) -> &'static str {
         match self {
             Method::Thesis => "thesis",
+            Method::Umbra => "umbra",
         }
     }
 }
@@ -79,6 +88,12 @@ pub struct Prepared {
     pub scorer: CpuScorer,
     /// The GPU scorer, when chosen with `use_scorer`.
     pub gpu: Option<GpuScorer>,
+    /// umbra's method's continuous scorer: M plus the foreground's other sizeable components
+    /// (`mask::with_sizeable_components`), pixels under the object don't-care.
+    pub soft: SoftScorer,
+    /// The estimator's gray confidence in [0, 1] (polarity-corrected), for
+    /// `UmbraOptions::confidence`.
+    pub confidence: Vec<f32>,
     pub seconds_preprocess: f64,
 }
 
@@ -149,6 +164,11 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
         return Err(Error::input(&mask_path, field, "no shadow pixel of the mask sees the marker plane"));
     }
     let scorer = CpuScorer::new(&camera, &scene.mesh, &mask.pixels);
+    let umbra_mask =
+        mask::with_sizeable_components(&gray, polarity, preprocess.otsu_level, &mask, mask::SIZEABLE_FRACTION);
+    let weights: Vec<f32> = umbra_mask.iter().map(|&m| m as u8 as f32).collect();
+    let soft = SoftScorer::new(&scorer, &scene.mesh, &weights, DEFAULT_SUBROWS);
+    let confidence = mask::confidence(&gray, polarity);
     Ok(Prepared {
         scene,
         mask_name,
@@ -160,11 +180,13 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
         b,
         scorer,
         gpu: None,
+        soft,
+        confidence,
         seconds_preprocess: started.elapsed().as_secs_f64(),
     })
 }
 
-/// Runs the search on a prepared scene.
+/// Runs the search on a prepared scene (umbra's method with its default options).
 pub fn run(
     prepared: &Prepared,
     method: Method,
@@ -172,9 +194,58 @@ pub fn run(
     cancel: &AtomicBool,
     observe: &mut Observer,
 ) -> Result<Estimate> {
+    run_with(prepared, prepared.search_scorer(), method, params, &UmbraOptions::default(), cancel, observe)
+}
+
+/// Runs the search with a scorer of the caller's choice and umbra's method's options.
+pub fn run_with(
+    prepared: &Prepared,
+    scorer: &dyn Scorer,
+    method: Method,
+    params: &SearchParams,
+    umbra: &UmbraOptions,
+    cancel: &AtomicBool,
+    observe: &mut Observer,
+) -> Result<Estimate> {
     params.validate()?;
-    let scorer = prepared.search_scorer();
     match method {
         Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe),
+        Method::Umbra => {
+            let confidence;
+            let soft = if umbra.confidence {
+                confidence = prepared.confidence_scorer();
+                &confidence
+            } else {
+                &prepared.soft
+            };
+            let view = UmbraView { scorer, soft, a: &prepared.a, b: &prepared.b };
+            estimate_umbra(&[view], umbra, cancel, observe)
+        }
+    }
+}
+
+/// One estimate from several prepared views of the same light (each with its own pose and
+/// mask; `Combine::Mean`) or several masks of one view (an ensemble; `Combine::Median`, robust
+/// to a minority of bad masks). umbra's method only; the first view is the reference.
+pub fn run_joint(
+    prepared: &[&Prepared],
+    umbra: &UmbraOptions,
+    cancel: &AtomicBool,
+    observe: &mut Observer,
+) -> Result<Estimate> {
+    let confidence: Vec<Option<SoftScorer>> =
+        prepared.iter().map(|p| umbra.confidence.then(|| p.confidence_scorer())).collect();
+    let views: Vec<UmbraView> = prepared
+        .iter()
+        .zip(&confidence)
+        .map(|(p, c)| UmbraView { scorer: p.search_scorer(), soft: c.as_ref().unwrap_or(&p.soft), a: &p.a, b: &p.b })
+        .collect();
+    estimate_umbra(&views, umbra, cancel, observe)
+}
+
+impl Prepared {
+    /// umbra's continuous scorer against the estimator's gray confidence.
+    pub fn confidence_scorer(&self) -> SoftScorer {
+        SoftScorer::new(&self.scorer, &self.scene.mesh, &self.confidence, DEFAULT_SUBROWS)
     }
 }

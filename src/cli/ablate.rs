@@ -39,7 +39,7 @@ pub struct AblateArgs {
     /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
     #[arg(long)]
     pub mask: Option<String>,
-    /// The method: "thesis".
+    /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
     #[arg(long, default_value = "thesis")]
     pub method: String,
     /// Rings per cap of the α × (r, s) grid (the thesis: 129).
@@ -76,7 +76,7 @@ pub fn parse_resolutions(text: &str, flag: &str) -> Result<Vec<(u32, u32)>> {
 pub fn run(args: AblateArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
     let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method))
+        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis, umbra)", args.method))
     })?;
     let spec = AblateSpec {
         alphas: ablate::ALPHAS.to_vec(),

@@ -21,9 +21,27 @@ use umbra::Error;
 pub struct EstimateArgs {
     /// The scene file (scene.toml).
     pub scene: PathBuf,
-    /// The method: "thesis" (the thesis's method exactly).
+    /// The method: "umbra" (the default: global stage, continuous score and optimizer,
+    /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
     #[arg(long)]
     pub method: Option<String>,
+    /// umbra's method: score against the estimator's gray confidence instead of the
+    /// thresholded mask.
+    #[arg(long)]
+    pub confidence: bool,
+    /// umbra's method: the uncertainty region holds directions scoring at least
+    /// best − (1e-4 + GAP · (1 − best)) (default 0.1).
+    #[arg(long = "tolerance-gap")]
+    pub tolerance_gap: Option<f64>,
+    /// umbra's method: further views of the same marker and light (scene files, each with its
+    /// own pose and mask) for one joint estimate (README, "Several views").
+    #[arg(long = "view")]
+    pub views: Vec<PathBuf>,
+    /// umbra's method: an ensemble of masks of this view (names from [inputs.masks] or paths,
+    /// comma-separated; "all" = the scene's mask and every [inputs.masks] entry); scores combine
+    /// by their median, so one bad mask of three or more cannot pull the answer.
+    #[arg(long, value_delimiter = ',')]
+    pub ensemble: Vec<String>,
     /// A mask named in [inputs.masks], or a mask file.
     #[arg(long)]
     pub mask: Option<String>,
@@ -84,9 +102,10 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     let started = Instant::now();
     let cancel = super::cancel_flag();
     let scene = Scene::load(&args.scene)?;
-    let method_name = args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| "thesis".into());
+    let method_name =
+        args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
     let method = Method::parse(&method_name).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {method_name:?} (known: thesis)"))
+        Error::input("command line", "--method", format!("unknown method {method_name:?} (known: umbra, thesis)"))
     })?;
     let scorer_choice = pipeline::ScorerChoice::parse(&args.scorer).ok_or_else(|| {
         Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", args.scorer))

@@ -17,8 +17,9 @@ use umbra::Error;
 /// then `--preset`, then the flags (a scene's `[search]` section is for `umbra estimate`).
 #[derive(Debug, Args)]
 pub struct SearchOptions {
-    /// The method: "thesis" (the thesis's method exactly).
-    #[arg(long, default_value = "thesis")]
+    /// The method: "umbra" (umbra's own, the default) or "thesis" (the thesis's method
+    /// exactly, the baseline).
+    #[arg(long, default_value = "umbra")]
     pub method: String,
     /// Parameter preset (see `umbra tradeoff`); the flags below override its values.
     #[arg(long, value_parser = PRESET_NAMES)]
@@ -47,7 +48,7 @@ pub struct SearchOptions {
 impl SearchOptions {
     pub fn method(&self) -> Result<Method> {
         Ok(Method::parse(&self.method).ok_or_else(|| {
-            Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", self.method))
+            Error::input("command line", "--method", format!("unknown method {:?} (known: umbra, thesis)", self.method))
         })?)
     }
 

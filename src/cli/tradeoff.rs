@@ -21,7 +21,7 @@ pub struct TradeoffArgs {
     /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
     #[arg(long)]
     pub mask: Option<String>,
-    /// The method: "thesis".
+    /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
     #[arg(long, default_value = "thesis")]
     pub method: String,
     /// Cap resolutions m × n, comma-separated [default: 17x65,33x129,65x257,129x513]; the
@@ -52,7 +52,7 @@ pub struct TradeoffArgs {
 pub fn run(args: TradeoffArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
     let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis)", args.method))
+        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis, umbra)", args.method))
     })?;
     let d = tradeoff::default_spec();
     let spec = TradeoffSpec {

@@ -41,7 +41,7 @@ use crate::report::write_atomic;
 use crate::scene::{Scene, TruthKind};
 use crate::search::candidates::candidate_directions;
 use crate::search::cap::angle_between;
-use crate::search::{estimate_thesis, Estimate, Observer, SearchEvent, SearchParams};
+use crate::search::{Estimate, Observer, SearchEvent, SearchParams};
 use crate::shadow::{best_index, Counts, Scorer};
 use crate::{Error, Result};
 
@@ -593,10 +593,7 @@ pub fn search(
     cancel: &AtomicBool,
     observe: &mut Observer,
 ) -> Result<Estimate> {
-    params.validate()?;
-    match method {
-        Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe),
-    }
+    pipeline::run_with(prepared, scorer, method, params, &crate::search::UmbraOptions::default(), cancel, observe)
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -174,3 +174,78 @@ pub fn preprocess(
     };
     Ok((mask, report))
 }
+
+/// Components of the thresholded foreground smaller than this fraction of M are noise to
+/// umbra's method; larger ones are kept (an object can split its own visible shadow).
+pub const SIZEABLE_FRACTION: f64 = 0.05;
+
+/// umbra's method's mask: the thesis's M plus every other 8-connected component of the Otsu
+/// foreground with at least `min_fraction` of M's pixels. `gray` as loaded (polarity is
+/// applied here), `level` the Otsu level preprocessing used.
+pub fn with_sizeable_components(
+    gray: &GrayImage,
+    polarity: Polarity,
+    level: u8,
+    mask: &ShadowMask,
+    min_fraction: f64,
+) -> Vec<bool> {
+    let (w, h) = (mask.width as usize, mask.height as usize);
+    let fg: Vec<bool> = gray
+        .pixels()
+        .map(|p| match polarity {
+            Polarity::White => p.0[0],
+            Polarity::Black => 255 - p.0[0],
+        } > level)
+        .collect();
+    let min_size = (mask.count() as f64 * min_fraction).ceil().max(1.0) as usize;
+    let mut out = mask.pixels.clone();
+    let mut seen = vec![false; w * h];
+    let mut stack = Vec::new();
+    let mut component = Vec::new();
+    for start in 0..w * h {
+        if !fg[start] || seen[start] {
+            continue;
+        }
+        component.clear();
+        seen[start] = true;
+        stack.push(start);
+        let mut touches_m = false;
+        while let Some(i) = stack.pop() {
+            component.push(i);
+            touches_m |= mask.pixels[i];
+            let (x, y) = ((i % w) as i64, (i / w) as i64);
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let (nx, ny) = (x + dx, y + dy);
+                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                        continue;
+                    }
+                    let j = ny as usize * w + nx as usize;
+                    if fg[j] && !seen[j] {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        if !touches_m && component.len() >= min_size {
+            for &i in &component {
+                out[i] = true;
+            }
+        }
+    }
+    out
+}
+
+/// The estimator's confidence in [0, 1] per pixel (polarity-corrected gray / 255).
+pub fn confidence(gray: &GrayImage, polarity: Polarity) -> Vec<f32> {
+    gray.pixels()
+        .map(|p| {
+            let v = match polarity {
+                Polarity::White => p.0[0],
+                Polarity::Black => 255 - p.0[0],
+            };
+            v as f32 / 255.0
+        })
+        .collect()
+}

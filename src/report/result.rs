@@ -58,6 +58,9 @@ pub struct ResultFile {
     pub evaluations: u64,
     pub seconds: Seconds,
     pub params: Params,
+    /// umbra's method: the near-best region (angular radius, azimuth/elevation ellipse,
+    /// boundary); null for the thesis's method.
+    pub uncertainty: Option<crate::search::Uncertainty>,
 }
 
 impl ResultFile {
@@ -103,6 +106,7 @@ impl ResultFile {
                 n: params.n,
                 scorer: scorer.to_string(),
             },
+            uncertainty: estimate.uncertainty.clone(),
         }
     }
 }

@@ -58,6 +58,22 @@ pub struct Trace {
     pub caps: Vec<TraceCap>,
     pub result_light: Option<[f64; 3]>,
     pub seconds: Option<crate::report::result::Seconds>,
+    /// umbra's method only (absent for the thesis's): its global stage, local optimizer paths
+    /// and near-best region.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub umbra: Option<TraceUmbra>,
+}
+
+/// What umbra's method did, for the trace.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct TraceUmbra {
+    /// The global stage's directions and their integer IoU (combined over views).
+    pub grid: Vec<[f64; 3]>,
+    pub grid_scores: Vec<f32>,
+    pub grid_best: usize,
+    /// The local optimizer's best vertex after each iteration, per seed.
+    pub paths: Vec<Vec<[f64; 3]>>,
+    pub region: Option<crate::search::Uncertainty>,
 }
 
 /// Collects search events into a `Trace`.
@@ -82,6 +98,7 @@ impl TraceRecorder {
                 caps: Vec::new(),
                 result_light: None,
                 seconds: None,
+                umbra: None,
             },
             a: Vec::new(),
             b: Vec::new(),
@@ -153,6 +170,22 @@ impl TraceRecorder {
                 }
             }
             SearchEvent::Progress { .. } => {}
+            SearchEvent::Grid { samples, scores, best } => {
+                let u = self.trace.umbra.get_or_insert_with(TraceUmbra::default);
+                u.grid = samples.iter().map(|v| v.to_array()).collect();
+                u.grid_scores = scores.iter().map(|&s| s as f32).collect();
+                u.grid_best = *best;
+            }
+            SearchEvent::LocalStep { seed, light, .. } => {
+                let u = self.trace.umbra.get_or_insert_with(TraceUmbra::default);
+                if u.paths.len() <= *seed {
+                    u.paths.resize(*seed + 1, Vec::new());
+                }
+                u.paths[*seed].push(light.to_array());
+            }
+            SearchEvent::Region { region } => {
+                self.trace.umbra.get_or_insert_with(TraceUmbra::default).region = Some((*region).clone());
+            }
         }
     }
 }

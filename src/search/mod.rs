@@ -6,8 +6,12 @@ pub mod candidates;
 pub mod cap;
 pub mod presets;
 mod thesis;
+pub mod umbra;
+pub mod uncertainty;
 
 pub use thesis::{descent_splits, estimate_thesis, CapReport, Estimate, ScoredLight};
+pub use umbra::{estimate_umbra, Combine, UmbraOptions, UmbraView};
+pub use uncertainty::Uncertainty;
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -91,6 +95,14 @@ pub enum SearchEvent<'a> {
     SectorChosen { cap: usize, level: usize, sector: cap::ChosenSector },
     /// Directions scored so far out of the total planned.
     Progress { done: u64, total: u64 },
+    /// umbra's method: the global stage's directions over the hemisphere and their (combined,
+    /// integer) IoU; `best` indexes the highest.
+    Grid { samples: &'a [DVec3], scores: &'a [f64], best: usize },
+    /// umbra's method: the local optimizer from seed `seed` reached `light` after `step`
+    /// iterations (its best vertex).
+    LocalStep { seed: usize, step: usize, light: DVec3 },
+    /// umbra's method: the near-best region around the answer.
+    Region { region: &'a uncertainty::Uncertainty },
 }
 
 /// Receives search events; `|_| {}` ignores them.

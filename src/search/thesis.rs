@@ -47,6 +47,8 @@ pub struct Estimate {
     pub evaluations: u64,
     pub seconds_candidates: f64,
     pub seconds_refine: f64,
+    /// The near-best region (umbra's method; `None` for the thesis's).
+    pub uncertainty: Option<super::uncertainty::Uncertainty>,
 }
 
 /// Quadrant splits per descent. The thesis text: "We partition the cap in sectors and pick the
@@ -175,5 +177,6 @@ pub fn estimate_thesis(
         evaluations: done,
         seconds_candidates,
         seconds_refine: refine_started.elapsed().as_secs_f64(),
+        uncertainty: None,
     })
 }

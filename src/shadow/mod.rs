@@ -8,9 +8,11 @@
 mod cpu;
 mod gpu;
 pub mod raster;
+mod soft;
 
 pub use cpu::CpuScorer;
 pub use gpu::{GpuError, GpuScorer};
+pub use soft::{SoftCounts, SoftScorer, DEFAULT_SUBROWS};
 
 use glam::DVec3;
 use serde::Serialize;
