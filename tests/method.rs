@@ -13,7 +13,7 @@ use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
 use umbra::search::cap::angle_between;
 use umbra::search::{
-    candidates::shadow_points, estimate_thesis, estimate_umbra, SearchParams, UmbraOptions, UmbraView,
+    candidates::shadow_points, estimate_thesis, estimate_umbra, Combine, SearchParams, UmbraOptions, UmbraView,
 };
 use umbra::shadow::{CpuScorer, SoftScorer, DEFAULT_SUBROWS};
 
@@ -146,4 +146,64 @@ fn umbra_beats_the_thesis_on_a_non_convex_object() {
     assert!(umbra <= 0.05, "umbra mean error {umbra}°");
     assert!(umbra <= thesis / 3.0, "umbra mean {umbra}° against thesis {thesis}°");
     assert_eq!(inside, cases.len());
+}
+
+#[test]
+fn an_ensemble_of_masks_is_robust_to_one_bad_mask() {
+    let case = &cases(11, 1, 640, 480, &box_mesh(DVec3::ONE))[0];
+    let empty = CpuScorer::new(&case.camera, &case.mesh, &vec![false; 640 * 480]);
+    // A bad mask: the shadow of a light 15° of azimuth away.
+    let (az, el) = umbra::report::azimuth_elevation_deg(case.truth);
+    let bad_mask = empty.visible_shadow(light(az + 15.0, el));
+    // A second good mask: the exact one less its pixels on one row out of ten (estimator noise).
+    let mut thinned = case.mask.clone();
+    for (i, m) in thinned.iter_mut().enumerate() {
+        if (i / 640) % 10 == 3 {
+            *m = false;
+        }
+    }
+    let masks = [&case.mask, &bad_mask, &thinned];
+    let prepared: Vec<Prepared> = masks.iter().map(|m| prepare(&case.camera, &case.mesh, m)).collect();
+    let views: Vec<UmbraView> = prepared.iter().map(view).collect();
+    let cancel = AtomicBool::new(false);
+    let options = UmbraOptions { combine: Combine::Median, ..Default::default() };
+    let joint = estimate_umbra(&views, &options, &cancel, &mut |_| {}).unwrap();
+    let err = angle_between(joint.result.light, case.truth).to_degrees();
+    let bad = estimate_umbra(&views[1..2], &UmbraOptions::default(), &cancel, &mut |_| {}).unwrap();
+    let bad_err = angle_between(bad.result.light, case.truth).to_degrees();
+    // The mean, for contrast, is pulled toward the bad mask.
+    let mean = estimate_umbra(&views, &UmbraOptions::default(), &cancel, &mut |_| {}).unwrap();
+    let mean_err = angle_between(mean.result.light, case.truth).to_degrees();
+    println!("ensemble median {err:.4}°, mean {mean_err:.4}°, bad mask alone {bad_err:.3}°");
+    assert!(bad_err > 5.0, "the bad mask alone is far off ({bad_err}°)");
+    assert!(err < 0.05, "the median ensemble ignores the bad mask ({err}°)");
+}
+
+#[test]
+fn several_views_give_one_joint_estimate() {
+    let mesh = box_mesh(DVec3::ONE);
+    let truth = light(200.0, 40.0);
+    let cameras = [orbit_camera(8.0, 45.0, 20.0, 30.0, 640, 480), orbit_camera(9.0, 35.0, 300.0, 30.0, 640, 480)];
+    let mut prepared = Vec::new();
+    let cancel = AtomicBool::new(false);
+    for camera in &cameras {
+        let empty = CpuScorer::new(camera, &mesh, &vec![false; 640 * 480]);
+        let mask = empty.visible_shadow(truth);
+        assert!(mask.iter().any(|&m| m));
+        prepared.push(prepare(camera, &mesh, &mask));
+    }
+    let views: Vec<UmbraView> = prepared.iter().map(view).collect();
+    let joint = estimate_umbra(&views, &UmbraOptions::default(), &cancel, &mut |_| {}).unwrap();
+    let err = angle_between(joint.result.light, truth).to_degrees();
+    let region = joint.uncertainty.as_ref().unwrap();
+    let single = estimate_umbra(&views[..1], &UmbraOptions::default(), &cancel, &mut |_| {}).unwrap();
+    let single_region = single.uncertainty.as_ref().unwrap();
+    println!(
+        "joint {err:.4}° radius {:.4}°; first view alone {:.4}° radius {:.4}°",
+        region.radius_deg,
+        angle_between(single.result.light, truth).to_degrees(),
+        single_region.radius_deg
+    );
+    assert!(err < 0.05, "joint error {err}°");
+    assert!(region.contains(joint.result.light, truth));
 }

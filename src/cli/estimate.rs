@@ -112,7 +112,40 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     })?;
     let params = resolve_params(&scene, &args);
     params.validate()?;
-    let mut prepared = pipeline::prepare(scene, args.mask.as_deref())?;
+    let joint = !args.views.is_empty() || !args.ensemble.is_empty();
+    if joint && method != Method::Umbra {
+        return Err(Error::input("command line", "--method", "--view and --ensemble need --method umbra").into());
+    }
+    let mut umbra_options = umbra::search::UmbraOptions { confidence: args.confidence, ..Default::default() };
+    if let Some(gap) = args.tolerance_gap {
+        if !(gap.is_finite() && gap >= 0.0) {
+            return Err(Error::input("command line", "--tolerance-gap", format!("must be ≥ 0, got {gap}")).into());
+        }
+        umbra_options.tolerance_gap = gap;
+    }
+    // The ensemble's masks of this view, then the other views (each with its own mask).
+    let ensemble: Vec<String> = if args.ensemble.iter().any(|e| e == "all") {
+        std::iter::once("mask".to_string()).chain(scene.inputs.masks.iter().map(|(n, _)| n.clone())).collect()
+    } else {
+        args.ensemble.clone()
+    };
+    let mut others = Vec::new();
+    for name in ensemble.iter().skip(usize::from(args.mask.is_none() && !ensemble.is_empty())) {
+        let choice = if name == "mask" { None } else { Some(name.as_str()) };
+        others.push(pipeline::prepare(scene.clone(), choice)?);
+    }
+    if !ensemble.is_empty() {
+        umbra_options.combine = umbra::search::Combine::Median;
+    }
+    for path in &args.views {
+        others.push(pipeline::prepare(Scene::load(path)?, None)?);
+    }
+    let first_mask = match (&args.mask, ensemble.first()) {
+        (Some(m), _) => Some(m.clone()),
+        (None, Some(name)) if name != "mask" => Some(name.clone()),
+        _ => None,
+    };
+    let mut prepared = pipeline::prepare(scene, first_mask.as_deref())?;
     let total = prepared.a.len() as u64 * prepared.b.len() as u64 + params.refine_evaluations();
     let scorer_name = prepared.use_scorer(scorer_choice, total)?;
 
@@ -133,7 +166,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
             params,
         )
     });
-    let estimate = pipeline::run(&prepared, method, &params, cancel, &mut |event: &SearchEvent| {
+    let mut observe = |event: &SearchEvent| {
         match event {
             SearchEvent::Progress { done, total } => {
                 bar.set_length(*total);
@@ -145,10 +178,30 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         if let Some(r) = recorder.as_mut() {
             r.observe(event);
         }
-    });
+    };
+    let estimate = if joint {
+        let all: Vec<&pipeline::Prepared> = std::iter::once(&prepared).chain(others.iter()).collect();
+        pipeline::run_joint(&all, &umbra_options, cancel, &mut observe)
+    } else {
+        let scorer = prepared.search_scorer();
+        pipeline::run_with(&prepared, scorer, method, &params, &umbra_options, cancel, &mut observe)
+    };
     bar.finish_and_clear();
     let estimate = estimate?;
-    let result = ResultFile::new(&prepared, method, &params, scorer_name, &estimate, started.elapsed().as_secs_f64());
+    let mut result =
+        ResultFile::new(&prepared, method, &params, scorer_name, &estimate, started.elapsed().as_secs_f64());
+    if joint {
+        result.views = Some(
+            std::iter::once(&prepared)
+                .chain(others.iter())
+                .map(|p| umbra::report::result::ViewRef {
+                    scene: p.scene.path.display().to_string(),
+                    mask: p.mask_path.display().to_string(),
+                })
+                .collect(),
+        );
+        result.combine = Some(if ensemble.is_empty() { "mean" } else { "median" });
+    }
 
     // Outputs are built in memory first so a failure leaves nothing half written.
     let overlay_png = match &args.overlay {
@@ -165,7 +218,6 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         write_atomic(path, &serde_json::to_vec(&r.trace)?)?;
     }
     // The result's total time includes writing the other files.
-    let mut result = result;
     result.seconds.total = started.elapsed().as_secs_f64();
     if let Some(path) = &args.json {
         write_atomic(path, &serde_json::to_vec_pretty(&result)?)?;
@@ -208,6 +260,13 @@ fn print_summary(
     println!("light        {}  azimuth {:.3}°  elevation {:.3}°", fmt_vec(est.result.light), az, el);
     let c = est.result.counts;
     println!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_);
+    if let Some(u) = &est.uncertainty {
+        let e = &u.ellipse;
+        println!(
+            "uncertainty  radius {:.4}°, ellipse ±{:.4}° azimuth × ±{:.4}° elevation (score {:.5}, tolerance {:.5})",
+            u.radius_deg, e.azimuth_half_deg, e.elevation_half_deg, u.score, u.tolerance
+        );
+    }
     if let (Some(t), Some(angle), Some(initial_angle)) =
         (&prepared.scene.truth, result.angle_to_truth_deg, result.initial_angle_to_truth_deg)
     {

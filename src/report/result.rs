@@ -61,6 +61,20 @@ pub struct ResultFile {
     /// umbra's method: the near-best region (angular radius, azimuth/elevation ellipse,
     /// boundary); null for the thesis's method.
     pub uncertainty: Option<crate::search::Uncertainty>,
+    /// A joint estimate (`--view`, `--ensemble`): every view's scene and mask, the first being
+    /// this result's `scene` and `mask`; absent for one view.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub views: Option<Vec<ViewRef>>,
+    /// How the views' scores combined: "mean" (views) or "median" (an ensemble of masks).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub combine: Option<&'static str>,
+}
+
+/// One view of a joint estimate.
+#[derive(Debug, Clone, Serialize)]
+pub struct ViewRef {
+    pub scene: String,
+    pub mask: String,
 }
 
 impl ResultFile {
@@ -107,6 +121,8 @@ impl ResultFile {
                 scorer: scorer.to_string(),
             },
             uncertainty: estimate.uncertainty.clone(),
+            views: None,
+            combine: None,
         }
     }
 }
