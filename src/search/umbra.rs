@@ -36,6 +36,10 @@ pub enum Combine {
 pub struct UmbraOptions {
     /// Directions of the global stage, spread evenly over the hemisphere above 1° elevation.
     pub grid: usize,
+    /// Most candidates scored per view: B is thinned evenly (every k-th shadow point) beyond
+    /// |A| · |B| = this. The candidates only seed the local stage beside the global one, and
+    /// objects with many points (spheres, glTF) would otherwise spend most of the time here.
+    pub max_candidates: usize,
     /// Starts of the local optimizer: the best candidate and the best separated grid maxima.
     pub seeds: usize,
     /// The uncertainty region holds directions scoring ≥ best − (tolerance_min +
@@ -47,17 +51,24 @@ pub struct UmbraOptions {
     pub confidence: bool,
     /// How several views or masks combine.
     pub combine: Combine,
+    /// After the local optimizer, move to the center of the plateau of the highest integer
+    /// IoU around it (two zooming caps of `plateau_samples` directions each).
+    pub plateau: bool,
+    pub plateau_samples: (usize, usize),
 }
 
 impl Default for UmbraOptions {
     fn default() -> Self {
         UmbraOptions {
             grid: 8192,
+            max_candidates: 65_536,
             seeds: 4,
             tolerance_min: 1e-4,
             tolerance_gap: 0.1,
             confidence: false,
             combine: Combine::Mean,
+            plateau: true,
+            plateau_samples: (64, 256),
         }
     }
 }
@@ -194,6 +205,47 @@ fn optimize(f: &(dyn Fn(DVec3) -> f64 + Sync), seed: DVec3, step: f64) -> (DVec3
     (best, value, evals, path)
 }
 
+/// The center of the plateau of the highest combined integer IoU in the cap of opening
+/// `alpha` around `center` (the center itself included): the area-weighted mean of the samples
+/// that reach the highest score, and the largest angle from it to one of them.
+fn plateau_center(
+    views: &[UmbraView],
+    combine: Combine,
+    center: DVec3,
+    alpha: f64,
+    m: usize,
+    n: usize,
+) -> (DVec3, f64, u64) {
+    let mut samples = super::cap::cap_samples(center, alpha, m, n);
+    samples.push(center);
+    let per_view: Vec<Vec<Counts>> = views.iter().map(|v| v.scorer.score_batch(&samples)).collect();
+    let scores: Vec<f64> = (0..samples.len())
+        .map(|k| {
+            let mut s: Vec<f64> = per_view.iter().map(|c| c[k].iou()).collect();
+            reduce(&mut s, combine)
+        })
+        .collect();
+    let top = scores.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let mut sum = DVec3::ZERO;
+    for (k, v) in samples.iter().enumerate() {
+        if scores[k] >= top - 1e-12 && v.z > 0.0 {
+            // Rings are equally spaced in φ with n samples each: a sample stands for an area
+            // proportional to sin φ (the center for the innermost half ring).
+            let phi =
+                if k + 1 == samples.len() { 0.25 * alpha / m as f64 } else { alpha * (k / n + 1) as f64 / m as f64 };
+            sum += *v * phi.sin();
+        }
+    }
+    let mid = if sum.length() > 0.0 { sum.normalize() } else { center };
+    let radius = samples
+        .iter()
+        .zip(&scores)
+        .filter(|(_, &s)| s >= top - 1e-12)
+        .map(|(v, _)| angle_between(*v, mid))
+        .fold(0.0, f64::max);
+    (mid, radius, (samples.len() * views.len()) as u64)
+}
+
 /// Runs umbra's method on one or more views (the first is the reference for the candidates,
 /// the initial estimate and the result's integer counts).
 pub fn estimate_umbra(
@@ -206,7 +258,13 @@ pub fn estimate_umbra(
     let Some(first) = views.first() else {
         return Err(Error::input("command line", "views", "no view to estimate from"));
     };
-    observe(&SearchEvent::Points { a: first.a, b: first.b });
+    let thin = |v: &UmbraView| -> Vec<DVec3> {
+        let pairs = v.a.len().max(1) * v.b.len();
+        let stride = pairs.div_ceil(options.max_candidates.max(1)).max(1);
+        v.b.iter().step_by(stride).copied().collect()
+    };
+    let thinned: Vec<Vec<DVec3>> = views.iter().map(thin).collect();
+    observe(&SearchEvent::Points { a: first.a, b: &thinned[0] });
     // Candidates of every view; the first view's best is the initial estimate.
     let mut seeds: Vec<DVec3> = Vec::new();
     let mut initial = None;
@@ -214,7 +272,7 @@ pub fn estimate_umbra(
     let mut candidates = 0usize;
     let grid = hemisphere_grid(options.grid, 1f64.to_radians());
     for (k, view) in views.iter().enumerate() {
-        let directions = candidate_directions(view.a, view.b);
+        let directions = candidate_directions(view.a, &thinned[k]);
         let mut counts = Vec::with_capacity(directions.len());
         for chunk in directions.chunks(16_384) {
             if cancel.load(Ordering::Relaxed) {
@@ -293,7 +351,21 @@ pub fn estimate_umbra(
             observe(&SearchEvent::LocalStep { seed: k, step, light: *light });
         }
     }
-    let (light, score) = (runs[best].0, runs[best].1);
+    let (mut light, mut score) = (runs[best].0, runs[best].1);
+    if options.plateau {
+        let mut alpha = 0.2f64.to_radians();
+        for _ in 0..2 {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(Error::Cancelled);
+            }
+            let (m, n) = options.plateau_samples;
+            let (center, radius, evals) = plateau_center(views, options.combine, light, alpha, m.max(1), n.max(1));
+            evaluations += evals;
+            light = center;
+            alpha = (3.0 * radius).max(alpha / 20.0);
+        }
+        score = f(light);
+    }
 
     // The near-best region.
     let tolerance = options.tolerance_min + options.tolerance_gap * (1.0 - score).max(0.0);
