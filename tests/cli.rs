@@ -81,6 +81,12 @@ fn estimate_with(scene: &Path, extra: &[&str], json: bool, trace: bool, overlay:
         (out_dir.join("result.json"), out_dir.join("trace.json"), out_dir.join("overlay.png"));
     let mut args: Vec<OsString> = vec!["estimate".into(), scene.into()];
     args.extend(extra.iter().map(OsString::from));
+    // These tests check the thesis's method and its parameters; umbra's (the default) has its
+    // own test below and in tests/method.rs.
+    if !extra.contains(&"--method") {
+        args.push("--method".into());
+        args.push("thesis".into());
+    }
     for (wanted, flag, path) in
         [(json, "--json", &json_path), (trace, "--trace", &trace_path), (overlay, "--overlay", &overlay_path)]
     {
@@ -329,7 +335,8 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
             "initial_angle_to_truth_deg",
             "evaluations",
             "seconds",
-            "params"
+            "params",
+            "uncertainty"
         ],
         "top-level keys of the result file"
     );
@@ -1051,4 +1058,21 @@ fn extreme_wide_cap_with_one_ring_keeps_the_light_above_the_plane() {
     let scene = demo_scene();
     let run = estimate_with(&scene, &["--alpha-deg", "100", "--m", "1", "--n", "1", "--r", "1"], true, false, false);
     check_result(&run, &scene, Params { alpha_deg: 100.0, m: 1, n: 1, r: 1, ..DEFAULTS }, &demo_r());
+}
+
+#[test]
+fn umbra_method_on_the_demo_reports_its_uncertainty() {
+    let scene = demo_scene();
+    let run = estimate_with(&scene, &["--method", "umbra"], true, false, false);
+    run.assert_ok();
+    let v: Value = serde_json::from_str(&std::fs::read_to_string(&run.json).expect("result")).expect("json");
+    assert_eq!(v["method"], "umbra");
+    let angle = f(&v["angle_to_truth_deg"]);
+    assert!(angle < 0.05, "umbra's angle to truth {angle}°");
+    let u = &v["uncertainty"];
+    assert!(f(&u["radius_deg"]) > 0.0 && f(&u["radius_deg"]) < 1.0, "{u}");
+    assert_eq!(u["boundary"].as_array().map(|b| b.len()), Some(32));
+    for key in ["azimuth_half_deg", "elevation_half_deg", "semi_major_deg", "semi_minor_deg", "angle_deg"] {
+        assert!(u["ellipse"][key].is_number(), "{key}");
+    }
 }

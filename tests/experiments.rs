@@ -27,7 +27,13 @@ const BIN: &str = env!("CARGO_BIN_EXE_umbra");
 const SMALL: &[&str] = &["--m", "9", "--n", "17"];
 
 fn umbra(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("run umbra")
+    // These tests check the thesis's method's reports (caps, heatmaps); eval's default is
+    // umbra's method now.
+    let mut args: Vec<&str> = args.to_vec();
+    if args.first() == Some(&"eval") && !args.contains(&"--method") {
+        args.extend(["--method", "thesis"]);
+    }
+    Command::new(BIN).args(&args).output().expect("run umbra")
 }
 
 fn ok(out: &Output) -> String {
@@ -622,7 +628,21 @@ fn ctrl_c_leaves_whole_rows_and_a_rerun_resumes() {
     let set = tiny_set(tmp.path());
     let out = tmp.path().join("eval");
     // Big enough caps that the run is still going when the first row lands.
-    let args = ["eval", p(&set), "--out", p(&out), "--m", "129", "--n", "1025", "--r", "4", "--no-pictures"];
+    let args = [
+        "eval",
+        p(&set),
+        "--out",
+        p(&out),
+        "--m",
+        "129",
+        "--n",
+        "1025",
+        "--r",
+        "4",
+        "--no-pictures",
+        "--method",
+        "thesis",
+    ];
     let mut child = Command::new(BIN)
         .args(args)
         .stdout(std::process::Stdio::null())

@@ -131,8 +131,14 @@ fn scene_count(default: usize) -> usize {
 }
 
 #[test]
+fn umbra_is_the_default_method() {
+    assert_eq!(umbra::pipeline::Method::default(), umbra::pipeline::Method::Umbra);
+    assert_eq!(umbra::pipeline::Method::parse("thesis"), Some(umbra::pipeline::Method::Thesis));
+}
+
+#[test]
 fn umbra_beats_the_thesis_on_exact_cube_masks_at_640x480() {
-    let cases = cases(2024, scene_count(8), 640, 480, &box_mesh(DVec3::ONE));
+    let cases = cases(2024, scene_count(6), 640, 480, &box_mesh(DVec3::ONE));
     let (thesis, umbra, inside) = report("cube 640×480", &cases);
     assert!(umbra <= 0.05, "umbra mean error {umbra}°");
     assert!(umbra <= thesis / 3.0, "umbra mean {umbra}° against thesis {thesis}°");

@@ -100,7 +100,7 @@ pub struct SearchSection {
 }
 
 /// Methods `[search] method` may name.
-pub const KNOWN_METHODS: &[&str] = &["umbra", "thesis"];
+pub const KNOWN_METHODS: &[&str] = &["thesis", "umbra"];
 
 impl Scene {
     /// Reads and validates the scene file at `path`.
