@@ -122,7 +122,7 @@ impl SearchSection {
 }
 
 /// Methods `[search] method` may name.
-pub const KNOWN_METHODS: &[&str] = &["thesis"];
+pub const KNOWN_METHODS: &[&str] = &["thesis", "umbra"];
 
 impl Scene {
     /// Reads and validates the scene file at `path`.
