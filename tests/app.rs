@@ -71,10 +71,45 @@ fn has_label(h: &Harness<'_, UmbraApp>, text: &str) -> bool {
 }
 
 #[test]
-fn search_run_in_the_app_shows_the_librarys_result() {
+fn the_default_umbra_search_in_the_app_shows_the_librarys_result_and_region() {
     let (_dir, scene) = demo_copy();
     let mut h = harness(&scene);
     h.step();
+    assert_eq!(h.state().method, Method::Umbra, "umbra's method is the default");
+    h.get_by_label("Run").click();
+    step_until(&mut h, "the search", finished);
+    let prepared = pipeline::prepare(Scene::load(&scene).unwrap(), None).unwrap();
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let params = h.state().params;
+    let expected = pipeline::run(&prepared, Method::Umbra, &params, &cancel, &mut |_| {}).unwrap();
+    let live = h.state().live.as_ref().unwrap();
+    let shown = live.estimate.as_ref().expect("an estimate");
+    assert!(angle_between(shown.result.light, expected.result.light) < 1e-9);
+    assert_eq!(shown.result.counts, expected.result.counts);
+    let region = live.region.as_ref().expect("the near-best region reached the app");
+    let truth = prepared.scene.truth.unwrap().light;
+    assert!(angle_between(shown.result.light, truth).to_degrees() < 0.05);
+    assert!(has_label(&h, &format!("{:.5}", expected.result.counts.iou())), "IoU shown");
+    assert!(has_label_containing(&h, &format!("within {:.4}°", region.radius_deg)), "uncertainty shown");
+}
+
+fn has_label_containing(h: &Harness<'_, UmbraApp>, text: &str) -> bool {
+    h.query_all_by_label_contains(text).next().is_some()
+}
+
+#[test]
+fn thesis_search_run_in_the_app_shows_the_librarys_result() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_role_and_label(Role::ComboBox, "Method").click();
+    for _ in 0..4 {
+        h.step();
+    }
+    h.get_by_label("thesis").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().method, Method::Thesis, "the method chosen in its menu");
     set_number(&mut h, "α (°)", "20");
     set_number(&mut h, "r", "2");
     set_number(&mut h, "s", "2");
@@ -92,6 +127,7 @@ fn search_run_in_the_app_shows_the_librarys_result() {
     let expected = pipeline::run(&prepared, Method::Thesis, &params, &cancel, &mut |_| {}).unwrap();
 
     let app = h.state();
+    assert_eq!(app.live.as_ref().unwrap().method, Method::Thesis);
     let shown = app.live.as_ref().and_then(|l| l.estimate.as_ref()).expect("an estimate");
     assert_eq!(shown.result.light, expected.result.light);
     assert_eq!(shown.result.counts, expected.result.counts);
@@ -262,7 +298,9 @@ fn mask_labels(h: &mut Harness<'_, UmbraApp>, parts: &[&str]) {
         parts.iter().flat_map(|p| h.query_all_by_label_contains(p).map(|n| n.rect()).collect::<Vec<_>>()).collect();
     // To the window's right edge: a longer temporary path must not move the mask's edge.
     for r in rects {
-        h.mask(egui::Rect::from_min_max(r.min - egui::Vec2::splat(2.0), egui::pos2(1440.0, r.max.y + 2.0)));
+        // Labels of the left panel end at its edge; others run to the window's.
+        let right = if r.min.x < 200.0 && r.min.y > 30.0 { 240.0 } else { 1440.0 };
+        h.mask(egui::Rect::from_min_max(r.min - egui::Vec2::splat(2.0), egui::pos2(right, r.max.y + 2.0)));
     }
 }
 

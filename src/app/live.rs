@@ -10,6 +10,7 @@ use super::capview::CapPlot;
 use super::worker::Message;
 use crate::pipeline::Method;
 use crate::report::azimuth_elevation_deg;
+use crate::search::uncertainty::Uncertainty;
 use crate::search::{Estimate, SearchParams};
 use crate::shadow::Counts;
 
@@ -43,6 +44,12 @@ pub struct LiveSearch {
     pub seconds: Option<f64>,
     pub caption: String,
     pub steps: usize,
+    /// umbra's global stage over the hemisphere.
+    pub grid: Option<CandidateSummary>,
+    /// umbra's local optimizer paths, one per seed.
+    pub paths: Vec<Vec<DVec3>>,
+    /// umbra's near-best region.
+    pub region: Option<Uncertainty>,
 }
 
 impl LiveSearch {
@@ -66,6 +73,9 @@ impl LiveSearch {
             seconds: None,
             caption: "Preparing the mask and the points…".into(),
             steps: 0,
+            grid: None,
+            paths: Vec::new(),
+            region: None,
         }
     }
 
@@ -174,6 +184,40 @@ impl LiveSearch {
                 );
                 self.steps += 1;
             }
+            Message::Grid { samples, scores, best } => {
+                let (az, el) = azimuth_elevation_deg(samples[best]);
+                self.caption = format!(
+                    "Global stage: {} directions spread over the whole sky; the best, IoU {:.4} at azimuth {az:.2}°, \
+                     elevation {el:.2}°, seeds the optimizer with the best candidates, so no first cap can trap it.",
+                    samples.len(),
+                    scores[best]
+                );
+                self.grid = Some(CandidateSummary { count: samples.len(), directions: samples, ious: scores, best });
+                self.steps += 1;
+            }
+            Message::LocalStep { seed, step, light } => {
+                if self.paths.len() <= seed {
+                    self.paths.resize(seed + 1, Vec::new());
+                }
+                self.paths[seed].push(light);
+                self.current = Some(light);
+                let (az, el) = azimuth_elevation_deg(light);
+                self.caption = format!(
+                    "Local optimizer from start {}: step {step}, at azimuth {az:.4}°, elevation {el:.4}°, on the \
+                     continuous (fractional-coverage) IoU.",
+                    seed + 1
+                );
+                self.steps += 1;
+            }
+            Message::Region(region) => {
+                self.caption = format!(
+                    "Near-best region: every direction within {:.5} of the best score lies within {:.4}° of the \
+                     answer.",
+                    region.tolerance, region.radius_deg
+                );
+                self.region = Some(region);
+                self.steps += 1;
+            }
             Message::Finished { outcome, cancelled, seconds } => {
                 self.seconds = Some(seconds);
                 self.cancelled = cancelled;
@@ -189,6 +233,10 @@ impl LiveSearch {
                             estimate.evaluations
                         );
                         self.done = estimate.evaluations.max(self.done);
+                        let final_point = [estimate.evaluations as f64, estimate.result.counts.iou()];
+                        if self.curve.last().is_none_or(|p| *p != final_point) {
+                            self.curve.push(final_point);
+                        }
                         self.estimate = Some(estimate);
                     }
                     Err(e) if cancelled => {

@@ -136,7 +136,7 @@ impl UmbraApp {
         cc.egui_ctx.set_visuals(egui::Visuals::dark());
         let mut app = UmbraApp {
             doc: None,
-            method: Method::Thesis,
+            method: Method::default(),
             params: SearchParams::default(),
             scorer: ScorerChoice::Cpu,
             stepping: false,

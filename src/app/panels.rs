@@ -207,7 +207,11 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
             egui::ComboBox::from_id_salt("method")
                 .selected_text(app.method.name())
                 .show_ui(ui, |ui| {
-                    ui.selectable_value(&mut app.method, Method::Thesis, "thesis");
+                    ui.selectable_value(&mut app.method, Method::Umbra, "umbra").on_hover_text(
+                        "umbra's method: global stage, continuous IoU, local optimizer, near-best region",
+                    );
+                    ui.selectable_value(&mut app.method, Method::Thesis, "thesis")
+                        .on_hover_text("the thesis's method exactly: candidates, then r caps with a sector descent");
                 })
                 .response
                 .labelled_by(l.id);
@@ -227,6 +231,11 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
                 .response
                 .labelled_by(l.id);
         });
+        if app.method == Method::Umbra {
+            ui.label(
+                RichText::new("umbra's method sets its own stages; α, r, s, m × n drive the thesis's method.").small(),
+            );
+        }
         let p = &mut app.params;
         number(ui, "α (°)", &mut p.alpha_deg, 1e-4..=180.0, 0.1);
         number(ui, "r", &mut p.r, 0..=20, 0.05);
@@ -367,6 +376,17 @@ pub fn result_panel(app: &mut UmbraApp, ui: &mut Ui) {
         ui.label("evaluations");
         ui.label(est.evaluations.to_string());
         ui.end_row();
+        if let Some(u) = &est.uncertainty {
+            ui.label("uncertainty");
+            ui.label(format!("within {:.4}° (score ≥ best − {:.5})", u.radius_deg, u.tolerance));
+            ui.end_row();
+            ui.label("ellipse");
+            ui.label(format!(
+                "± {:.4}° azimuth, ± {:.4}° elevation, {:.1}°",
+                u.ellipse.azimuth_half_deg, u.ellipse.elevation_half_deg, u.ellipse.angle_deg
+            ));
+            ui.end_row();
+        }
         ui.label("time");
         ui.label(format!(
             "{:.3} s (candidates {:.3} s, refine {:.3} s)",
@@ -576,7 +596,7 @@ pub fn cap_panel(app: &mut UmbraApp, ui: &mut Ui) {
                 }
             });
             if count == 0 {
-                ui.label("no cap yet");
+                region_plot(ui, live, truth);
                 return;
             }
             let index = app.selected_cap.min(count - 1);
@@ -959,4 +979,75 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
             }
         }
     }
+}
+
+/// umbra's near-best region around the answer, in azimuth/elevation degrees: its boundary,
+/// its ellipse, the optimizer's last steps, the answer and the truth.
+fn region_plot(ui: &mut Ui, live: &super::live::LiveSearch, truth: Option<DVec3>) {
+    let Some(region) = &live.region else {
+        let text = if live.grid.is_some() { "optimizing…" } else { "no cap yet" };
+        ui.label(text);
+        return;
+    };
+    ui.label(RichText::new("Near-best region (umbra)").strong());
+    let deg = |v: DVec3| {
+        let (a, e) = azimuth_elevation_deg(v);
+        [a, e]
+    };
+    let answer = live.estimate.as_ref().map(|e| e.result.light).or(live.current);
+    let center = answer.map(deg).unwrap_or([region.ellipse.center_azimuth_deg, region.ellipse.center_elevation_deg]);
+    // Azimuth wraps at 360°: keep every point within 180° of the answer's.
+    let unwrap = |p: [f64; 2]| [center[0] + (p[0] - center[0] + 180.0).rem_euclid(360.0) - 180.0, p[1]];
+    let mut boundary: Vec<[f64; 2]> = region.boundary.iter().map(|&v| unwrap(deg(v))).collect();
+    if let Some(first) = boundary.first().copied() {
+        boundary.push(first);
+    }
+    let e = &region.ellipse;
+    let ellipse: Vec<[f64; 2]> = (0..=64)
+        .map(|k| {
+            let t = k as f64 / 64.0 * std::f64::consts::TAU;
+            let (a, b) = (e.semi_major_deg * t.cos(), e.semi_minor_deg * t.sin());
+            let (sa, ca) = e.angle_deg.to_radians().sin_cos();
+            let cos_el = e.center_elevation_deg.to_radians().cos().max(1e-6);
+            [e.center_azimuth_deg + (a * ca - b * sa) / cos_el, e.center_elevation_deg + a * sa + b * ca]
+        })
+        .map(unwrap)
+        .collect();
+    let steps: Vec<[f64; 2]> =
+        live.paths.iter().flat_map(|p| p.iter().rev().take(12)).map(|&v| unwrap(deg(v))).collect();
+    egui_plot::Plot::new("region")
+        .width(220.0)
+        .height(220.0)
+        .data_aspect(1.0)
+        .x_axis_label("azimuth (°)")
+        .y_axis_label("elevation (°)")
+        .allow_scroll(false)
+        .show(ui, |plot| {
+            plot.line(
+                egui_plot::Line::new("region", egui_plot::PlotPoints::from(boundary))
+                    .color(Color32::from_rgb(255, 120, 120)),
+            );
+            plot.line(
+                egui_plot::Line::new("ellipse", egui_plot::PlotPoints::from(ellipse)).color(Color32::from_gray(160)),
+            );
+            plot.points(
+                egui_plot::Points::new("optimizer", egui_plot::PlotPoints::from(steps))
+                    .radius(1.5)
+                    .color(Color32::from_gray(120)),
+            );
+            plot.points(
+                egui_plot::Points::new("answer", egui_plot::PlotPoints::from(vec![center]))
+                    .radius(4.0)
+                    .color(RESULT_COLOR),
+            );
+            if let Some(t) = truth {
+                plot.points(
+                    egui_plot::Points::new("truth", egui_plot::PlotPoints::from(vec![unwrap(deg(t))]))
+                        .radius(4.0)
+                        .color(TRUTH_COLOR)
+                        .shape(egui_plot::MarkerShape::Cross),
+                );
+            }
+        });
+    ui.label(RichText::new(format!("radius {:.4}°, {} evaluations", region.radius_deg, region.evaluations)).small());
 }

@@ -15,6 +15,7 @@ use glam::DVec3;
 use crate::pipeline::{self, Method, ScorerChoice};
 use crate::scene::Scene;
 use crate::search::cap::ChosenSector;
+use crate::search::uncertainty::Uncertainty;
 use crate::search::{Estimate, SearchEvent, SearchParams};
 use crate::shadow::Counts;
 
@@ -49,6 +50,20 @@ pub enum Message {
         done: u64,
         total: u64,
     },
+    /// umbra's global stage: directions over the hemisphere and their IoU.
+    Grid {
+        samples: Vec<DVec3>,
+        scores: Vec<f64>,
+        best: usize,
+    },
+    /// umbra's local optimizer from seed `seed` is at `light` after `step` iterations.
+    LocalStep {
+        seed: usize,
+        step: usize,
+        light: DVec3,
+    },
+    /// umbra's near-best region around the answer.
+    Region(Uncertainty),
     /// The search ended: its estimate, or why not (`cancelled` when the user stopped it).
     Finished {
         outcome: Result<Box<Estimate>, String>,
@@ -77,6 +92,9 @@ pub enum StepKind {
     Candidates,
     Cap,
     Sector,
+    Grid,
+    Local,
+    Region,
 }
 
 /// Lets a search run one step at a time. Disabled, it never blocks.
@@ -231,6 +249,14 @@ fn run_search(
             SearchEvent::SectorChosen { cap, level, sector } => {
                 (Message::Sector { cap: *cap, level: *level, sector: *sector }, Some(StepKind::Sector))
             }
+            SearchEvent::Grid { samples, scores, best } => (
+                Message::Grid { samples: samples.to_vec(), scores: scores.to_vec(), best: *best },
+                Some(StepKind::Grid),
+            ),
+            SearchEvent::LocalStep { seed, step, light } => {
+                (Message::LocalStep { seed: *seed, step: *step, light: *light }, Some(StepKind::Local))
+            }
+            SearchEvent::Region { region } => (Message::Region((*region).clone()), Some(StepKind::Region)),
             SearchEvent::Progress { done, total } => (
                 Message::Progress { done: *done, total: *total },
                 (!candidates_done && done < total).then_some(StepKind::CandidateBatch),
