@@ -362,3 +362,34 @@ fn four_clicked_corners_give_the_camera_pose() {
     assert!((doc.scene.camera.t - original.t).length() < 0.01 * original.t.length());
     assert!(doc.is_dirty(), "the corners wait to be saved");
 }
+
+#[test]
+fn every_sample_scene_opens_from_the_samples_menu() {
+    let samples = umbra::app::samples::samples();
+    let names: Vec<&str> = samples.iter().map(|s| s.name.as_str()).collect();
+    assert!(names.contains(&"demo") && names.contains(&"l_block") && names.contains(&"marker_pose"), "{names:?}");
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    for s in &samples {
+        assert!(!s.about.is_empty(), "{} has a description", s.name);
+        h.get_by_label("Samples").click();
+        for _ in 0..3 {
+            h.step();
+        }
+        h.get_by_label(&format!("{} — {}", s.name, s.about)).click();
+        for _ in 0..3 {
+            h.step();
+        }
+        let app = h.state();
+        let open = app.doc.as_ref().expect("a scene is open").path().to_path_buf();
+        assert_eq!(open, s.path, "{} opened", s.name);
+        assert!(app.notices.iter().all(|n| !n.error), "{:?}", app.notices);
+    }
+    // The marker-pose sample has no R and t: its pose was detected.
+    let pose = h.state().doc.as_ref().unwrap().scene.pose.clone();
+    let last = samples.last().unwrap();
+    if last.name == "marker_pose" {
+        assert_eq!(pose.expect("detected").source, umbra::pose::PoseSource::Detected);
+    }
+}

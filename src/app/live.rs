@@ -220,6 +220,11 @@ impl LiveSearch {
             }
             Message::Finished { outcome, cancelled, seconds } => {
                 self.seconds = Some(seconds);
+                // Methods plan differently; at the end the total is what was done.
+                if !cancelled {
+                    self.total = self.done.max(outcome.as_ref().map_or(0, |e| e.evaluations));
+                    self.done = self.total;
+                }
                 self.cancelled = cancelled;
                 match outcome {
                     Ok(estimate) => {
@@ -232,7 +237,6 @@ impl LiveSearch {
                             estimate.result.counts.iou(),
                             estimate.evaluations
                         );
-                        self.done = estimate.evaluations.max(self.done);
                         let final_point = [estimate.evaluations as f64, estimate.result.counts.iou()];
                         if self.curve.last().is_none_or(|p| *p != final_point) {
                             self.curve.push(final_point);
