@@ -393,3 +393,90 @@ fn every_sample_scene_opens_from_the_samples_menu() {
         assert_eq!(pose.expect("detected").source, umbra::pose::PoseSource::Detected);
     }
 }
+
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+#[test]
+fn a_dropped_mask_replaces_the_scenes_mask_until_saved() {
+    let (dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    let before = h.state().doc.as_ref().unwrap().prepared.mask.count();
+    h.input_mut().dropped_files.push(std::sync::Arc::new(Dropped(dir.path().join("mask_soft.png"))));
+    h.step();
+    h.step();
+    let doc = h.state().doc.as_ref().unwrap();
+    assert!(doc.text.contains("mask = \"mask_soft.png\""), "{}", doc.text);
+    assert_ne!(doc.prepared.mask.count(), before, "the soft mask is in use");
+    assert!(doc.is_dirty());
+    // Nothing is written until the user saves.
+    assert!(std::fs::read_to_string(&scene).unwrap().contains("mask = \"mask.png\""));
+}
+
+#[test]
+fn exports_write_the_result_file_and_a_light_gltf() {
+    let (dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("Run").click();
+    step_until(&mut h, "the search", finished);
+    let result_path = dir.path().join("out/result.json");
+    let gltf_path = dir.path().join("out/light.gltf");
+    umbra::app::panels::export_result(h.state_mut(), result_path.clone());
+    umbra::app::panels::export_light(h.state_mut(), gltf_path.clone());
+    let light = h.state().live.as_ref().unwrap().estimate.as_ref().unwrap().result.light;
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&result_path).unwrap()).unwrap();
+    assert_eq!(json["method"], "umbra");
+    let written: Vec<f64> = json["light"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    assert!(angle_between(DVec3::new(written[0], written[1], written[2]), light) < 1e-9);
+    assert!(json["uncertainty"]["radius_deg"].as_f64().unwrap() > 0.0);
+    let gltf: serde_json::Value = serde_json::from_slice(&std::fs::read(&gltf_path).unwrap()).unwrap();
+    let q: Vec<f64> = gltf["nodes"][1]["rotation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let shine = glam::DQuat::from_xyzw(q[0], q[1], q[2], q[3]) * DVec3::NEG_Z;
+    // glTF (x, y, z) is the marker's (x, −z, y): −Z of the light node shines along −v.
+    let shine_marker = DVec3::new(shine.x, -shine.z, shine.y);
+    assert!((shine_marker + light).length() < 1e-5, "{shine_marker} vs −{light}");
+}
+
+#[test]
+fn edits_autosave_and_closing_with_unsaved_work_asks_first() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    set_number(&mut h, "Azimuth (°)", "200");
+    let annotated = h.state().doc.as_ref().unwrap().light;
+    // The autosave follows a pause in editing.
+    std::thread::sleep(Duration::from_millis(1700));
+    h.step();
+    let autosave = umbra::app::document::autosave_path(&scene);
+    assert!(autosave.is_file(), "autosave written");
+    assert!(!std::fs::read_to_string(&scene).unwrap().contains("egt"), "the scene itself is untouched");
+
+    // A close request with unsaved work is cancelled and a question shown.
+    h.input_mut().viewports.entry(egui::ViewportId::ROOT).or_default().events.push(egui::ViewportEvent::Close);
+    h.step();
+    h.step();
+    assert!(has_label(&h, "Unsaved annotation"), "the app asks before closing");
+    h.get_by_label("Keep editing").click();
+    h.step();
+    h.step();
+    assert!(!has_label(&h, "Unsaved annotation"));
+
+    // Reopened, the autosaved annotation is offered back.
+    let mut h2 = harness(&scene);
+    h2.step();
+    assert!(h2.state().doc.as_ref().unwrap().recovered.is_some());
+    h2.get_by_label("Restore it").click();
+    h2.step();
+    assert!(angle_between(h2.state().doc.as_ref().unwrap().light, annotated) < 1e-9);
+}

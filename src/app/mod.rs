@@ -10,7 +10,7 @@
 pub mod capview;
 pub mod document;
 pub mod live;
-mod panels;
+pub mod panels;
 pub mod recent;
 pub mod samples;
 pub mod skyplot;

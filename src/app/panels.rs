@@ -741,7 +741,7 @@ pub fn dialogs(app: &mut UmbraApp, ctx: &egui::Context) {
                 if ui.button("Quit without saving").clicked() {
                     choice = Some(1);
                 }
-                if ui.button("Cancel").clicked() {
+                if ui.button("Keep editing").clicked() {
                     choice = Some(2);
                 }
             });
