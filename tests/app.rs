@@ -91,6 +91,10 @@ fn the_default_umbra_search_in_the_app_shows_the_librarys_result_and_region() {
     assert!(angle_between(shown.result.light, truth).to_degrees() < 0.05);
     assert!(has_label(&h, &format!("{:.5}", expected.result.counts.iou())), "IoU shown");
     assert!(has_label_containing(&h, &format!("within {:.4}°", region.radius_deg)), "uncertainty shown");
+    // One undo step returns to the light shown before the search (the scene's truth).
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert!(angle_between(h.state().doc.as_ref().unwrap().light, truth) < 1e-12);
 }
 
 fn has_label_containing(h: &Harness<'_, UmbraApp>, text: &str) -> bool {

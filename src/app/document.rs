@@ -132,13 +132,19 @@ impl Document {
         Ok(())
     }
 
-    /// Shows a light that came from a search; undo returns to what was there before.
+    /// Shows a light a running search is looking at (no undo step: a search shows hundreds).
     pub fn show_light(&mut self, v: DVec3) {
         if let Ok(v) = checked_light(v) {
-            if (v - self.light).length() > 1e-12 {
-                self.push_undo();
-                self.light = v;
-            }
+            self.light = v;
+            self.overlay_cache = None;
+        }
+    }
+
+    /// Ends a search's display: one undo step returns to `before`, the light shown before it.
+    pub fn end_search_display(&mut self, before: DVec3) {
+        if (before - self.light).length() > 1e-12 {
+            self.undo.push(before);
+            self.redo.clear();
         }
     }
 

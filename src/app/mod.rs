@@ -107,6 +107,8 @@ pub struct UmbraApp {
     /// The cap the cap view shows (index into `live.caps`).
     pub selected_cap: usize,
     caps_seen: usize,
+    /// The light shown when the search started (undo returns to it).
+    light_before_run: DVec3,
     pub annotate: Annotate,
     pub notices: Vec<Notice>,
     pub recent: Recent,
@@ -120,6 +122,8 @@ pub struct UmbraApp {
     candidates_texture: Option<(usize, egui::TextureHandle)>,
     screenshot: Option<Receiver<Result<PathBuf, String>>>,
     pub viewport_rect: Option<egui::Rect>,
+    /// The frame pixel under the pointer.
+    pub hover_pixel: Option<glam::DVec2>,
     ctx: egui::Context,
 }
 
@@ -147,6 +151,7 @@ impl UmbraApp {
             backdrop: Backdrop::Frame,
             selected_cap: 0,
             caps_seen: 0,
+            light_before_run: DVec3::Z,
             annotate: Annotate::default(),
             notices: Vec::new(),
             recent,
@@ -159,6 +164,7 @@ impl UmbraApp {
             candidates_texture: None,
             screenshot: None,
             viewport_rect: None,
+            hover_pixel: None,
             ctx: cc.egui_ctx.clone(),
         };
         if !gpu {
@@ -211,6 +217,7 @@ impl UmbraApp {
             self.error(e.to_string());
             return;
         }
+        self.light_before_run = doc.light;
         let request = RunRequest {
             scene: doc.scene.clone(),
             mask: doc.mask_choice.clone(),
@@ -250,6 +257,9 @@ impl UmbraApp {
         if let (Some(doc), Some(light)) = (&mut self.doc, live.current) {
             if !live.is_finished() || finished {
                 doc.show_light(light);
+            }
+            if finished {
+                doc.end_search_display(self.light_before_run);
             }
         }
         // A new cap is shown as it arrives; afterwards the user steps through them.

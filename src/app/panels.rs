@@ -653,7 +653,8 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
             let (az, el) = azimuth_elevation_deg(doc.light);
             let iou = doc.prepared.scorer.score(doc.light).iou();
             ui.separator();
-            ui.label(RichText::new(format!("showing azimuth {az:.2}°, elevation {el:.2}°, IoU {iou:.4}")).monospace());
+            ui.label(RichText::new(format!("az {az:.2}° el {el:.2}° IoU {iou:.4}")).monospace())
+                .on_hover_text("the light the viewport shows and its IoU against the mask");
         }
     });
     let Some(doc) = &mut app.doc else {
@@ -676,6 +677,7 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
     };
     app.viewport_rect = Some(ui.available_rect_before_wrap());
     let interaction = viewport::show(ui, &mut app.view, &app.layers, &scenery, app.gpu);
+    app.hover_pixel = interaction.hover;
     if let Some(corners) = &mut app.annotate.corners {
         draw_clicked_corners(ui, &app.view, app.viewport_rect, corners);
         if let Some(click) = interaction.clicked {

@@ -223,6 +223,16 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, layers: &Layers, scenery: &Scene
     painter.rect_stroke(frame_rect, 0.0, Stroke::new(1.0, Color32::from_gray(90)), egui::StrokeKind::Outside);
 
     let hover = response.hover_pos().map(|p| view.to_image(rect, p));
+    if let Some(p) = hover {
+        // The frame pixel under the pointer (DESIGN.md: pixel (i, j) covers [i, i+1) × [j, j+1)).
+        painter.text(
+            rect.left_bottom() + Vec2::new(6.0, -6.0),
+            egui::Align2::LEFT_BOTTOM,
+            format!("pixel ({}, {})  at ({:.2}, {:.2})", p.x.floor(), p.y.floor(), p.x, p.y),
+            egui::FontId::monospace(12.0),
+            Color32::from_gray(200),
+        );
+    }
     let clicked =
         if response.clicked() { response.interact_pointer_pos().map(|p| view.to_image(rect, p)) } else { None };
     Interaction { clicked, hover }
