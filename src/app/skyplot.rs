@@ -49,6 +49,15 @@ fn grid(painter: &egui::Painter, rect: Rect) {
     painter.text(c + Vec2::new(2.0, -r + 2.0), egui::Align2::LEFT_TOP, "+y", font, Color32::GRAY);
 }
 
+fn draw_marks(painter: &egui::Painter, rect: Rect, marks: &[Mark]) {
+    for m in marks {
+        let p = screen(rect, to_disk(m.light));
+        painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color));
+        let font = egui::FontId::proportional(11.0);
+        painter.text(p + Vec2::new(7.0, 0.0), egui::Align2::LEFT_CENTER, m.name, font, m.color);
+    }
+}
+
 /// A mark on the sky: a direction, its color and its name.
 pub struct Mark<'a> {
     pub light: DVec3,
@@ -71,17 +80,7 @@ pub fn light_gizmo(ui: &mut egui::Ui, light: DVec3, marks: &[Mark], size: f32) -
     let painter = ui.painter_at(rect.expand(1.0));
     painter.circle_filled(rect.center(), size / 2.0, Color32::from_gray(30));
     grid(&painter, rect);
-    for m in marks {
-        let p = screen(rect, to_disk(m.light));
-        painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color));
-        painter.text(
-            p + Vec2::new(7.0, 0.0),
-            egui::Align2::LEFT_CENTER,
-            m.name,
-            egui::FontId::proportional(11.0),
-            m.color,
-        );
-    }
+    draw_marks(&painter, rect, marks);
     let p = screen(rect, to_disk(light));
     painter.line_segment([rect.center(), p], Stroke::new(1.5, Color32::from_rgb(255, 210, 40)));
     painter.circle_filled(p, 6.0, Color32::from_rgb(255, 210, 40));
@@ -141,15 +140,5 @@ pub fn show_sky(
             .collect();
         painter.add(Shape::line(outline, Stroke::new(1.5, Color32::from_rgb(255, 120, 120))));
     }
-    for m in marks {
-        let p = screen(rect, to_disk(m.light));
-        painter.circle_stroke(p, 5.0, Stroke::new(2.0, m.color));
-        painter.text(
-            p + Vec2::new(7.0, 0.0),
-            egui::Align2::LEFT_CENTER,
-            m.name,
-            egui::FontId::proportional(11.0),
-            m.color,
-        );
-    }
+    draw_marks(&painter, rect, marks);
 }

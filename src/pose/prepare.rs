@@ -34,33 +34,11 @@ pub struct PreparedInputs {
     pub scene_toml: String,
 }
 
-fn hit_triangle(origin: DVec3, dir: DVec3, [a, b, c]: [DVec3; 3]) -> Option<f64> {
-    let (e1, e2) = (b - a, c - a);
-    let p = dir.cross(e2);
-    let det = e1.dot(p);
-    if det.abs() < 1e-14 {
-        return None;
-    }
-    let inv = 1.0 / det;
-    let s = origin - a;
-    let u = s.dot(p) * inv;
-    if !(0.0..=1.0).contains(&u) {
-        return None;
-    }
-    let q = s.cross(e1);
-    let v = dir.dot(q) * inv;
-    if v < 0.0 || u + v > 1.0 {
-        return None;
-    }
-    let t = e2.dot(q) * inv;
-    (t > 1e-9).then_some(t)
-}
-
 /// Nearest triangle hit: the shade of the object there.
 fn shade(mesh: &Mesh, origin: DVec3, dir: DVec3) -> Option<f64> {
     let mut best: Option<(f64, usize)> = None;
     for t in 0..mesh.triangles.len() {
-        if let Some(d) = hit_triangle(origin, dir, mesh.triangle(t)) {
+        if let Some(d) = crate::render::hit_triangle(origin, dir, mesh.triangle(t)) {
             if best.is_none_or(|(b, _)| d < b) {
                 best = Some((d, t));
             }

@@ -45,7 +45,7 @@ pub struct Scenery<'a> {
 const MARKER_BITS: [u8; 6] = [0b101100, 0b010011, 0b111010, 0b000111, 0b110001, 0b011101];
 
 /// Ray–triangle intersection (Möller–Trumbore): distance along `dir`, if any.
-fn hit_triangle(origin: DVec3, dir: DVec3, [a, b, c]: [DVec3; 3]) -> Option<f64> {
+pub(crate) fn hit_triangle(origin: DVec3, dir: DVec3, [a, b, c]: [DVec3; 3]) -> Option<f64> {
     let (e1, e2) = (b - a, c - a);
     let p = dir.cross(e2);
     let det = e1.dot(p);
