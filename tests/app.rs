@@ -484,3 +484,53 @@ fn edits_autosave_and_closing_with_unsaved_work_asks_first() {
     h2.step();
     assert!(angle_between(h2.state().doc.as_ref().unwrap().light, annotated) < 1e-9);
 }
+
+/// Types `text` into the text field labelled `label`.
+fn set_text(h: &mut Harness<'_, UmbraApp>, label: &str, text: &str) {
+    h.get_by_role_and_label(Role::TextInput, label).focus();
+    h.step();
+    h.get_by_role_and_label(Role::TextInput, label).type_text(text);
+    h.step();
+}
+
+#[test]
+fn a_new_scene_is_assembled_saved_and_opened() {
+    let (dir, scene) = demo_copy();
+    let demo = Scene::load(&scene).unwrap();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("File").click();
+    for _ in 0..4 {
+        h.step();
+    }
+    h.get_by_label("New scene…").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    let new_path = dir.path().join("made/scene.toml");
+    std::fs::create_dir_all(new_path.parent().unwrap()).unwrap();
+    set_text(&mut h, "Save as", &new_path.display().to_string());
+    set_text(&mut h, "Frame", &dir.path().join("frame.png").display().to_string());
+    set_text(&mut h, "Mask", &dir.path().join("mask.png").display().to_string());
+    let r = demo.camera.r.transpose().to_cols_array();
+    let t = demo.camera.t;
+    let pose: Vec<String> = r.iter().chain(&[t.x, t.y, t.z]).map(|x| format!("{x:.12}")).collect();
+    let field = h.get_by_role_and_label(Role::MultilineTextInput, "Pose R (9 numbers) and t (3)");
+    field.focus();
+    h.step();
+    h.get_by_role_and_label(Role::MultilineTextInput, "Pose R (9 numbers) and t (3)").type_text(&pose.join(" "));
+    h.step();
+    h.get_by_label("Create").click_accesskit();
+    for _ in 0..3 {
+        h.step();
+    }
+    let app = h.state();
+    assert!(app.notices.iter().all(|n| !n.error), "{:?}", app.notices);
+    assert!(app.new_scene.is_none(), "the form closed: {:?}", app.new_scene);
+    let doc = app.doc.as_ref().expect("the new scene is open");
+    assert_eq!(doc.path(), new_path.as_path());
+    let made = Scene::load(&new_path).expect("the saved scene loads");
+    assert!((made.camera.r - demo.camera.r).abs_diff_eq(glam::DMat3::ZERO, 1e-9));
+    assert_eq!(made.inputs.mask.canonicalize().unwrap(), dir.path().join("mask.png").canonicalize().unwrap());
+    assert_eq!(made.mesh.vertices.len(), demo.mesh.vertices.len(), "a unit box by default");
+}

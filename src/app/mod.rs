@@ -73,7 +73,7 @@ pub struct NewSceneForm {
 impl Default for NewSceneForm {
     fn default() -> Self {
         NewSceneForm {
-            save_as: "scene.toml".into(),
+            save_as: String::new(),
             frame: String::new(),
             mask: String::new(),
             frame_with_object: String::new(),

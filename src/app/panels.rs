@@ -408,6 +408,24 @@ pub fn result_panel(app: &mut UmbraApp, ui: &mut Ui) {
             }
         }
     });
+    // Without a file-dialog service (a bare X server, a container), this needs no dialog.
+    if ui
+        .button("Export all to umbra-out/ beside the scene")
+        .on_hover_text("result.json, light.gltf and viewport.png in the scene's folder")
+        .clicked()
+    {
+        let ctx = ui.ctx().clone();
+        export_all(app, &ctx);
+    }
+}
+
+/// Writes the result, the light glTF and the viewport PNG into `umbra-out/` beside the scene.
+pub fn export_all(app: &mut UmbraApp, ctx: &egui::Context) {
+    let Some(doc) = &app.doc else { return };
+    let dir = doc.scene.dir.join("umbra-out");
+    export_result(app, dir.join("result.json"));
+    export_light(app, dir.join("light.gltf"));
+    app.export_viewport_png(ctx, dir.join("viewport.png"));
 }
 
 /// Writes the result file (DESIGN.md) of the last search.
@@ -807,26 +825,27 @@ fn new_scene_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
             ui.end_row();
             match form.object {
                 0 => {
-                    ui.label("Size x, y, z");
+                    let l = ui.label("Size x, y, z");
                     ui.horizontal(|ui| {
                         for v in &mut form.size {
-                            ui.add(egui::DragValue::new(v).speed(0.01).range(1e-6..=1e6));
+                            ui.add(egui::DragValue::new(v).speed(0.01).range(1e-6..=1e6)).labelled_by(l.id);
                         }
                     });
                 }
                 1 | 2 => {
-                    ui.label("Radius, height");
+                    let l = ui.label("Radius, height");
                     ui.horizontal(|ui| {
-                        ui.add(egui::DragValue::new(&mut form.radius).speed(0.01).range(1e-6..=1e6));
+                        ui.add(egui::DragValue::new(&mut form.radius).speed(0.01).range(1e-6..=1e6)).labelled_by(l.id);
                         if form.object == 1 {
-                            ui.add(egui::DragValue::new(&mut form.height).speed(0.01).range(1e-6..=1e6));
+                            ui.add(egui::DragValue::new(&mut form.height).speed(0.01).range(1e-6..=1e6))
+                                .labelled_by(l.id);
                         }
                     });
                 }
                 _ => {
-                    ui.label("glTF file");
+                    let l = ui.label("glTF file");
                     ui.horizontal(|ui| {
-                        ui.add(egui::TextEdit::singleline(&mut form.gltf).desired_width(300.0));
+                        ui.add(egui::TextEdit::singleline(&mut form.gltf).desired_width(300.0)).labelled_by(l.id);
                         if ui.small_button("…").clicked() {
                             if let Some(p) = pick("glTF", &["gltf", "glb"]) {
                                 form.gltf = p.display().to_string();
@@ -836,20 +855,22 @@ fn new_scene_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
                 }
             }
             ui.end_row();
-            ui.label("Image size");
+            let l = ui.label("Image size");
             ui.horizontal(|ui| {
-                ui.add(egui::DragValue::new(&mut form.width).range(1..=20_000));
-                ui.add(egui::DragValue::new(&mut form.height_px).range(1..=20_000));
+                ui.add(egui::DragValue::new(&mut form.width).range(1..=20_000)).labelled_by(l.id);
+                ui.add(egui::DragValue::new(&mut form.height_px).range(1..=20_000)).labelled_by(l.id);
             });
             ui.end_row();
-            ui.label("Vertical field of view (°)");
-            ui.add(egui::DragValue::new(&mut form.fov_y_deg).range(1.0..=170.0).speed(0.1));
+            let l = ui.label("Vertical field of view (°)");
+            ui.add(egui::DragValue::new(&mut form.fov_y_deg).range(1.0..=170.0).speed(0.1)).labelled_by(l.id);
             ui.end_row();
-            ui.label("Marker size");
-            ui.add(egui::DragValue::new(&mut form.marker_size).range(1e-6..=1e6).speed(0.01));
+            let l = ui.label("Marker size");
+            ui.add(egui::DragValue::new(&mut form.marker_size).range(1e-6..=1e6).speed(0.01)).labelled_by(l.id);
             ui.end_row();
-            ui.label("Pose R (9 numbers) and t (3)");
-            ui.add(egui::TextEdit::multiline(&mut form.pose).desired_rows(2).hint_text("r11 r12 … r33 t1 t2 t3"));
+            let l = ui.label("Pose R (9 numbers) and t (3)");
+            ui.add(egui::TextEdit::multiline(&mut form.pose).desired_rows(2).hint_text("r11 r12 … r33 t1 t2 t3"))
+                .labelled_by(l.id)
+                .on_hover_text("leave empty to detect the marker in the frame");
             ui.end_row();
         });
         create = ui.button("Create").clicked();
