@@ -262,9 +262,27 @@ fn run_search(
                 (!candidates_done && done < total).then_some(StepKind::CandidateBatch),
             ),
         };
-        send(message);
+        // The views index these arrays by `best`: an empty or inconsistent stage is not shown
+        // rather than risk the UI thread.
+        if is_consistent(&message) {
+            send(message);
+        }
         if step.is_some() {
             gate.wait(cancel);
         }
     })
+}
+
+/// Whether a stage's arrays agree with each other and with its `best` index.
+fn is_consistent(message: &Message) -> bool {
+    match message {
+        Message::Candidates { directions, counts, best } => {
+            *best < directions.len() && directions.len() == counts.len()
+        }
+        Message::Cap(c) => {
+            c.best < c.samples.len() && c.samples.len() == c.counts.len() && c.m * c.n == c.samples.len()
+        }
+        Message::Grid { samples, scores, best } => *best < samples.len() && samples.len() == scores.len(),
+        _ => true,
+    }
 }
