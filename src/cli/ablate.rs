@@ -42,6 +42,8 @@ pub struct AblateArgs {
     /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
     #[arg(long, default_value = "thesis")]
     pub method: String,
+    #[command(flatten)]
+    pub umbra: super::estimate::UmbraArgs,
     /// Rings per cap of the α × (r, s) grid (the thesis: 129).
     #[arg(long, default_value_t = 129)]
     pub m: u32,
@@ -86,6 +88,7 @@ pub fn run(args: AblateArgs) -> Result<()> {
         resolutions: parse_resolutions(&args.resolutions, "--resolutions")?,
     };
     let mut plan = ablate::plan(&set, method, args.mask.as_deref(), spec);
+    super::eval::apply_umbra_options(&mut plan, &args.umbra)?;
     let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
         return Ok(());
     };

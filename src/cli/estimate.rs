@@ -17,14 +17,9 @@ use umbra::scene::Scene;
 use umbra::search::{SearchEvent, SearchParams};
 use umbra::Error;
 
-#[derive(Debug, Args)]
-pub struct EstimateArgs {
-    /// The scene file (scene.toml).
-    pub scene: PathBuf,
-    /// The method: "umbra" (the default: global stage, continuous score and optimizer,
-    /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
-    #[arg(long)]
-    pub method: Option<String>,
+/// umbra's own options, shared by estimate and the experiments (eval, ablate, tradeoff).
+#[derive(Debug, Clone, Default, Args)]
+pub struct UmbraArgs {
     /// umbra's method: score against the estimator's gray confidence instead of the
     /// thresholded mask.
     #[arg(long)]
@@ -33,6 +28,44 @@ pub struct EstimateArgs {
     /// best − (1e-4 + GAP · (1 − best)) (default 0.1).
     #[arg(long = "tolerance-gap")]
     pub tolerance_gap: Option<f64>,
+}
+
+impl UmbraArgs {
+    /// Whether any of umbra's options was given.
+    pub fn any(&self) -> bool {
+        self.confidence || self.tolerance_gap.is_some()
+    }
+
+    /// The tolerance gap, checked.
+    pub fn gap(&self) -> Result<Option<f64>> {
+        match self.tolerance_gap {
+            Some(gap) if !(gap.is_finite() && gap >= 0.0) => {
+                Err(Error::input("command line", "--tolerance-gap", format!("must be ≥ 0, got {gap}")).into())
+            }
+            other => Ok(other),
+        }
+    }
+
+    /// umbra's search options with these flags.
+    pub fn options(&self) -> Result<umbra::search::UmbraOptions> {
+        let mut o = umbra::search::UmbraOptions { confidence: self.confidence, ..Default::default() };
+        if let Some(gap) = self.gap()? {
+            o.tolerance_gap = gap;
+        }
+        Ok(o)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct EstimateArgs {
+    /// The scene file (scene.toml).
+    pub scene: PathBuf,
+    /// The method: "umbra" (the default: global stage, continuous score and optimizer,
+    /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
+    #[arg(long)]
+    pub method: Option<String>,
+    #[command(flatten)]
+    pub umbra: UmbraArgs,
     /// umbra's method: further views of the same marker and light (scene files, each with its
     /// own pose and mask) for one joint estimate (README, "Several views").
     #[arg(long = "view")]
@@ -116,13 +149,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     if joint && method != Method::Umbra {
         return Err(Error::input("command line", "--method", "--view and --ensemble need --method umbra").into());
     }
-    let mut umbra_options = umbra::search::UmbraOptions { confidence: args.confidence, ..Default::default() };
-    if let Some(gap) = args.tolerance_gap {
-        if !(gap.is_finite() && gap >= 0.0) {
-            return Err(Error::input("command line", "--tolerance-gap", format!("must be ≥ 0, got {gap}")).into());
-        }
-        umbra_options.tolerance_gap = gap;
-    }
+    let mut umbra_options = args.umbra.options()?;
     // The ensemble's masks of this view, then the other views (each with its own mask).
     let ensemble: Vec<String> = if args.ensemble.iter().any(|e| e == "all") {
         std::iter::once("mask".to_string()).chain(scene.inputs.masks.iter().map(|(n, _)| n.clone())).collect()

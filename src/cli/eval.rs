@@ -7,20 +7,25 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use umbra::experiments::compare::{self, ComparePlan};
 use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
 use umbra::pipeline::Method;
 use umbra::search::presets::{self, PRESET_NAMES};
 use umbra::search::SearchParams;
 use umbra::Error;
 
+use super::estimate::UmbraArgs;
+
 /// Search options of an experiment. Every scene runs with the same parameters: the defaults,
 /// then `--preset`, then the flags (a scene's `[search]` section is for `umbra estimate`).
 #[derive(Debug, Args)]
 pub struct SearchOptions {
     /// The method: "umbra" (umbra's own, the default) or "thesis" (the thesis's method
-    /// exactly, the baseline).
+    /// exactly, the baseline); "umbra,thesis" is `--compare`.
     #[arg(long, default_value = "umbra")]
     pub method: String,
+    #[command(flatten)]
+    pub umbra: UmbraArgs,
     /// Parameter preset (see `umbra tradeoff`); the flags below override its values.
     #[arg(long, value_parser = PRESET_NAMES)]
     pub preset: Option<String>,
@@ -46,6 +51,25 @@ pub struct SearchOptions {
 }
 
 impl SearchOptions {
+    /// Whether `--method` names both methods ("umbra,thesis" or "thesis,umbra").
+    pub fn both_methods(&self) -> Result<bool> {
+        if !self.method.contains(',') {
+            return Ok(false);
+        }
+        let mut names: Vec<&str> = self.method.split(',').map(str::trim).collect();
+        names.sort_unstable();
+        if names == ["thesis", "umbra"] {
+            Ok(true)
+        } else {
+            Err(Error::input(
+                "command line",
+                "--method",
+                format!("{:?}: a list of methods compares exactly umbra and thesis (\"umbra,thesis\")", self.method),
+            )
+            .into())
+        }
+    }
+
     pub fn method(&self) -> Result<Method> {
         Ok(Method::parse(&self.method).ok_or_else(|| {
             Error::input("command line", "--method", format!("unknown method {:?} (known: umbra, thesis)", self.method))
@@ -90,12 +114,43 @@ pub struct EvalArgs {
     /// Skip the overlay and heatmap pictures.
     #[arg(long = "no-pictures")]
     pub no_pictures: bool,
+    /// Run the thesis's method and umbra's on the same scenes, each an eval of its own in
+    /// OUT/MASK/METHOD/, and compare them per mask kind: compare.md, compare.csv,
+    /// compare_scenes.csv and compare.json in OUT (same as `--method umbra,thesis`).
+    #[arg(long)]
+    pub compare: bool,
+    /// With --compare: the mask kinds to compare, comma-separated names from [inputs.masks]
+    /// ("mask" = each scene's [inputs] mask; "all" = every name each scene lists).
+    #[arg(long, value_delimiter = ',')]
+    pub masks: Vec<String>,
+}
+
+/// Sets umbra's options of a plan; an error where the plan runs the thesis's method.
+pub fn apply_umbra_options(plan: &mut Plan, umbra: &UmbraArgs) -> Result<()> {
+    if umbra.any() && plan.method != Method::Umbra.name() {
+        return Err(Error::input(
+            "command line",
+            if umbra.confidence { "--confidence" } else { "--tolerance-gap" },
+            "is an option of umbra's method (--method umbra, or --compare, where it applies to umbra's runs)",
+        )
+        .into());
+    }
+    plan.confidence = umbra.confidence;
+    plan.tolerance_gap = umbra.gap()?;
+    Ok(())
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
+    if args.compare || args.search.both_methods()? {
+        return run_compare(&args, &set);
+    }
+    if !args.masks.is_empty() {
+        return Err(Error::input("command line", "--masks", "needs --compare (one eval takes one --mask)").into());
+    }
     let mut plan =
         eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
+    apply_umbra_options(&mut plan, &args.search.umbra)?;
     let Some(counts) = run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.search.scorer)? else {
         return Ok(());
     };
@@ -125,6 +180,82 @@ pub fn run(args: EvalArgs) -> Result<()> {
         println!("failed       {}: {}", f.scene, f.error);
     }
     println!("report       {}", args.out.join("report.md").display());
+    Ok(())
+}
+
+/// `--compare`: the eval of each method on each mask kind, then the comparison's reports.
+fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
+    if args.mask.is_some() && !args.masks.is_empty() {
+        return Err(Error::input("command line", "--masks", "give --mask or --masks, not both").into());
+    }
+    let masks: Vec<Option<String>> = if args.masks.iter().any(|m| m == "all") {
+        compare::all_masks(set)?
+    } else if !args.masks.is_empty() {
+        let mut masks: Vec<Option<String>> = Vec::new();
+        for m in &args.masks {
+            let m = if m == "mask" { None } else { Some(m.clone()) };
+            if !masks.contains(&m) {
+                masks.push(m);
+            }
+        }
+        masks
+    } else {
+        vec![args.mask.clone()]
+    };
+    let params = args.search.params()?;
+    args.search.umbra.gap()?;
+    let cplan = ComparePlan::new(set, &masks);
+    std::fs::create_dir_all(&args.out).map_err(|error| Error::Write { path: args.out.clone(), error })?;
+    experiments::write_json(&args.out.join(compare::PLAN_FILE), &cplan)?;
+    let mut resumed = 0;
+    let mut sharded = false;
+    for run in &cplan.runs {
+        let method = Method::parse(&run.method)
+            .ok_or_else(|| Error::input("compare plan", "method", format!("unknown method {:?}", run.method)))?;
+        let mut plan = eval::plan(set, method, run.mask.as_deref(), params, !args.no_pictures);
+        if method == Method::Umbra {
+            apply_umbra_options(&mut plan, &args.search.umbra)?;
+        }
+        let dir = args.out.join(&run.dir);
+        eprintln!(
+            "compare      {} on mask {} → {}",
+            run.method,
+            compare::mask_label(run.mask.as_deref()),
+            dir.display()
+        );
+        match run_plan(&mut plan, set, &dir, args.force, args.shard, &args.search.scorer)? {
+            Some(counts) => {
+                resumed += counts.resumed;
+                eval::write_reports(&dir, &plan)?;
+            }
+            None => sharded = true,
+        }
+    }
+    if sharded {
+        println!(
+            "compare      shard done in {}; when every shard is done, merge the comparison's folders: umbra merge --out DIR {} …",
+            args.out.display(),
+            args.out.display()
+        );
+        return Ok(());
+    }
+    let s = compare::write_reports(&args.out, &cplan)?;
+    println!(
+        "compare      {} scenes, {} mask kinds, thesis vs umbra ({resumed} items resumed)",
+        s.scenes,
+        s.masks.len()
+    );
+    for m in &s.masks {
+        let secs = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2} s"));
+        println!(
+            "{:12} {}; median time {} → {}",
+            m.mask,
+            m.verdict_text,
+            secs(m.baseline.median_seconds),
+            secs(m.umbra.median_seconds)
+        );
+    }
+    println!("report       {}", args.out.join("compare.md").display());
     Ok(())
 }
 

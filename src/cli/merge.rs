@@ -19,6 +19,16 @@ pub struct MergeArgs {
 }
 
 pub fn run(args: MergeArgs) -> Result<()> {
+    if let Some((plan, runs)) = umbra::experiments::compare::merge(&args.out, &args.dirs)? {
+        let items: usize = runs.iter().map(|m| m.items).sum();
+        let failed: usize = runs.iter().map(|m| m.failed).sum();
+        println!(
+            "merge        comparison of {} runs, {items} items ({failed} failed); compare.md in {}",
+            plan.runs.len(),
+            args.out.display()
+        );
+        return Ok(());
+    }
     let m = merge::merge(&args.out, &args.dirs)?;
     println!(
         "merge        {} plan files, {} items ({} failed), {} rows copied; {} reports in {}",

@@ -24,6 +24,8 @@ pub struct TradeoffArgs {
     /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
     #[arg(long, default_value = "thesis")]
     pub method: String,
+    #[command(flatten)]
+    pub umbra: super::estimate::UmbraArgs,
     /// Cap resolutions m × n, comma-separated [default: 17x65,33x129,65x257,129x513]; the
     /// presets' configurations always run too.
     #[arg(long = "mn")]
@@ -68,6 +70,7 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         return Err(Error::input("command line", "--mn", "every axis of the sweep needs at least one value").into());
     }
     let mut plan = tradeoff::plan(&set, method, args.mask.as_deref(), spec);
+    super::eval::apply_umbra_options(&mut plan, &args.umbra)?;
     let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
         return Ok(());
     };

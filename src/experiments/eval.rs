@@ -94,6 +94,9 @@ pub struct EvalSummary {
     pub mean_evaluations: Option<f64>,
     /// Time per scene (the estimate's wall time).
     pub mean_seconds: Option<f64>,
+    /// Median time per scene.
+    #[serde(default)]
+    pub median_seconds: Option<f64>,
     pub total_seconds: f64,
     /// Scenes whose true visible shadow preprocessing could not keep whole.
     pub preprocessing_flagged: Vec<String>,
@@ -136,6 +139,7 @@ pub fn summarize(plan: &Plan, rows: &[Row]) -> EvalSummary {
         mean_truth_iou: Stats::of(&values(rows, |o| o.truth_iou)).mean,
         mean_evaluations: Stats::of(&values(rows, |o| Some(o.evaluations as f64))).mean,
         mean_seconds: Stats::of(&secs).mean,
+        median_seconds: Stats::of(&secs).median,
         total_seconds: secs.iter().sum(),
         preprocessing_flagged: rows
             .iter()

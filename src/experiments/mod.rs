@@ -19,6 +19,7 @@
 
 pub mod ablate;
 pub mod charts;
+pub mod compare;
 pub mod eval;
 pub mod heatmap;
 pub mod merge;
@@ -200,6 +201,12 @@ pub struct Plan {
     pub tradeoff: Option<TradeoffSpec>,
     /// This run's part of a sharded plan (None: the whole plan).
     pub shard: Option<Shard>,
+    /// umbra's method: `--confidence` (score the estimator's gray confidence).
+    #[serde(default)]
+    pub confidence: bool,
+    /// umbra's method: `--tolerance-gap` (None: the default, 0.1).
+    #[serde(default)]
+    pub tolerance_gap: Option<f64>,
 }
 
 impl Plan {
@@ -219,7 +226,18 @@ impl Plan {
             ablate: None,
             tradeoff: None,
             shard: None,
+            confidence: false,
+            tolerance_gap: None,
         }
+    }
+
+    /// umbra's options as this plan sets them (the thesis's method ignores them).
+    pub fn umbra_options(&self) -> crate::search::UmbraOptions {
+        let mut o = crate::search::UmbraOptions { confidence: self.confidence, ..Default::default() };
+        if let Some(gap) = self.tolerance_gap {
+            o.tolerance_gap = gap;
+        }
+        o
     }
 
     /// Number of items (scenes × configurations).
@@ -479,6 +497,10 @@ fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fnv {
         .bytes(plan.mask.as_deref().unwrap_or("").as_bytes())
         .bytes(plan.scorer.as_bytes())
         .bytes(scene_bytes);
+    // umbra's options only where set, so rows written before they existed still match.
+    if plan.confidence || plan.tolerance_gap.is_some() {
+        h = h.bytes(format!("confidence {} tolerance_gap {:?}", plan.confidence, plan.tolerance_gap).as_bytes());
+    }
     if let Ok((_, path)) = scene.mask_path(plan.mask.as_deref()) {
         h = h.bytes(&std::fs::read(path).unwrap_or_default());
     }
@@ -584,7 +606,8 @@ impl Scorer for MemoScorer<'_> {
     }
 }
 
-/// The search of `method` with `scorer` (pipeline::run with a scorer of the caller's choice).
+/// The search of `method` with `scorer` (pipeline::run with a scorer of the caller's choice)
+/// and umbra's default options.
 pub fn search(
     prepared: &Prepared,
     scorer: &dyn Scorer,
@@ -593,7 +616,20 @@ pub fn search(
     cancel: &AtomicBool,
     observe: &mut Observer,
 ) -> Result<Estimate> {
-    pipeline::run_with(prepared, scorer, method, params, &crate::search::UmbraOptions::default(), cancel, observe)
+    search_with(prepared, scorer, method, params, &crate::search::UmbraOptions::default(), cancel, observe)
+}
+
+/// `search` with umbra's options (the plan's `--confidence`, `--tolerance-gap`).
+pub fn search_with(
+    prepared: &Prepared,
+    scorer: &dyn Scorer,
+    method: Method,
+    params: &SearchParams,
+    umbra: &crate::search::UmbraOptions,
+    cancel: &AtomicBool,
+    observe: &mut Observer,
+) -> Result<Estimate> {
+    pipeline::run_with(prepared, scorer, method, params, umbra, cancel, observe)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -987,14 +1023,16 @@ fn run_item(
 
     let mut caps = heatmap::CapCollector::default();
     let want_caps = plan.kind == Kind::Eval && plan.pictures;
-    let estimate = search(prepared, scorer, method, &config.params, cancel, &mut |event: &SearchEvent| {
-        if let SearchEvent::Progress { done, total } = event {
-            progress(&Progress::Directions { done: *done, total: *total });
-        }
-        if want_caps {
-            caps.observe(event);
-        }
-    })?;
+    let umbra_options = plan.umbra_options();
+    let estimate =
+        search_with(prepared, scorer, method, &config.params, &umbra_options, cancel, &mut |event: &SearchEvent| {
+            if let SearchEvent::Progress { done, total } = event {
+                progress(&Progress::Directions { done: *done, total: *total });
+            }
+            if want_caps {
+                caps.observe(event);
+            }
+        })?;
     // The estimate's wall time as one `umbra estimate` would spend it: loading, preprocessing,
     // the candidates (scored once per scene when replayed) and the refinement.
     let seconds_candidates = if replay { work.seconds_candidates } else { estimate.seconds_candidates };
