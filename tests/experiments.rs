@@ -431,7 +431,7 @@ fn eval_shards_merged_equal_one_run() {
 
     ok(&umbra(&["merge", "--out", p(&merged), p(&s1), p(&s2)]));
     assert_eq!(rows_without_timing(&merged), rows_without_timing(&one));
-    let timing = ["mean_seconds", "total_seconds", "set"];
+    let timing = ["mean_seconds", "median_seconds", "total_seconds", "set"];
     assert_eq!(without(json(&merged.join("summary.json")), &timing), without(json(&one.join("summary.json")), &timing));
     let strip = |path: &Path| {
         let (_, rows) = csv(path);
