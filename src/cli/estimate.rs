@@ -58,7 +58,8 @@ impl UmbraArgs {
 
 #[derive(Debug, Args)]
 pub struct EstimateArgs {
-    /// The scene file (scene.toml).
+    /// The scene file (scene.toml), or a views file (`views = ["a/scene.toml", …]`: several
+    /// views of one marker, object and light, the first the reference; README, "Several views").
     pub scene: PathBuf,
     /// The method: "umbra" (the default: global stage, continuous score and optimizer,
     /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
@@ -134,7 +135,15 @@ fn fmt_vec(v: glam::DVec3) -> String {
 pub fn run(args: EstimateArgs) -> Result<()> {
     let started = Instant::now();
     let cancel = super::cancel_flag();
-    let scene = Scene::load(&args.scene)?;
+    // A views file (README, "Several views") names the reference view's scene and the others.
+    let (scene_path, view_paths, views_origin) = if umbra::scene::views::is_views_file(&args.scene) {
+        let v = umbra::scene::views::load(&args.scene)?;
+        let rest: Vec<PathBuf> = v.scenes[1..].iter().cloned().chain(args.views.iter().cloned()).collect();
+        (v.scenes[0].clone(), rest, v.path)
+    } else {
+        (args.scene.clone(), args.views.clone(), PathBuf::from("command line"))
+    };
+    let scene = Scene::load(&scene_path)?;
     let method_name =
         args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
     let method = Method::parse(&method_name).ok_or_else(|| {
@@ -145,9 +154,22 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     })?;
     let params = resolve_params(&scene, &args);
     params.validate()?;
-    let joint = !args.views.is_empty() || !args.ensemble.is_empty();
+    let joint = !view_paths.is_empty() || !args.ensemble.is_empty();
     if joint && method != Method::Umbra {
-        return Err(Error::input("command line", "--method", "--view and --ensemble need --method umbra").into());
+        return Err(Error::input(
+            "command line",
+            "--method",
+            "several views (--view, a views file) and --ensemble need --method umbra",
+        )
+        .into());
+    }
+    let mut view_scenes = Vec::new();
+    for path in &view_paths {
+        view_scenes.push(Scene::load(path)?);
+    }
+    if !view_scenes.is_empty() {
+        let all: Vec<Scene> = std::iter::once(scene.clone()).chain(view_scenes.iter().cloned()).collect();
+        umbra::scene::views::check_consistent(&views_origin, &all)?;
     }
     let mut umbra_options = args.umbra.options()?;
     // The ensemble's masks of this view, then the other views (each with its own mask).
@@ -164,8 +186,8 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     if !ensemble.is_empty() {
         umbra_options.combine = umbra::search::Combine::Median;
     }
-    for path in &args.views {
-        others.push(pipeline::prepare(Scene::load(path)?, None)?);
+    for view in view_scenes {
+        others.push(pipeline::prepare(view, None)?);
     }
     let first_mask = match (&args.mask, ensemble.first()) {
         (Some(m), _) => Some(m.clone()),

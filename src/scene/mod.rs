@@ -10,6 +10,7 @@ pub mod edit;
 pub mod file;
 pub mod mesh;
 pub mod object;
+pub mod views;
 
 use std::path::{Path, PathBuf};
 
