@@ -207,8 +207,7 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
     let cplan = ComparePlan::new(set, &masks);
     std::fs::create_dir_all(&args.out).map_err(|error| Error::Write { path: args.out.clone(), error })?;
     experiments::write_json(&args.out.join(compare::PLAN_FILE), &cplan)?;
-    let mut resumed = 0;
-    let mut sharded = false;
+    let mut runs = Vec::new();
     for run in &cplan.runs {
         let method = Method::parse(&run.method)
             .ok_or_else(|| Error::input("compare plan", "method", format!("unknown method {:?}", run.method)))?;
@@ -216,29 +215,28 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
         if method == Method::Umbra {
             apply_umbra_options(&mut plan, &args.search.umbra)?;
         }
-        let dir = args.out.join(&run.dir);
-        eprintln!(
-            "compare      {} on mask {} → {}",
-            run.method,
-            compare::mask_label(run.mask.as_deref()),
-            dir.display()
-        );
-        match run_plan(&mut plan, set, &dir, args.force, args.shard, &args.search.scorer)? {
-            Some(counts) => {
-                resumed += counts.resumed;
-                eval::write_reports(&dir, &plan)?;
-            }
-            None => sharded = true,
-        }
+        runs.push((run.clone(), plan, args.out.join(&run.dir)));
     }
-    if sharded {
+    let resumed = if args.shard.is_some() {
+        // One shard of the comparison: each run's shard in turn; `umbra merge` makes the reports.
+        for (run, plan, dir) in &mut runs {
+            eprintln!(
+                "compare      {} on mask {} → {}",
+                run.method,
+                compare::mask_label(run.mask.as_deref()),
+                dir.display()
+            );
+            run_plan(plan, set, dir, args.force, args.shard, &args.search.scorer)?;
+        }
         println!(
             "compare      shard done in {}; when every shard is done, merge the comparison's folders: umbra merge --out DIR {} …",
             args.out.display(),
             args.out.display()
         );
         return Ok(());
-    }
+    } else {
+        run_interleaved(&mut runs, set, args.force, &args.search.scorer)?
+    };
     let s = compare::write_reports(&args.out, &cplan)?;
     println!(
         "compare      {} scenes, {} mask kinds, thesis vs umbra ({resumed} items resumed)",
@@ -257,6 +255,99 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
     }
     println!("report       {}", args.out.join("compare.md").display());
     Ok(())
+}
+
+/// Runs a comparison's evals scene by scene: each scene with every run before the next
+/// scene, the methods' order alternating from scene to scene, so that a change in the machine's
+/// load (other work on shared cores) or a warm file cache favours neither method's times. Each
+/// scene of a run is its one-scene shard (`--shard k/N`, N = scenes: the round-robin deal gives
+/// shard k exactly scene k); the shards' plan files are replaced by the run's `plan.json`, and
+/// each run's reports are written at the end. Returns the number of items resumed.
+fn run_interleaved(
+    runs: &mut [(compare::CompareRun, Plan, PathBuf)],
+    set: &SceneSet,
+    force: bool,
+    scorer: &str,
+) -> Result<usize> {
+    let n = set.scenes.len() as u32;
+    for (_, plan, _) in runs.iter_mut() {
+        for c in &plan.configs {
+            c.params.validate()?;
+        }
+        plan.scorer = scorer.to_string();
+        plan.scorer_choice()?;
+    }
+    let cancel = super::cancel_flag();
+    let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+    let items = multi.add(ProgressBar::new(runs.len() as u64 * n as u64));
+    items.set_style(
+        ProgressStyle::with_template("{prefix:9} [{bar:30}] {pos}/{len} items, {elapsed} ({eta} left)  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    items.set_prefix("compare");
+    let dirs = multi.add(ProgressBar::new(0));
+    dirs.set_style(
+        ProgressStyle::with_template("{spinner:9} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut resumed = 0;
+    let mut outcome = Ok(());
+    'scenes: for k in 1..=n {
+        // Per mask kind the methods run in turn; which goes first alternates per scene.
+        let mut order: Vec<usize> = (0..runs.len()).collect();
+        if k % 2 == 0 {
+            for pair in order.chunks_mut(2) {
+                pair.reverse();
+            }
+        }
+        for i in order {
+            let (run, plan, dir) = &runs[i];
+            let part = Plan { shard: Some(Shard { index: k, count: n }), ..plan.clone() };
+            let label = format!("{} {}", compare::mask_label(run.mask.as_deref()), run.method);
+            let result =
+                experiments::run_plan(&part, set, dir, &RunOptions { force, cancel }, &mut |p: &Progress| match p {
+                    Progress::Planned { resumed: r, .. } => {
+                        resumed += *r;
+                        items.inc(*r as u64);
+                    }
+                    Progress::Started { scene, .. } => {
+                        items.set_message(format!("{scene} {label}"));
+                        dirs.set_position(0);
+                    }
+                    Progress::Directions { done, total } => {
+                        dirs.set_length(*total);
+                        dirs.set_position(*done);
+                    }
+                    Progress::Finished { row } => {
+                        items.inc(1);
+                        if let Some(e) = &row.error {
+                            items.println(format!("{} {label}: failed: {e}", row.scene));
+                        }
+                    }
+                });
+            let _ = std::fs::remove_file(dir.join(part.file_name()));
+            if let Err(e) = result {
+                outcome = Err(e);
+                break 'scenes;
+            }
+        }
+    }
+    dirs.finish_and_clear();
+    items.finish_and_clear();
+    match outcome {
+        Err(Error::Cancelled) => {
+            eprintln!("umbra: cancelled: finished scenes are kept; run the same command again to resume");
+            return Err(Error::Cancelled.into());
+        }
+        other => other?,
+    }
+    for (_, plan, dir) in runs.iter() {
+        experiments::write_json(&dir.join(plan.file_name()), plan)?;
+        eval::write_reports(dir, plan)?;
+    }
+    Ok(resumed)
 }
 
 /// What a shard prints when it is done.
