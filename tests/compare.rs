@@ -152,7 +152,7 @@ fn comparison_rows_are_the_figures_of_each_methods_rows() {
     let scenes = csv(&out.join("compare_scenes.csv"));
     let masks: Vec<String> = table.iter().map(|r| r["mask"].clone()).collect();
     // `all`: every [inputs.masks] name; the scenes' [inputs] mask is their gt, so not twice.
-    assert_eq!(masks, ["gt", "rotated_30deg", "soft_6px"]);
+    assert_eq!(masks, ["gt", "rotated_30deg", "soft_6px"]); // gt first
     assert_eq!(summary["masks"].as_array().expect("masks").len(), masks.len());
     let md = std::fs::read_to_string(out.join("compare.md")).expect("compare.md");
     assert!(md.contains("Table 4 (GT shadow): 0.407°"), "the thesis's figures beside");

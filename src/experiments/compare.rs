@@ -140,7 +140,7 @@ pub fn read_compare_plan(dir: &Path) -> Result<Option<ComparePlan>> {
 }
 
 /// Every mask name that each scene of `set` lists in `[inputs.masks]`, in the first scene's
-/// order, after `None` (each scene's `[inputs] mask`) unless that is one of them for every
+/// order but `gt` first, after `None` (each scene's `[inputs] mask`) unless that is one of them for every
 /// scene: `--masks all`.
 pub fn all_masks(set: &SceneSet) -> Result<Vec<Option<String>>> {
     let mut scenes = Vec::new();
@@ -155,6 +155,9 @@ pub fn all_masks(set: &SceneSet) -> Result<Vec<Option<String>>> {
         .map(|(n, _)| n.clone())
         .filter(|n| scenes.iter().all(|s| s.inputs.masks.iter().any(|(m, _)| m == n)))
         .collect();
+    // The exact shadow first (the thesis's Table 4 case), then the estimated masks.
+    let mut names = names;
+    names.sort_by_key(|n| n != "gt");
     let default_listed = scenes.iter().all(|s| s.inputs.masks.iter().any(|(_, p)| *p == s.inputs.mask));
     let mut masks: Vec<Option<String>> = Vec::new();
     if !default_listed {
