@@ -617,11 +617,6 @@ fn markdown(s: &CompareSummary, per_scene: &str) -> String {
     md
 }
 
-/// Where each run of a comparison writes, as absolute folders under `out`.
-pub fn run_dirs(out: &Path, plan: &ComparePlan) -> Vec<(CompareRun, PathBuf)> {
-    plan.runs.iter().map(|r| (r.clone(), out.join(&r.dir))).collect()
-}
-
 /// `umbra merge` of a comparison's shards: each run merged as an eval (its folder under every
 /// input), then the comparison's reports. None when the first input is no comparison.
 pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Option<(ComparePlan, Vec<super::merge::Merged>)>> {
