@@ -7,20 +7,25 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
+use umbra::experiments::compare::{self, ComparePlan};
 use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
 use umbra::pipeline::Method;
 use umbra::search::presets::{self, PRESET_NAMES};
 use umbra::search::SearchParams;
 use umbra::Error;
 
+use super::estimate::UmbraArgs;
+
 /// Search options of an experiment. Every scene runs with the same parameters: the defaults,
 /// then `--preset`, then the flags (a scene's `[search]` section is for `umbra estimate`).
 #[derive(Debug, Args)]
 pub struct SearchOptions {
     /// The method: "umbra" (umbra's own, the default) or "thesis" (the thesis's method
-    /// exactly, the baseline).
+    /// exactly, the baseline); "umbra,thesis" is `--compare`.
     #[arg(long, default_value = "umbra")]
     pub method: String,
+    #[command(flatten)]
+    pub umbra: UmbraArgs,
     /// Parameter preset (see `umbra tradeoff`); the flags below override its values.
     #[arg(long, value_parser = PRESET_NAMES)]
     pub preset: Option<String>,
@@ -46,6 +51,25 @@ pub struct SearchOptions {
 }
 
 impl SearchOptions {
+    /// Whether `--method` names both methods ("umbra,thesis" or "thesis,umbra").
+    pub fn both_methods(&self) -> Result<bool> {
+        if !self.method.contains(',') {
+            return Ok(false);
+        }
+        let mut names: Vec<&str> = self.method.split(',').map(str::trim).collect();
+        names.sort_unstable();
+        if names == ["thesis", "umbra"] {
+            Ok(true)
+        } else {
+            Err(Error::input(
+                "command line",
+                "--method",
+                format!("{:?}: a list of methods compares exactly umbra and thesis (\"umbra,thesis\")", self.method),
+            )
+            .into())
+        }
+    }
+
     pub fn method(&self) -> Result<Method> {
         Ok(Method::parse(&self.method).ok_or_else(|| {
             Error::input("command line", "--method", format!("unknown method {:?} (known: umbra, thesis)", self.method))
@@ -90,12 +114,43 @@ pub struct EvalArgs {
     /// Skip the overlay and heatmap pictures.
     #[arg(long = "no-pictures")]
     pub no_pictures: bool,
+    /// Run the thesis's method and umbra's on the same scenes, each an eval of its own in
+    /// OUT/MASK/METHOD/, and compare them per mask kind: compare.md, compare.csv,
+    /// compare_scenes.csv and compare.json in OUT (same as `--method umbra,thesis`).
+    #[arg(long)]
+    pub compare: bool,
+    /// With --compare: the mask kinds to compare, comma-separated names from [inputs.masks]
+    /// ("mask" = each scene's [inputs] mask; "all" = every name each scene lists).
+    #[arg(long, value_delimiter = ',')]
+    pub masks: Vec<String>,
+}
+
+/// Sets umbra's options of a plan; an error where the plan runs the thesis's method.
+pub fn apply_umbra_options(plan: &mut Plan, umbra: &UmbraArgs) -> Result<()> {
+    if umbra.any() && plan.method != Method::Umbra.name() {
+        return Err(Error::input(
+            "command line",
+            if umbra.confidence { "--confidence" } else { "--tolerance-gap" },
+            "is an option of umbra's method (--method umbra, or --compare, where it applies to umbra's runs)",
+        )
+        .into());
+    }
+    plan.confidence = umbra.confidence;
+    plan.tolerance_gap = umbra.gap()?;
+    Ok(())
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
+    if args.compare || args.search.both_methods()? {
+        return run_compare(&args, &set);
+    }
+    if !args.masks.is_empty() {
+        return Err(Error::input("command line", "--masks", "needs --compare (one eval takes one --mask)").into());
+    }
     let mut plan =
         eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
+    apply_umbra_options(&mut plan, &args.search.umbra)?;
     let Some(counts) = run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.search.scorer)? else {
         return Ok(());
     };
@@ -126,6 +181,173 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     println!("report       {}", args.out.join("report.md").display());
     Ok(())
+}
+
+/// `--compare`: the eval of each method on each mask kind, then the comparison's reports.
+fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
+    if args.mask.is_some() && !args.masks.is_empty() {
+        return Err(Error::input("command line", "--masks", "give --mask or --masks, not both").into());
+    }
+    let masks: Vec<Option<String>> = if args.masks.iter().any(|m| m == "all") {
+        compare::all_masks(set)?
+    } else if !args.masks.is_empty() {
+        let mut masks: Vec<Option<String>> = Vec::new();
+        for m in &args.masks {
+            let m = if m == "mask" { None } else { Some(m.clone()) };
+            if !masks.contains(&m) {
+                masks.push(m);
+            }
+        }
+        masks
+    } else {
+        vec![args.mask.clone()]
+    };
+    let params = args.search.params()?;
+    args.search.umbra.gap()?;
+    let cplan = ComparePlan::new(set, &masks);
+    std::fs::create_dir_all(&args.out).map_err(|error| Error::Write { path: args.out.clone(), error })?;
+    experiments::write_json(&args.out.join(compare::PLAN_FILE), &cplan)?;
+    let mut runs = Vec::new();
+    for run in &cplan.runs {
+        let method = Method::parse(&run.method)
+            .ok_or_else(|| Error::input("compare plan", "method", format!("unknown method {:?}", run.method)))?;
+        let mut plan = eval::plan(set, method, run.mask.as_deref(), params, !args.no_pictures);
+        if method == Method::Umbra {
+            apply_umbra_options(&mut plan, &args.search.umbra)?;
+        }
+        runs.push((run.clone(), plan, args.out.join(&run.dir)));
+    }
+    let resumed = if args.shard.is_some() {
+        // One shard of the comparison: each run's shard in turn; `umbra merge` makes the reports.
+        for (run, plan, dir) in &mut runs {
+            eprintln!(
+                "compare      {} on mask {} → {}",
+                run.method,
+                compare::mask_label(run.mask.as_deref()),
+                dir.display()
+            );
+            run_plan(plan, set, dir, args.force, args.shard, &args.search.scorer)?;
+        }
+        println!(
+            "compare      shard done in {}; when every shard is done, merge the comparison's folders: umbra merge --out DIR {} …",
+            args.out.display(),
+            args.out.display()
+        );
+        return Ok(());
+    } else {
+        run_interleaved(&mut runs, set, args.force, &args.search.scorer)?
+    };
+    let s = compare::write_reports(&args.out, &cplan)?;
+    println!(
+        "compare      {} scenes, {} mask kinds, thesis vs umbra ({resumed} items resumed)",
+        s.scenes,
+        s.masks.len()
+    );
+    for m in &s.masks {
+        let secs = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.2} s"));
+        println!(
+            "{:12} {}; median time {} → {}",
+            m.mask,
+            m.verdict_text,
+            secs(m.baseline.median_seconds),
+            secs(m.umbra.median_seconds)
+        );
+    }
+    println!("report       {}", args.out.join("compare.md").display());
+    Ok(())
+}
+
+/// Runs a comparison's evals scene by scene: each scene with every run before the next
+/// scene, the methods' order alternating from scene to scene, so that a change in the machine's
+/// load (other work on shared cores) or a warm file cache favours neither method's times. Each
+/// scene of a run is its one-scene shard (`--shard k/N`, N = scenes: the round-robin deal gives
+/// shard k exactly scene k); the shards' plan files are replaced by the run's `plan.json`, and
+/// each run's reports are written at the end. Returns the number of items resumed.
+fn run_interleaved(
+    runs: &mut [(compare::CompareRun, Plan, PathBuf)],
+    set: &SceneSet,
+    force: bool,
+    scorer: &str,
+) -> Result<usize> {
+    let n = set.scenes.len() as u32;
+    for (_, plan, _) in runs.iter_mut() {
+        for c in &plan.configs {
+            c.params.validate()?;
+        }
+        plan.scorer = scorer.to_string();
+        plan.scorer_choice()?;
+    }
+    let cancel = super::cancel_flag();
+    let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
+    let items = multi.add(ProgressBar::new(runs.len() as u64 * n as u64));
+    items.set_style(
+        ProgressStyle::with_template("{prefix:9} [{bar:30}] {pos}/{len} items, {elapsed} ({eta} left)  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    items.set_prefix("compare");
+    let dirs = multi.add(ProgressBar::new(0));
+    dirs.set_style(
+        ProgressStyle::with_template("{spinner:9} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut resumed = 0;
+    let mut outcome = Ok(());
+    'scenes: for k in 1..=n {
+        // Per mask kind the methods run in turn; which goes first alternates per scene.
+        let mut order: Vec<usize> = (0..runs.len()).collect();
+        if k % 2 == 0 {
+            for pair in order.chunks_mut(2) {
+                pair.reverse();
+            }
+        }
+        for i in order {
+            let (run, plan, dir) = &runs[i];
+            let part = Plan { shard: Some(Shard { index: k, count: n }), ..plan.clone() };
+            let label = format!("{} {}", compare::mask_label(run.mask.as_deref()), run.method);
+            let result =
+                experiments::run_plan(&part, set, dir, &RunOptions { force, cancel }, &mut |p: &Progress| match p {
+                    Progress::Planned { resumed: r, .. } => {
+                        resumed += *r;
+                        items.inc(*r as u64);
+                    }
+                    Progress::Started { scene, .. } => {
+                        items.set_message(format!("{scene} {label}"));
+                        dirs.set_position(0);
+                    }
+                    Progress::Directions { done, total } => {
+                        dirs.set_length(*total);
+                        dirs.set_position(*done);
+                    }
+                    Progress::Finished { row } => {
+                        items.inc(1);
+                        if let Some(e) = &row.error {
+                            items.println(format!("{} {label}: failed: {e}", row.scene));
+                        }
+                    }
+                });
+            let _ = std::fs::remove_file(dir.join(part.file_name()));
+            if let Err(e) = result {
+                outcome = Err(e);
+                break 'scenes;
+            }
+        }
+    }
+    dirs.finish_and_clear();
+    items.finish_and_clear();
+    match outcome {
+        Err(Error::Cancelled) => {
+            eprintln!("umbra: cancelled: finished scenes are kept; run the same command again to resume");
+            return Err(Error::Cancelled.into());
+        }
+        other => other?,
+    }
+    for (_, plan, dir) in runs.iter() {
+        experiments::write_json(&dir.join(plan.file_name()), plan)?;
+        eval::write_reports(dir, plan)?;
+    }
+    Ok(resumed)
 }
 
 /// What a shard prints when it is done.
