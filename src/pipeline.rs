@@ -167,6 +167,13 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
     let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
     let (mask, preprocess) = mask::preprocess(&gray, polarity, &mask_path, &field)?;
     let a = scene.mesh.object_points();
+    if !a.iter().any(|p| p.z > 0.0) {
+        return Err(Error::input(
+            &scene.path,
+            "object",
+            "the object has no point above the marker plane (zero height): it casts no shadow to find a light from",
+        ));
+    }
     let b = shadow_points(&camera, &mask.pixels);
     if b.is_empty() {
         return Err(Error::input(&mask_path, field, "no shadow pixel of the mask sees the marker plane"));

@@ -320,8 +320,7 @@ fn read_autosave(scene: &Path) -> Option<DVec3> {
 }
 
 fn load_frame(path: &Path, field: &str, scene: &Scene) -> Result<Texture> {
-    let img =
-        image::open(path).map_err(|e| Error::input(path, field, format!("cannot read the image: {e}")))?.to_rgba8();
+    let img = crate::mask::read_image(path, field)?.to_rgba8();
     let (w, h) = img.dimensions();
     if (w, h) != (scene.camera.width, scene.camera.height) {
         return Err(Error::input(

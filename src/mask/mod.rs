@@ -20,7 +20,7 @@ use imageproc::contours::{find_contours, BorderType};
 use crate::error::{Error, Result};
 use fill::FilledRegion;
 
-pub use load::load_gray;
+pub use load::{image_size_error, load_gray, read_image, MAX_IMAGE_PIXELS};
 pub use otsu::otsu_level;
 
 /// Which pixel value marks shadow in the input mask.

@@ -174,8 +174,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             "no camera pose: give R and t, [marker] corners, or inputs.frame to detect the marker in",
         )
     })?;
-    let img = image::open(frame)
-        .map_err(|e| Error::input(file, "inputs.frame", format!("cannot read {}: {e}", frame.display())))?;
+    let img = crate::mask::read_image(frame, "inputs.frame")?;
     let gray = img.to_luma8();
     if gray.dimensions() != (p.width, p.height) {
         return Err(Error::input(

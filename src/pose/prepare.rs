@@ -231,9 +231,7 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
     let frame_path = scene.inputs.frame.as_ref().ok_or_else(|| {
         Error::input(&scene.path, "inputs.frame", "missing: the camera frame to render the object into")
     })?;
-    let frame = image::open(frame_path)
-        .map_err(|e| Error::input(&scene.path, "inputs.frame", format!("cannot read {}: {e}", frame_path.display())))?
-        .to_rgb8();
+    let frame = crate::mask::read_image(frame_path, "inputs.frame")?.to_rgb8();
     if frame.dimensions() != (scene.camera.width, scene.camera.height) {
         return Err(Error::input(
             &scene.path,

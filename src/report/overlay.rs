@@ -23,9 +23,7 @@ pub fn background(prepared: &Prepared) -> Result<RgbImage> {
         }
         return Ok(img);
     };
-    let frame = image::open(frame_path)
-        .map_err(|e| Error::input(frame_path, "inputs.frame", format!("cannot read the frame: {e}")))?
-        .to_rgb8();
+    let frame = crate::mask::read_image(frame_path, "inputs.frame")?.to_rgb8();
     let cam = &prepared.scene.camera;
     if frame.dimensions() != (cam.width, cam.height) {
         return Err(Error::input(

@@ -163,7 +163,7 @@ fn locate_error(table: &toml::Table, file: &Path) -> Option<Error> {
             "search" => probe::<SearchTable>(section, value),
             _ => Some((
                 section.clone(),
-                "unknown section (known: camera, marker, object, inputs, truth, search)".to_string(),
+                format!("unknown section{} (known: {})", did_you_mean(section, SECTIONS), SECTIONS.join(", ")),
             )),
         };
         if let Some((field, message)) = found {
@@ -185,8 +185,78 @@ fn probe<T: DeserializeOwned>(section: &str, value: &toml::Value) -> Option<(Str
         toml::Value::Table(one)
             .try_into::<T>()
             .err()
-            .map(|e| (format!("{section}.{key}"), e.message().trim_end().to_string()))
+            .map(|e| (format!("{section}.{key}"), suggest_known_key(key, e.message().trim_end())))
     })
+}
+
+/// The sections a scene file may have.
+const SECTIONS: &[&str] = &["camera", "marker", "object", "inputs", "truth", "search"];
+
+/// serde's "unknown field `x`, expected one of `a`, `b`" (or "expected `a`") with the nearest
+/// known key appended: "…; did you mean `a`?". Other messages pass unchanged.
+fn suggest_known_key(key: &str, message: &str) -> String {
+    let Some(rest) = message.strip_prefix("unknown field `") else { return message.to_string() };
+    let Some((_, expected)) = rest.split_once("expected") else { return message.to_string() };
+    let known: Vec<&str> = expected.split('`').skip(1).step_by(2).collect();
+    format!("{message}{}", did_you_mean(key, &known))
+}
+
+/// "; did you mean `k`?" for the known name nearest to `word` (edit distance, ignoring case;
+/// ties to the first listed), or "" when there is none.
+fn did_you_mean(word: &str, known: &[&str]) -> String {
+    let word = word.to_lowercase();
+    known
+        .iter()
+        .min_by_key(|k| edit_distance(&word, &k.to_lowercase()))
+        .map_or(String::new(), |k| format!("; did you mean `{k}`?"))
+}
+
+/// Levenshtein distance in characters.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut row: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut diagonal = row[0];
+        row[0] = i + 1;
+        for (j, &cb) in b.iter().enumerate() {
+            let above = row[j + 1];
+            row[j + 1] = (above + 1).min(row[j] + 1).min(diagonal + usize::from(ca != cb));
+            diagonal = above;
+        }
+    }
+    row[b.len()]
+}
+
+#[cfg(test)]
+mod suggestion_tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance_counts_edits() {
+        assert_eq!(edit_distance("alpha", "alpha_deg"), 4);
+        assert_eq!(edit_distance("", "abc"), 3);
+        assert_eq!(edit_distance("kitten", "sitting"), 3);
+    }
+
+    #[test]
+    fn unknown_keys_suggest_the_nearest_known_key() {
+        let file = Path::new("scene.toml");
+        for (text, field, suggestion) in [
+            ("[search]\nalpha = 30\n", "search.alpha", "did you mean `alpha_deg`?"),
+            ("[marker]\nsise = 1.0\n", "marker.sise", "did you mean `size`?"),
+            ("[camera]\nk = 1\n", "camera.k", "did you mean `K`?"),
+            ("[inputs]\nmask_polarty = \"black\"\n", "inputs.mask_polarty", "did you mean `mask_polarity`?"),
+            ("[camra]\nx = 1\n", "camra", "did you mean `camera`?"),
+        ] {
+            match parse(text, file) {
+                Err(Error::Input { field: f, message, .. }) => {
+                    assert_eq!(f, field, "{text}");
+                    assert!(message.contains(suggestion), "{text}: {message}");
+                }
+                other => panic!("{text}: expected an input error, got {other:?}"),
+            }
+        }
+    }
 }
 
 /// One-based line and column (in characters) of byte offset `at` in `text`.

@@ -56,9 +56,16 @@ impl Mesh {
     pub fn object_points(&self) -> Vec<DVec3> {
         let mut points: Vec<DVec3> = Vec::new();
         let mut seen = std::collections::HashSet::new();
+        let size = self.bounds().map_or(1.0, |(lo, hi)| (hi - lo).max_element());
+        let step = if size.is_finite() && size > 0.0 { 1e-9 * size.min(1.0) } else { 1e-9 };
         let mut push = |p: DVec3, points: &mut Vec<DVec3>| {
-            // Quantize to merge points that are equal up to rounding.
-            let key = ((p.x * 1e9).round() as i64, (p.y * 1e9).round() as i64, (p.z * 1e9).round() as i64);
+            // Quantize to merge points that are equal up to rounding: steps of 1e-9 of the
+            // mesh's size for meshes smaller than one unit, so tiny meshes keep their
+            // points too. The key is the rounded value's bits, not an integer cast: `as i64`
+            // saturates beyond 9.2e18 steps and would merge every point of a huge mesh into one
+            // (`+ 0.0` makes −0 and 0 equal).
+            let q = |x: f64| ((x / step).round() + 0.0).to_bits();
+            let key = (q(p.x), q(p.y), q(p.z));
             if seen.insert(key) {
                 points.push(p);
             }

@@ -251,6 +251,9 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
         return Err(err("image_size", format!("must be two positive integers, not [{w}, {h}]")));
     }
     let (width, height) = (w as u32, h as u32);
+    if let Some(message) = crate::mask::image_size_error(u64::from(width), u64::from(height)) {
+        return Err(err("image_size", message));
+    }
     if let Some([cw, ch]) = calibration.as_ref().and_then(|c| c.image_size) {
         if [cw, ch] != [width, height] {
             return Err(err(
@@ -445,6 +448,20 @@ fn validate_search(t: Option<&file::SearchTable>, path: &Path) -> Result<SearchS
         if value == Some(0) {
             return Err(err(field, "must be at least 1".into()));
         }
+    }
+    for (field, value, max) in [("r", t.r, crate::search::MAX_SAMPLINGS), ("s", t.s, crate::search::MAX_DESCENT_LEVELS)]
+    {
+        if let Some(v) = value.filter(|&v| v > max) {
+            return Err(err(field, format!("must be at most {max}, not {v}")));
+        }
+    }
+    let d = crate::search::SearchParams::default();
+    let (m, n) = (u64::from(t.m.unwrap_or(d.m)), u64::from(t.n.unwrap_or(d.n)));
+    if m * n > crate::search::MAX_CAP_SAMPLES {
+        return Err(err(
+            "m",
+            format!("m × n = {} exceeds the limit of {} samples per cap", m * n, crate::search::MAX_CAP_SAMPLES),
+        ));
     }
     Ok(SearchSection { method: t.method.clone(), alpha_deg: t.alpha_deg, r: t.r, s: t.s, m: t.m, n: t.n })
 }

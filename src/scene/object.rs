@@ -258,9 +258,17 @@ pub fn load_gltf(path: &Path) -> std::result::Result<Mesh, String> {
     let base = path.parent().unwrap_or(Path::new("."));
     let read = std::panic::catch_unwind(|| read_gltf_triangles(&bytes, base));
     let (vertices, triangles) = read.unwrap_or_else(|_| Err("malformed glTF data".to_string()))?;
+    let read = triangles.len();
     let mesh = weld(Mesh { vertices, triangles });
     if mesh.triangles.is_empty() {
-        return Err("contains no triangles".to_string());
+        return Err(if read == 0 {
+            "contains no triangles (no mesh, or no primitive in Triangles mode with positions)".to_string()
+        } else {
+            format!(
+                "contains no triangles of non-zero size: all {read} collapse when coincident vertices (within \
+                 1e-9 of the mesh's size; positions are f32 in glTF) are merged"
+            )
+        });
     }
     Ok(mesh)
 }

@@ -42,6 +42,20 @@ impl Default for SearchParams {
 /// (each sample keeps a direction and its counts, about 40 bytes).
 pub const MAX_CAP_SAMPLES: u64 = 50_000_000;
 
+/// Most cap samplings (r). Each keeps a summary in the result and trace; past a few dozen the
+/// cap has long stopped shrinking.
+pub const MAX_SAMPLINGS: u32 = 1000;
+
+/// Most subdivision levels (s). A cap of at most `MAX_CAP_SAMPLES` is down to one sample after
+/// 26 levels, so deeper levels repeat the last sector; the limit keeps the trace (one entry per
+/// level) and the descent bounded.
+pub const MAX_DESCENT_LEVELS: u32 = 1000;
+
+/// Most directions the refinement may score in all (r × m × n): about 8 minutes at the CPU
+/// scorer's 2 million directions a second, so a mistyped parameter cannot start a search that
+/// runs for days.
+pub const MAX_REFINE_EVALUATIONS: u64 = 1_000_000_000;
+
 impl SearchParams {
     /// Checks the ranges of DESIGN.md; the field names are the CLI's and the scene file's.
     pub fn validate(&self) -> crate::Result<()> {
@@ -55,12 +69,34 @@ impl SearchParams {
         if self.n == 0 {
             return Err(bad("--n", "must be at least 1".into()));
         }
+        if self.r > MAX_SAMPLINGS {
+            return Err(bad("--r", format!("must be at most {MAX_SAMPLINGS} cap samplings, got {}", self.r)));
+        }
+        if self.s > MAX_DESCENT_LEVELS {
+            return Err(bad(
+                "--s",
+                format!(
+                    "must be at most {MAX_DESCENT_LEVELS} subdivision levels, got {} (a cap is down to one sample \
+                     after 26 levels; deeper ones change nothing)",
+                    self.s
+                ),
+            ));
+        }
         if self.m as u64 * self.n as u64 > MAX_CAP_SAMPLES {
             return Err(bad(
                 "--m",
                 format!(
                     "m × n = {} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap",
                     self.m as u64 * self.n as u64
+                ),
+            ));
+        }
+        if self.refine_evaluations() > MAX_REFINE_EVALUATIONS {
+            return Err(bad(
+                "--r",
+                format!(
+                    "r × m × n = {} directions exceeds the limit of {MAX_REFINE_EVALUATIONS} for one search",
+                    self.refine_evaluations()
                 ),
             ));
         }
