@@ -43,7 +43,12 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
         }
         Ok(reader)
     };
-    let (width, height) = open()?.into_dimensions().map_err(decode_err)?;
+    // The header only: no limit applies yet (the decoder's own would refuse a huge size with a
+    // bare "Memory limit exceeded"); ours, below, says it plainly.
+    let mut header = open()?;
+    header.no_limits();
+    let format = header.format();
+    let (width, height) = header.into_dimensions().map_err(decode_err)?;
     if width == 0 || height == 0 {
         return Err(Error::input(path, field, format!("the image is empty ({width} × {height} pixels)")));
     }
@@ -56,7 +61,27 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_IMAGE_PIXELS * 8 + (64 << 20));
     reader.limits(limits);
-    reader.decode().map_err(decode_err)
+    let image = reader.decode().map_err(decode_err)?;
+    // The JPEG decoder fills a cut file's missing rows with gray instead of failing: refuse a
+    // JPEG whose last scan has no end-of-image marker.
+    if format == Some(image::ImageFormat::Jpeg) {
+        let bytes = std::fs::read(path).map_err(read_err)?;
+        if jpeg_is_truncated(&bytes) {
+            return Err(Error::input(path, field, "truncated JPEG file (no end-of-image marker after its last scan)"));
+        }
+    }
+    Ok(image)
+}
+
+/// True when a JPEG has no EOI marker (FF D9) after its last start-of-scan (FF DA). Inside
+/// entropy-coded data FF is always followed by 00 or a restart marker, so an FF D9 there is the
+/// end of the image; an embedded thumbnail's own scan and EOI come before the main image's.
+fn jpeg_is_truncated(bytes: &[u8]) -> bool {
+    let last_scan = bytes.windows(2).rposition(|w| w == [0xff, 0xda]);
+    match last_scan {
+        None => true,
+        Some(at) => !bytes[at..].windows(2).any(|w| w == [0xff, 0xd9]),
+    }
 }
 
 /// Load a mask image as 8-bit gray.

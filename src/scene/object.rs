@@ -314,7 +314,20 @@ fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangl
                 continue;
             }
             let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-            let Some(positions) = reader.read_positions() else { continue };
+            let unreadable = |what: &str| {
+                format!(
+                    "mesh {} primitive {}: its {what} cannot be read (the accessor or its buffer view runs past \
+                     the buffer)",
+                    mesh.index(),
+                    primitive.index()
+                )
+            };
+            let Some(positions) = reader.read_positions() else {
+                if primitive.get(&gltf::Semantic::Positions).is_some() {
+                    return Err(unreadable("positions"));
+                }
+                continue;
+            };
             let first = vertices.len();
             for p in positions {
                 let p = world.transform_point3(DVec3::from_array(p.map(f64::from)));
@@ -326,6 +339,7 @@ fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangl
             let count = vertices.len() - first;
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(indices) => indices.into_u32().collect(),
+                None if primitive.indices().is_some() => return Err(unreadable("indices")),
                 None => (0..count as u32).collect(),
             };
             for corner in indices.chunks_exact(3) {
