@@ -291,6 +291,46 @@ fn a_bad_scene_is_reported_in_the_app_which_keeps_running() {
     assert!(has_label(&h, &format!("Error: {}", error.text)), "the error is on screen");
 }
 
+#[test]
+fn hostile_scenes_are_reported_in_the_app_which_keeps_running() {
+    let (dir, scene) = demo_copy();
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let png = std::fs::read(dir.path().join("mask.png")).unwrap();
+    std::fs::write(dir.path().join("cut.png"), &png[..png.len() / 2]).unwrap();
+    std::fs::write(dir.path().join("junk.gltf"), b"{ not json").unwrap();
+    // A PNG header claiming 100000 × 100000 pixels (over the image size limit).
+    let mut huge = png[..16].to_vec();
+    huge.extend_from_slice(&100_000u32.to_be_bytes());
+    huge.extend_from_slice(&100_000u32.to_be_bytes());
+    huge.extend_from_slice(&png[24..]);
+    std::fs::write(dir.path().join("huge.png"), &huge).unwrap();
+    let cases = [
+        ("nan_t.toml", text.replacen("t = [-0.259591583176", "t = [nan", 1), "camera.t"),
+        ("typo.toml", text.replacen("[marker]\nsize", "[marker]\nsise", 1), "did you mean `size`?"),
+        ("cut.toml", text.replacen("mask = \"mask.png\"", "mask = \"cut.png\"", 1), "inputs.mask"),
+        ("huge.toml", text.replacen("mask = \"mask.png\"", "mask = \"huge.png\"", 1), "huge.png: inputs.mask"),
+        (
+            "gltf.toml",
+            text.replacen("kind = \"box\"\nsize = [1.0, 1.0, 1.0]", "kind = \"gltf\"\npath = \"junk.gltf\"", 1),
+            "object.path",
+        ),
+    ];
+    let mut h = harness(&scene);
+    h.step();
+    for (name, text, needle) in cases {
+        let bad = dir.path().join(name);
+        std::fs::write(&bad, text).unwrap();
+        let before = h.state().notices.len();
+        h.state_mut().open_scene(&bad);
+        h.step();
+        let app = h.state();
+        let error = app.notices[before..].iter().rev().find(|n| n.error).unwrap_or_else(|| panic!("{name}: no error"));
+        assert!(error.text.contains(needle), "{name}: {}", error.text);
+        assert_eq!(app.doc.as_ref().unwrap().path(), scene.as_path(), "{name}: the open scene changed");
+        assert!(has_label(&h, &format!("Error: {}", error.text)), "{name}: the error is not on screen");
+    }
+}
+
 /// Masks every widget whose label contains one of `parts` (paths and timings change between
 /// runs), so the snapshot compares only what is deterministic.
 fn mask_labels(h: &mut Harness<'_, UmbraApp>, parts: &[&str]) {

@@ -505,6 +505,11 @@ fn gltf_files_without_meshes_or_with_corrupt_buffers() {
     let mut g = cube_gltf();
     g["accessors"][1]["bufferView"] = 7.into();
     expect_gltf_error(&g, "accessor of a missing view");
+    // Found by fuzzing: gltf-json's validation indexed the accessors with this unchecked and
+    // panicked (caught, but "panicked at" reached stderr).
+    let mut g = cube_gltf();
+    g["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 9.into();
+    expect_gltf_error(&g, "POSITION accessor past the accessors");
     let mut g = cube_gltf();
     g["nodes"][0]["mesh"] = 3.into();
     expect_gltf_error(&g, "node of a missing mesh");

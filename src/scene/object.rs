@@ -276,10 +276,30 @@ pub fn load_gltf(path: &Path) -> std::result::Result<Mesh, String> {
 type Triangles = (Vec<DVec3>, Vec<[u32; 3]>);
 
 fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangles, String> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF file: {e}"))?;
-    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
-        .map_err(|e| format!("cannot load its buffers: {e}"))?;
-    let document = &gltf.document;
+    let invalid = |e: gltf::Error| format!("not a valid glTF file: {e}");
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    // gltf-json's validation indexes the accessors with a primitive's POSITION index unchecked
+    // (it panics on an index past them; found by fuzzing): check those first.
+    let blob = gltf.blob;
+    let json = gltf.document.into_json();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &primitive.attributes {
+                if accessor.value() >= json.accessors.len() {
+                    return Err(format!(
+                        "not a valid glTF file: meshes[{m}].primitives[{p}].attributes: {semantic:?} names accessor \
+                         {} of {}",
+                        accessor.value(),
+                        json.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(invalid)?;
+    let buffers =
+        gltf::import_buffers(&document, Some(base), blob).map_err(|e| format!("cannot load its buffers: {e}"))?;
+    let document = &document;
 
     // (mesh, world transform) pairs.
     let mut instances: Vec<(gltf::Mesh, DMat4)> = Vec::new();
