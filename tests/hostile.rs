@@ -510,6 +510,13 @@ fn gltf_files_without_meshes_or_with_corrupt_buffers() {
     let mut g = cube_gltf();
     g["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 9.into();
     expect_gltf_error(&g, "POSITION accessor past the accessors");
+    // Found by fuzzing: the gltf reader panicked (unreachable!) on float indices.
+    let mut g = cube_gltf();
+    g["accessors"][1]["componentType"] = 5126.into();
+    expect_gltf_error(&g, "float indices");
+    let mut g = cube_gltf();
+    g["accessors"][0]["type"] = "VEC2".into();
+    expect_gltf_error(&g, "2D positions");
     let mut g = cube_gltf();
     g["nodes"][0]["mesh"] = 3.into();
     expect_gltf_error(&g, "node of a missing mesh");

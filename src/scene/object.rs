@@ -333,6 +333,35 @@ fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangl
             if primitive.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
+            // The reader assumes the types the specification requires (it panics on indices that
+            // are not unsigned integers; found by fuzzing): check them first.
+            use gltf::accessor::{DataType, Dimensions};
+            if let Some(p) = primitive.get(&gltf::Semantic::Positions) {
+                if p.data_type() != DataType::F32 || p.dimensions() != Dimensions::Vec3 {
+                    return Err(format!(
+                        "mesh {} primitive {}: POSITION accessor {} is {:?} {:?}, not f32 Vec3",
+                        mesh.index(),
+                        primitive.index(),
+                        p.index(),
+                        p.data_type(),
+                        p.dimensions()
+                    ));
+                }
+            }
+            if let Some(i) = primitive.indices() {
+                if !matches!(i.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                    || i.dimensions() != Dimensions::Scalar
+                {
+                    return Err(format!(
+                        "mesh {} primitive {}: indices accessor {} is {:?} {:?}, not unsigned integer scalars",
+                        mesh.index(),
+                        primitive.index(),
+                        i.index(),
+                        i.data_type(),
+                        i.dimensions()
+                    ));
+                }
+            }
             let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
             let unreadable = |what: &str| {
                 format!(
