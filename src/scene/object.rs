@@ -258,9 +258,17 @@ pub fn load_gltf(path: &Path) -> std::result::Result<Mesh, String> {
     let base = path.parent().unwrap_or(Path::new("."));
     let read = std::panic::catch_unwind(|| read_gltf_triangles(&bytes, base));
     let (vertices, triangles) = read.unwrap_or_else(|_| Err("malformed glTF data".to_string()))?;
+    let read = triangles.len();
     let mesh = weld(Mesh { vertices, triangles });
     if mesh.triangles.is_empty() {
-        return Err("contains no triangles".to_string());
+        return Err(if read == 0 {
+            "contains no triangles (no mesh, or no primitive in Triangles mode with positions)".to_string()
+        } else {
+            format!(
+                "contains no triangles of non-zero size: all {read} collapse when coincident vertices (within \
+                 1e-9 of the mesh's size; positions are f32 in glTF) are merged"
+            )
+        });
     }
     Ok(mesh)
 }
@@ -268,10 +276,30 @@ pub fn load_gltf(path: &Path) -> std::result::Result<Mesh, String> {
 type Triangles = (Vec<DVec3>, Vec<[u32; 3]>);
 
 fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangles, String> {
-    let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF file: {e}"))?;
-    let buffers = gltf::import_buffers(&gltf.document, Some(base), gltf.blob.clone())
-        .map_err(|e| format!("cannot load its buffers: {e}"))?;
-    let document = &gltf.document;
+    let invalid = |e: gltf::Error| format!("not a valid glTF file: {e}");
+    let gltf = gltf::Gltf::from_slice_without_validation(bytes).map_err(invalid)?;
+    // gltf-json's validation indexes the accessors with a primitive's POSITION index unchecked
+    // (it panics on an index past them; found by fuzzing): check those first.
+    let blob = gltf.blob;
+    let json = gltf.document.into_json();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (semantic, accessor) in &primitive.attributes {
+                if accessor.value() >= json.accessors.len() {
+                    return Err(format!(
+                        "not a valid glTF file: meshes[{m}].primitives[{p}].attributes: {semantic:?} names accessor \
+                         {} of {}",
+                        accessor.value(),
+                        json.accessors.len()
+                    ));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(invalid)?;
+    let buffers =
+        gltf::import_buffers(&document, Some(base), blob).map_err(|e| format!("cannot load its buffers: {e}"))?;
+    let document = &document;
 
     // (mesh, world transform) pairs.
     let mut instances: Vec<(gltf::Mesh, DMat4)> = Vec::new();
@@ -305,8 +333,50 @@ fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangl
             if primitive.mode() != gltf::mesh::Mode::Triangles {
                 continue;
             }
+            // The reader assumes the types the specification requires (it panics on indices that
+            // are not unsigned integers; found by fuzzing): check them first.
+            use gltf::accessor::{DataType, Dimensions};
+            if let Some(p) = primitive.get(&gltf::Semantic::Positions) {
+                if p.data_type() != DataType::F32 || p.dimensions() != Dimensions::Vec3 {
+                    return Err(format!(
+                        "mesh {} primitive {}: POSITION accessor {} is {:?} {:?}, not f32 Vec3",
+                        mesh.index(),
+                        primitive.index(),
+                        p.index(),
+                        p.data_type(),
+                        p.dimensions()
+                    ));
+                }
+            }
+            if let Some(i) = primitive.indices() {
+                if !matches!(i.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                    || i.dimensions() != Dimensions::Scalar
+                {
+                    return Err(format!(
+                        "mesh {} primitive {}: indices accessor {} is {:?} {:?}, not unsigned integer scalars",
+                        mesh.index(),
+                        primitive.index(),
+                        i.index(),
+                        i.data_type(),
+                        i.dimensions()
+                    ));
+                }
+            }
             let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-            let Some(positions) = reader.read_positions() else { continue };
+            let unreadable = |what: &str| {
+                format!(
+                    "mesh {} primitive {}: its {what} cannot be read (the accessor or its buffer view runs past \
+                     the buffer)",
+                    mesh.index(),
+                    primitive.index()
+                )
+            };
+            let Some(positions) = reader.read_positions() else {
+                if primitive.get(&gltf::Semantic::Positions).is_some() {
+                    return Err(unreadable("positions"));
+                }
+                continue;
+            };
             let first = vertices.len();
             for p in positions {
                 let p = world.transform_point3(DVec3::from_array(p.map(f64::from)));
@@ -318,6 +388,7 @@ fn read_gltf_triangles(bytes: &[u8], base: &Path) -> std::result::Result<Triangl
             let count = vertices.len() - first;
             let indices: Vec<u32> = match reader.read_indices() {
                 Some(indices) => indices.into_u32().collect(),
+                None if primitive.indices().is_some() => return Err(unreadable("indices")),
                 None => (0..count as u32).collect(),
             };
             for corner in indices.chunks_exact(3) {
