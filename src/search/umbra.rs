@@ -367,7 +367,18 @@ pub fn estimate_umbra(
         score = f(light);
     }
 
+    // Never worse than the initial estimate on the method's own score (the optimizer and the
+    // plateau centre can only move away from it when that pays).
+    let initial_score = f(initial.light);
+    if initial_score > score {
+        (light, score) = (initial.light, initial_score);
+    }
+    evaluations += 1;
+
     // The near-best region.
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
     let tolerance = options.tolerance_min + options.tolerance_gap * (1.0 - score).max(0.0);
     let region = near_best_region(&f, light, score, tolerance);
     evaluations += region.evaluations;
