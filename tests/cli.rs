@@ -17,21 +17,15 @@ use glam::DVec3;
 use serde::de::{Deserialize, Deserializer, IgnoredAny, MapAccess, SeqAccess, Visitor};
 use serde_json::Value;
 
+use common::{demo_dir, demo_text, demo_with, TempScene};
+
 const BIN: &str = env!("CARGO_BIN_EXE_umbra");
 
 /// The small grid most runs use.
 const SMALL: &[&str] = &["--m", "17", "--n", "33"];
 
-fn demo_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("demo")
-}
-
 fn demo_scene() -> PathBuf {
     demo_dir().join("scene.toml")
-}
-
-fn demo_text() -> String {
-    std::fs::read_to_string(demo_scene()).expect("demo scene")
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -137,34 +131,6 @@ fn expect_input_error(scene: &Path, extra: &[&str], needles: &[&str]) {
 
 // ---------------------------------------------------------------------------------------------
 // Scenes in temporary folders
-
-/// A folder holding the demo's masks and frames and a scene file with the given text.
-struct TempScene {
-    dir: tempfile::TempDir,
-    path: PathBuf,
-}
-
-impl TempScene {
-    fn new(text: &str) -> TempScene {
-        let dir = tempfile::tempdir().expect("tempdir");
-        for name in ["mask.png", "mask_soft.png", "frame.png", "frame_with_object.png"] {
-            std::fs::copy(demo_dir().join(name), dir.path().join(name)).expect("copy demo file");
-        }
-        let path = dir.path().join("scene.toml");
-        std::fs::write(&path, text).expect("write scene");
-        TempScene { dir, path }
-    }
-    fn file(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-}
-
-/// The demo text with `from` replaced by `to` (which must occur exactly once).
-fn demo_with(from: &str, to: &str) -> String {
-    let text = demo_text();
-    assert_eq!(text.matches(from).count(), 1, "{from:?} must occur once in the demo scene");
-    text.replacen(from, to, 1)
-}
 
 fn write_gray_png(path: &Path, w: u32, h: u32, pixel: impl Fn(u32, u32) -> u8) {
     image::GrayImage::from_fn(w, h, |x, y| image::Luma([pixel(x, y)])).save(path).expect("write png");

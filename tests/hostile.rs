@@ -6,56 +6,17 @@
 //! missing radius); these are the rest.
 
 use std::ffi::OsString;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use serde_json::Value;
 
+mod common;
+use common::{demo_dir, demo_text, demo_with, TempScene};
+
 const BIN: &str = env!("CARGO_BIN_EXE_umbra");
 const SMALL: &[&str] = &["--m", "9", "--n", "17", "--r", "2"];
 const METHODS: &[&str] = &["thesis", "umbra"];
-
-fn demo_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("demo")
-}
-
-fn demo_text() -> String {
-    std::fs::read_to_string(demo_dir().join("scene.toml")).expect("demo scene")
-}
-
-/// The demo text with `from` replaced by `to` (which must occur exactly once).
-fn demo_with(from: &str, to: &str) -> String {
-    let text = demo_text();
-    assert_eq!(text.matches(from).count(), 1, "{from:?} must occur once in the demo scene");
-    text.replacen(from, to, 1)
-}
-
-/// A folder with the demo's images and a scene file.
-struct TempScene {
-    dir: tempfile::TempDir,
-    path: PathBuf,
-}
-
-impl TempScene {
-    fn new(text: &str) -> TempScene {
-        let dir = tempfile::tempdir().expect("tempdir");
-        for name in ["mask.png", "mask_soft.png", "frame.png", "frame_with_object.png"] {
-            std::fs::copy(demo_dir().join(name), dir.path().join(name)).expect("copy demo file");
-        }
-        let path = dir.path().join("scene.toml");
-        std::fs::write(&path, text).expect("write scene");
-        TempScene { dir, path }
-    }
-    /// The demo with its mask replaced by `name`, a file written by `write`.
-    fn with_mask(name: &str, write: impl FnOnce(&Path)) -> TempScene {
-        let s = TempScene::new(&demo_with("mask = \"mask.png\"", &format!("mask = \"{name}\"")));
-        write(&s.file(name));
-        s
-    }
-    fn file(&self, name: &str) -> PathBuf {
-        self.dir.path().join(name)
-    }
-}
 
 struct Outcome {
     code: Option<i32>,

@@ -121,3 +121,50 @@ pub fn inside_triangle(p: DVec2, t: &[DVec2; 3]) -> bool {
     }
     d.iter().all(|&x| x >= 0.0) || d.iter().all(|&x| x <= 0.0)
 }
+
+// ---------------------------------------------------------------------------------------------
+// The demo scene in temporary folders (the CLI and hostile-input tests)
+
+/// The bundled demo scene's folder.
+pub fn demo_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("demo")
+}
+
+/// The demo scene file's text.
+pub fn demo_text() -> String {
+    std::fs::read_to_string(demo_dir().join("scene.toml")).expect("demo scene")
+}
+
+/// The demo text with `from` replaced by `to` (which must occur exactly once).
+pub fn demo_with(from: &str, to: &str) -> String {
+    let text = demo_text();
+    assert_eq!(text.matches(from).count(), 1, "{from:?} must occur once in the demo scene");
+    text.replacen(from, to, 1)
+}
+
+/// A folder holding the demo's masks and frames and a scene file with the given text.
+pub struct TempScene {
+    pub dir: tempfile::TempDir,
+    pub path: std::path::PathBuf,
+}
+
+impl TempScene {
+    pub fn new(text: &str) -> TempScene {
+        let dir = tempfile::tempdir().expect("tempdir");
+        for name in ["mask.png", "mask_soft.png", "frame.png", "frame_with_object.png"] {
+            std::fs::copy(demo_dir().join(name), dir.path().join(name)).expect("copy demo file");
+        }
+        let path = dir.path().join("scene.toml");
+        std::fs::write(&path, text).expect("write scene");
+        TempScene { dir, path }
+    }
+    /// The demo with its mask replaced by `name`, a file written by `write`.
+    pub fn with_mask(name: &str, write: impl FnOnce(&std::path::Path)) -> TempScene {
+        let s = TempScene::new(&demo_with("mask = \"mask.png\"", &format!("mask = \"{name}\"")));
+        write(&s.file(name));
+        s
+    }
+    pub fn file(&self, name: &str) -> std::path::PathBuf {
+        self.dir.path().join(name)
+    }
+}
