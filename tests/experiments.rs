@@ -201,34 +201,9 @@ fn json(path: &Path) -> Value {
     serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-/// A CSV file (RFC 4180 quoting) as header → column values, plus the rows.
+/// A CSV file as its header and rows (`common::read_csv`).
 fn csv(path: &Path) -> (Vec<String>, Vec<BTreeMap<String, String>>) {
-    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut records = Vec::new();
-    let mut field = String::new();
-    let mut record = Vec::new();
-    let mut quoted = false;
-    let mut chars = text.chars().peekable();
-    while let Some(c) = chars.next() {
-        match (quoted, c) {
-            (true, '"') if chars.peek() == Some(&'"') => {
-                field.push('"');
-                chars.next();
-            }
-            (true, '"') => quoted = false,
-            (true, c) => field.push(c),
-            (false, '"') => quoted = true,
-            (false, ',') => record.push(std::mem::take(&mut field)),
-            (false, '\n') => {
-                record.push(std::mem::take(&mut field));
-                records.push(std::mem::take(&mut record));
-            }
-            (false, c) => field.push(c),
-        }
-    }
-    let header = records.remove(0);
-    let rows = records.into_iter().map(|r| header.iter().cloned().zip(r).collect()).collect();
-    (header, rows)
+    common::read_csv(path)
 }
 
 fn f(row: &BTreeMap<String, String>, col: &str) -> Option<f64> {
