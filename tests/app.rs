@@ -355,14 +355,22 @@ fn snapshots_of_the_main_views() {
     h.step();
     h.step();
     mask_labels(&mut h, &["scene.toml"]);
-    h.snapshot("app_demo_opened");
+    h.snapshot_options("app_demo_opened", &snapshot_tolerance());
 
     set_number(&mut h, "m", "33");
     set_number(&mut h, "n", "129");
     h.get_by_label("Run").click();
     step_until(&mut h, "the search", finished);
     mask_labels(&mut h, &["scene.toml", "directions", " s (candidates", "/s", "evaluations in"]);
-    h.snapshot("app_demo_after_search");
+    h.snapshot_options("app_demo_after_search", &snapshot_tolerance());
+}
+
+/// lavapipe's rasterizer takes different SIMD paths on different CPUs, and the frame's texture
+/// sampling then differs in a few hundred of the 1.3 million pixels (measured: 3 and 229 pixels
+/// above kittest's 0.6 threshold between two machines of this kind). A layout or drawing change
+/// moves thousands.
+fn snapshot_tolerance() -> egui_kittest::SnapshotOptions {
+    egui_kittest::SnapshotOptions::new().max_failed_pixels(600)
 }
 
 fn click_at(h: &mut Harness<'_, UmbraApp>, screen: egui::Pos2) {
