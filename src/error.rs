@@ -15,6 +15,10 @@ pub enum Error {
     /// An output file could not be written.
     #[error("{}: cannot write: {error}", path.display())]
     Write { path: PathBuf, error: std::io::Error },
+    /// A scorer failed while scoring (a GPU lost or timed out): the search stops rather than
+    /// take empty shadows for scores.
+    #[error("the {scorer} scorer failed: {message}")]
+    Scorer { scorer: &'static str, message: String },
     /// The user cancelled long work (Ctrl-C in the CLI, Cancel in the app).
     #[error("cancelled")]
     Cancelled,

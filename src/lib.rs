@@ -21,3 +21,4 @@ pub mod report;
 pub mod search;
 pub mod shadow;
 pub mod synth;
+pub mod warning;

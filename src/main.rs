@@ -1,11 +1,13 @@
 //! The `umbra` binary: parses the command line and maps errors to exit statuses
-//! (2 for bad input, 130 when cancelled, 1 otherwise).
+//! (0 done, 1 internal error, 2 bad input or flags, 3 done but flagged by --strict or
+//! --min-iou, 130 cancelled).
 
 mod cli;
 
 use clap::Parser;
 
 fn main() {
+    quiet_vulkan_loader();
     let args = cli::Cli::parse();
     let outcome = match args.command.unwrap_or(cli::Command::App(cli::app::AppArgs { scene: None })) {
         cli::Command::App(a) => cli::app::run(a),
@@ -21,6 +23,10 @@ fn main() {
         cli::Command::Prepare(a) => cli::prepare::run(a),
     };
     if let Err(err) = outcome {
+        if let Some(flagged) = err.downcast_ref::<cli::Flagged>() {
+            eprintln!("umbra: {flagged}");
+            std::process::exit(3);
+        }
         eprintln!("umbra: error: {err:#}");
         let status = match err.downcast_ref::<umbra::Error>() {
             Some(e) if e.is_input_error() => 2,
@@ -30,3 +36,32 @@ fn main() {
         std::process::exit(status);
     }
 }
+
+/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid or not set" on stderr when the
+/// variable is missing or not a private folder, even when no window is ever opened (probing for
+/// a GPU under `--scorer auto`). Give the process a private one before anything starts threads.
+#[cfg(unix)]
+fn quiet_vulkan_loader() {
+    use std::os::unix::fs::PermissionsExt;
+    let valid = std::env::var_os("XDG_RUNTIME_DIR")
+        .is_some_and(|d| std::fs::metadata(&d).is_ok_and(|m| m.is_dir() && m.permissions().mode() & 0o077 == 0));
+    if valid {
+        return;
+    }
+    let dir = std::env::temp_dir().join(format!("umbra-runtime-{}", current_uid()));
+    if std::fs::create_dir_all(&dir).is_ok()
+        && std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).is_ok()
+    {
+        std::env::set_var("XDG_RUNTIME_DIR", &dir);
+    }
+}
+
+/// The user's id without libc: the owner of /proc/self.
+#[cfg(unix)]
+fn current_uid() -> u32 {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata("/proc/self").map(|m| m.uid()).unwrap_or(0)
+}
+
+#[cfg(not(unix))]
+fn quiet_vulkan_loader() {}

@@ -7,13 +7,92 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::mask::{self, Polarity, PreprocessReport, ShadowMask};
+use crate::mask::{self, ObjectRegion, Polarity, PreprocessReport, Selection, ShadowMask};
 use crate::scene::camera::Camera;
 use crate::scene::Scene;
 use crate::search::candidates::shadow_points;
 use crate::search::{estimate_thesis, estimate_umbra, Estimate, Observer, SearchParams, UmbraOptions, UmbraView};
 use crate::shadow::{CpuScorer, GpuScorer, Scorer, SoftScorer, DEFAULT_SUBROWS};
+use crate::warning::Warning;
 use crate::{Error, Result};
+
+/// Which pixel value marks shadow, as `--mask-polarity` and `[inputs] mask_polarity` say.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PolarityChoice {
+    /// The scene's `mask_polarity` (white by default).
+    #[default]
+    Scene,
+    White,
+    Black,
+    /// The polarity whose shadow class touches the object and covers less of the image.
+    Auto,
+}
+
+impl PolarityChoice {
+    pub fn parse(name: &str) -> Option<PolarityChoice> {
+        match name {
+            "white" => Some(PolarityChoice::White),
+            "black" => Some(PolarityChoice::Black),
+            "auto" => Some(PolarityChoice::Auto),
+            _ => None,
+        }
+    }
+}
+
+/// Options of `prepare` that come from the command line or the app.
+#[derive(Debug, Clone, Default)]
+pub struct PrepareOptions {
+    pub polarity: PolarityChoice,
+}
+
+/// Where the pose came from, for the result file and the summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseInfo {
+    /// "file" (R, t in the scene), "detected" (the marker in the frame) or "corners" (clicked).
+    pub source: &'static str,
+    pub family: Option<String>,
+    pub id: Option<u32>,
+    /// RMS reprojection error of the marker's corners, pixels; null for a pose from the file.
+    pub reprojection_error_px: Option<f64>,
+}
+
+impl PoseInfo {
+    pub fn of(scene: &Scene) -> PoseInfo {
+        match &scene.pose {
+            None => PoseInfo {
+                source: "file",
+                family: scene.marker.family.clone(),
+                id: scene.marker.id,
+                reprojection_error_px: None,
+            },
+            Some(p) => PoseInfo {
+                source: match p.source {
+                    crate::pose::PoseSource::Corners => "corners",
+                    crate::pose::PoseSource::Detected => "detected",
+                },
+                family: p.family.clone().or_else(|| scene.marker.family.clone()),
+                id: p.id.or(scene.marker.id),
+                reprojection_error_px: Some(p.reprojection_error_px),
+            },
+        }
+    }
+
+    /// One line for the summary.
+    pub fn describe(&self) -> String {
+        let marker = match (&self.family, self.id) {
+            (Some(f), Some(id)) => format!(", marker {f} id {id}"),
+            (Some(f), None) => format!(", marker {f}"),
+            _ => String::new(),
+        };
+        let error = self.reprojection_error_px.map(|e| format!(", reprojection error {e:.3} px")).unwrap_or_default();
+        let source = match self.source {
+            "file" => "from the scene file (camera.R, camera.t)",
+            "detected" => "detected in inputs.frame",
+            _ => "from the clicked corners (marker.corners)",
+        };
+        format!("{source}{marker}{error}")
+    }
+}
 
 /// Methods `--method` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -95,6 +174,18 @@ pub struct Prepared {
     /// `UmbraOptions::confidence`.
     pub confidence: Vec<f32>,
     pub seconds_preprocess: f64,
+    /// The polarity the mask was read with (after `--mask-polarity auto`, the one it chose).
+    pub polarity: Polarity,
+    /// Why `auto` chose it (None when the polarity was given).
+    pub polarity_note: Option<String>,
+    /// The object's image and footprint in the mask, and the rule's reach.
+    pub object_region: ObjectRegion,
+    /// What each method keeps of the mask.
+    pub selection_thesis: Selection,
+    pub selection_umbra: Selection,
+    /// The input's warnings (mask and object checks); `warnings_after` adds the answer's.
+    pub warnings: Vec<Warning>,
+    pub pose: PoseInfo,
 }
 
 impl Prepared {
@@ -128,8 +219,13 @@ impl Prepared {
 }
 
 /// Loads the mask chosen by `mask_choice` (see `Scene::mask_path`), preprocesses it, and
-/// prepares points and scorer.
+/// prepares points and scorer, with the scene's polarity.
 pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
+    prepare_with(scene, mask_choice, &PrepareOptions::default())
+}
+
+/// `prepare` with options from the command line or the app.
+pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
     let started = Instant::now();
     let (mask_name, mask_path) = scene.mask_path(mask_choice)?;
     let field = match scene.inputs.masks.iter().find(|(n, _)| *n == mask_name) {
@@ -156,6 +252,11 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
             scene.camera
         }
     };
+    match options.polarity {
+        PolarityChoice::White => scene.inputs.mask_black = false,
+        PolarityChoice::Black => scene.inputs.mask_black = true,
+        PolarityChoice::Scene | PolarityChoice::Auto => {}
+    }
     // Lens distortion (only where declared): the mask is resampled into the pinhole image.
     let gray = match &scene.distortion {
         Some(d) => {
@@ -164,8 +265,6 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
         }
         None => gray,
     };
-    let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
-    let (mask, preprocess) = mask::preprocess(&gray, polarity, &mask_path, &field)?;
     let a = scene.mesh.object_points();
     if !a.iter().any(|p| p.z > 0.0) {
         return Err(Error::input(
@@ -174,23 +273,61 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
             "the object has no point above the marker plane (zero height): it casts no shadow to find a light from",
         ));
     }
-    let b = shadow_points(&camera, &mask.pixels);
+    // The object's image and footprint (its shadow with the light at the zenith) in the mask's
+    // pixels: the physics the component rule tests against.
+    let object_region = {
+        let empty = vec![false; w as usize * h as usize];
+        let probe = CpuScorer::new(&camera, &scene.mesh, &empty);
+        let marker = marker_image(&camera, scene.marker.size);
+        ObjectRegion::with_bridge(w, h, probe.object_image(), &probe.cast_shadow(DVec3::Z), &marker)
+    };
+    let mut polarity_note = None;
+    if options.polarity == PolarityChoice::Auto {
+        let (chosen, looks) = mask::checks::choose_polarity(&gray, &object_region);
+        scene.inputs.mask_black = chosen == Polarity::Black;
+        let say = |l: &mask::checks::PolarityLook| {
+            format!(
+                "{} covers {:.1} % and {} the object",
+                match l.polarity {
+                    Polarity::White => "white",
+                    Polarity::Black => "black",
+                },
+                l.coverage * 100.0,
+                if l.touches_object { "touches" } else { "does not touch" }
+            )
+        };
+        polarity_note = Some(format!(
+            "--mask-polarity auto chose {} ({}; {})",
+            if chosen == Polarity::Black { "black" } else { "white" },
+            say(&looks[0]),
+            say(&looks[1])
+        ));
+    }
+    let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
+    let pre = mask::preprocess_near(&gray, polarity, Some(&object_region), &mask_path, &field)?;
+    let label = format!("{} ({})", mask_name, mask_path.display());
+    let mut warnings = mask::checks::mask_warnings(&pre.report, polarity, &label);
+    if let Some(w) = object_outside_image(&scene) {
+        warnings.push(w);
+    }
+    let b = shadow_points(&camera, &pre.mask.pixels);
     if b.is_empty() {
         return Err(Error::input(&mask_path, field, "no shadow pixel of the mask sees the marker plane"));
     }
-    let scorer = CpuScorer::new(&camera, &scene.mesh, &mask.pixels);
-    let umbra_mask =
-        mask::with_sizeable_components(&gray, polarity, preprocess.otsu_level, &mask, mask::SIZEABLE_FRACTION);
+    let scorer = CpuScorer::new(&camera, &scene.mesh, &pre.mask.pixels);
+    let (umbra_mask, selection_umbra) = pre.umbra_mask(mask::SIZEABLE_FRACTION);
+    let selection_thesis = pre.thesis_selection();
     let weights: Vec<f32> = umbra_mask.iter().map(|&m| m as u8 as f32).collect();
     let soft = SoftScorer::new(&scorer, &scene.mesh, &weights, DEFAULT_SUBROWS);
     let confidence = mask::confidence(&gray, polarity);
+    let pose = PoseInfo::of(&scene);
     Ok(Prepared {
         scene,
         mask_name,
         mask_path,
         camera,
-        mask,
-        preprocess,
+        mask: pre.mask,
+        preprocess: pre.report,
         a,
         b,
         scorer,
@@ -198,7 +335,130 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
         soft,
         confidence,
         seconds_preprocess: started.elapsed().as_secs_f64(),
+        polarity,
+        polarity_note,
+        object_region,
+        selection_thesis,
+        selection_umbra,
+        warnings,
+        pose,
     })
+}
+
+/// The marker's square (side `size`, centred on the origin) in the camera's pixels, row-major;
+/// empty when a corner lies behind the camera.
+fn marker_image(camera: &Camera, size: f64) -> Vec<bool> {
+    let h = size / 2.0;
+    let corners: Option<Vec<glam::DVec2>> =
+        [(-h, -h), (h, -h), (h, h), (-h, h)].iter().map(|&(x, y)| camera.project(DVec3::new(x, y, 0.0))).collect();
+    let Some(c) = corners else { return Vec::new() };
+    let (w, hgt) = (camera.width as usize, camera.height as usize);
+    let mut out = vec![false; w * hgt];
+    let (x0, x1) =
+        (c.iter().map(|p| p.x).fold(f64::INFINITY, f64::min), c.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max));
+    let (y0, y1) =
+        (c.iter().map(|p| p.y).fold(f64::INFINITY, f64::min), c.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max));
+    let clamp = |v: f64, n: usize| (v.floor().max(0.0) as usize).min(n);
+    // A convex quad: a pixel centre is inside when it lies on the same side of all four edges.
+    for y in clamp(y0, hgt)..clamp(y1 + 1.0, hgt) {
+        for x in clamp(x0, w)..clamp(x1 + 1.0, w) {
+            let p = glam::DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+            let sides: Vec<f64> = (0..4).map(|i| (c[(i + 1) % 4] - c[i]).perp_dot(p - c[i])).collect();
+            out[y * w + x] = sides.iter().all(|&s| s >= 0.0) || sides.iter().all(|&s| s <= 0.0);
+        }
+    }
+    out
+}
+
+/// Part of the object outside the image (of the scene's camera, not the mask's crop): a vertex
+/// projects outside it or lies behind the camera. The mask cannot show the shadow next to the
+/// part that is out of view.
+fn object_outside_image(scene: &Scene) -> Option<Warning> {
+    let camera = &scene.camera;
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let vertices = &scene.mesh.vertices;
+    let outside = vertices
+        .iter()
+        .filter(|&&p| match camera.project(p) {
+            Some(q) => !(q.x >= 0.0 && q.y >= 0.0 && q.x <= w && q.y <= h),
+            None => true,
+        })
+        .count();
+    (outside > 0).then(|| {
+        Warning::new(
+            crate::warning::code::OBJECT_OUTSIDE_IMAGE,
+            format!(
+                "{} of the object's {} vertices lie outside the {}×{} image: its shadow may be cut off by the \
+                 border, and the mask cannot show it",
+                outside,
+                vertices.len(),
+                camera.width,
+                camera.height
+            ),
+        )
+    })
+}
+
+/// The final IoU below this raises `low_iou`: about the thesis's mean IoU on a shadow
+/// network's masks (0.56, Table 5), where answers are typically 10–25° off.
+pub const LOW_IOU: f64 = 0.5;
+/// More than this fraction of the answer's cast shadow outside the image raises
+/// `shadow_outside_image`.
+pub const SHADOW_OUTSIDE_FRACTION: f64 = 0.5;
+
+/// The warnings of an answer: the input's (from `prepare`) plus `low_iou` and
+/// `shadow_outside_image` for the light found.
+pub fn warnings_after(prepared: &Prepared, light: DVec3, iou: f64) -> Vec<Warning> {
+    let mut out = prepared.warnings.clone();
+    if iou < LOW_IOU {
+        out.push(Warning::new(
+            crate::warning::code::LOW_IOU,
+            format!(
+                "the final IoU is {iou:.3} (below {LOW_IOU}): the mask and the best shadow disagree, so the light \
+                 may be far off"
+            ),
+        ));
+    }
+    if let Some(fraction) = shadow_fraction_outside(prepared, light) {
+        if fraction > SHADOW_OUTSIDE_FRACTION {
+            out.push(Warning::new(
+                crate::warning::code::SHADOW_OUTSIDE_IMAGE,
+                format!(
+                    "{:.0} % of the answer's shadow falls outside the mask's image (more than {:.0} %): only the \
+                     rest was compared",
+                    fraction * 100.0,
+                    SHADOW_OUTSIDE_FRACTION * 100.0
+                ),
+            ));
+        }
+    }
+    out
+}
+
+/// The fraction of the cast shadow of `light` (on the plane, in front of the camera) that falls
+/// outside the mask's image, counted in a view three times as wide and high around it, at most
+/// `WIDE_VIEW_PIXELS` pixels (a shadow running past that counts as far as it reaches, so the
+/// fraction errs low). None without a shadow.
+pub fn shadow_fraction_outside(prepared: &Prepared, light: DVec3) -> Option<f64> {
+    const WIDE_VIEW_PIXELS: f64 = 4.0e6;
+    let cam = &prepared.camera;
+    let (w, h) = (cam.width as f64, cam.height as f64);
+    let scale = (WIDE_VIEW_PIXELS / (9.0 * w * h)).sqrt().min(1.0);
+    let size = (((3.0 * w * scale).round() as u32).max(3), ((3.0 * h * scale).round() as u32).max(3));
+    let wide = cam.cropped([-w, -h, 3.0 * w, 3.0 * h], size);
+    let empty = vec![false; size.0 as usize * size.1 as usize];
+    let probe = CpuScorer::new(&wide, &prepared.scene.mesh, &empty);
+    let cast = probe.cast_shadow(light);
+    let (mut total, mut inside) = (0usize, 0usize);
+    for (i, _) in cast.iter().enumerate().filter(|(_, &c)| c) {
+        total += 1;
+        // The pixel's center in the mask's own pixels.
+        let x = (i % size.0 as usize) as f64 + 0.5;
+        let y = (i / size.0 as usize) as f64 + 0.5;
+        let (u, v) = (x * 3.0 * w / size.0 as f64 - w, y * 3.0 * h / size.1 as f64 - h);
+        inside += (u >= 0.0 && u < w && v >= 0.0 && v < h) as usize;
+    }
+    (total > 0).then(|| 1.0 - inside as f64 / total as f64)
 }
 
 /// Runs the search on a prepared scene (umbra's method with its default options).

@@ -302,12 +302,17 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
             "evaluations",
             "seconds",
             "params",
-            "uncertainty"
+            "uncertainty",
+            "warnings",
+            "pose",
+            "mask_preprocessing"
         ],
         "top-level keys of the result file"
     );
     assert_eq!(order.get("seconds").keys(), ["total", "preprocess", "candidates", "refine"]);
-    assert_eq!(order.get("params").keys(), ["alpha_deg", "r", "s", "m", "n", "scorer"]);
+    assert_eq!(order.get("params").keys(), ["alpha_deg", "r", "s", "m", "n", "scorer", "unused"]);
+    assert_eq!(order.get("mask_preprocessing").keys(), ["kept", "dropped", "rule"]);
+    assert_eq!(order.get("pose").keys(), ["source", "family", "id", "reprojection_error_px"]);
     assert_eq!(order.get("initial").keys(), ["light", "iou"]);
 
     let v: Value = serde_json::from_str(&text).expect("result JSON");
@@ -362,6 +367,16 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
     assert_eq!(u(&p["m"]), params.m);
     assert_eq!(u(&p["n"]), params.n);
     assert_eq!(p["scorer"], "cpu");
+    // The thesis's method uses every parameter.
+    assert_eq!(p["unused"], Value::Array(vec![]));
+    // The pose, the components kept (M's pixels first) and the warnings.
+    assert!(["file", "detected", "corners"].contains(&v["pose"]["source"].as_str().unwrap_or("")));
+    let kept = v["mask_preprocessing"]["kept"].as_array().expect("kept");
+    assert_eq!(kept.len(), 1, "the thesis's method keeps one component");
+    assert!(v["mask_preprocessing"]["rule"].as_str().is_some_and(|r| r.contains("brightest")));
+    for w in v["warnings"].as_array().expect("warnings") {
+        assert!(w["code"].is_string() && w["message"].is_string(), "warning {w}");
+    }
 
     let s = &v["seconds"];
     let (total, pre, cand, refine) = (f(&s["total"]), f(&s["preprocess"]), f(&s["candidates"]), f(&s["refine"]));

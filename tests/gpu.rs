@@ -45,7 +45,7 @@ fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scene
         let cpu = CpuScorer::new(&camera, mesh, &mask);
         let gpu = gpu(&camera, mesh, &mask);
         let dirs: Vec<DVec3> = (0..400).map(|_| light_of(&mut rng)).collect();
-        let a = cpu.score_batch(&dirs);
+        let a = cpu.score_batch(&dirs).expect("CPU scoring");
         let b = gpu.try_score_batch(&dirs).expect("GPU scoring");
         for (x, y) in a.iter().zip(&b) {
             assert_eq!(x.tp + x.fn_, y.tp + y.fn_, "|M| is the same");

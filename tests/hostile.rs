@@ -30,6 +30,11 @@ fn estimate(scene: &Path, method: &str, extra: &[&str]) -> Outcome {
     let out_dir = tempfile::tempdir().expect("tempdir");
     let json = out_dir.path().join("result.json");
     let mut args: Vec<OsString> = vec!["estimate".into(), scene.into(), "--method".into(), method.into()];
+    // umbra's method refuses the thesis's grid flags: the small grid is for the thesis's runs.
+    let extra: Vec<&str> = match extra.windows(SMALL.len()).position(|w| w == SMALL) {
+        Some(at) if method == "umbra" => extra[..at].iter().chain(&extra[at + SMALL.len()..]).copied().collect(),
+        _ => extra.to_vec(),
+    };
     args.extend(extra.iter().map(OsString::from));
     for (flag, name) in [("--json", "result.json"), ("--trace", "trace.json"), ("--overlay", "overlay.png")] {
         args.push(flag.into());

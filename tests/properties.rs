@@ -121,7 +121,7 @@ proptest! {
             .collect();
         let scorer = CpuScorer::new(&camera, &mesh, &mask);
         let dirs: Vec<DVec3> = lights.iter().map(|&(a, e)| light(a, e)).collect();
-        let batch = scorer.score_batch(&dirs);
+        let batch = scorer.score_batch(&dirs).expect("CPU scoring");
         for (v, got) in dirs.iter().zip(&batch) {
             if v.z <= 0.0 {
                 // Below the horizon: no shadow on the plane, so S is empty.

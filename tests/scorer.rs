@@ -41,7 +41,7 @@ fn compare(mesh: &umbra::scene::mesh::Mesh, lights: impl Fn(&mut Rng) -> DVec3, 
         let mask = random_mask(&mut rng, w, h);
         let scorer = CpuScorer::new(&camera, mesh, &mask);
         let dirs: Vec<DVec3> = (0..8).map(|_| lights(&mut rng)).collect();
-        let batch = scorer.score_batch(&dirs);
+        let batch = scorer.score_batch(&dirs).expect("CPU scoring");
         for (v, got) in dirs.iter().zip(&batch) {
             let brute = brute_force_visible_shadow(&camera, mesh, *v);
             let want = counts(&brute, &mask);

@@ -50,11 +50,14 @@ pub struct LiveSearch {
     pub paths: Vec<Vec<DVec3>>,
     /// umbra's near-best region.
     pub region: Option<Uncertainty>,
+    /// The finished answer's warnings (docs/warnings.md), shown in the status strip.
+    pub warnings: Vec<crate::warning::Warning>,
 }
 
 impl LiveSearch {
     pub fn new(method: Method, params: SearchParams) -> LiveSearch {
         LiveSearch {
+            warnings: Vec::new(),
             method,
             params,
             scorer: None,

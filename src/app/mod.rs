@@ -260,6 +260,10 @@ impl UmbraApp {
             }
             if finished {
                 doc.end_search_display(self.light_before_run);
+                if let Some(est) = &live.estimate {
+                    live.warnings =
+                        crate::pipeline::warnings_after(&doc.prepared, est.result.light, est.result.counts.iou());
+                }
             }
         }
         // A new cap is shown as it arrives; afterwards the user steps through them.

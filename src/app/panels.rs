@@ -166,6 +166,16 @@ pub fn status_bar(app: &mut UmbraApp, ui: &mut Ui) {
     // Notices fade after 8 s; errors stay until dismissed.
     app.notices.retain(|n| n.error || n.at.elapsed().as_secs() < 8);
     ui.horizontal_wrapped(|ui| {
+        // The last answer's warnings stay while it is shown: they say it may not be trusted.
+        // Before any search, the input's own warnings (mask and object checks).
+        let warnings = match (app.live.as_ref().filter(|l| l.estimate.is_some()), app.doc.as_ref()) {
+            (Some(live), _) => live.warnings.clone(),
+            (None, Some(doc)) => doc.prepared.warnings.clone(),
+            (None, None) => Vec::new(),
+        };
+        for w in &warnings {
+            ui.label(RichText::new(format!("⚠ {}: {}", w.code, w.message)).color(Color32::from_rgb(255, 190, 60)));
+        }
         let mut dismiss = None;
         for (i, n) in app.notices.iter().enumerate().rev().take(3) {
             if n.error {

@@ -117,8 +117,10 @@ fn best_time(repeats: usize, mut f: impl FnMut()) -> f64 {
 pub fn measure(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Result<BenchRow> {
     let off = (scene.light + DVec3::new(0.04, -0.03, 0.0)).normalize();
     let cap = cap_samples(off, 30f64.to_radians(), 129, 513);
+    // A failing scorer stops the benchmark instead of timing its failure.
+    scorer.score_batch(&cap)?;
     let cap_seconds = best_time(repeats, || {
-        std::hint::black_box(scorer.score_batch(&cap));
+        let _ = std::hint::black_box(scorer.score_batch(&cap));
     });
     let a = scene.mesh.object_points();
     let b = shadow_points(&scene.camera, &scene.mask);
@@ -159,15 +161,17 @@ pub struct Table6Row {
     pub speedup: f64,
 }
 
-pub fn table6(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Vec<Table6Row> {
+pub fn table6(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Result<Vec<Table6Row>> {
     THESIS_TABLE6
         .iter()
         .map(|&(m, n, frames, thesis_seconds)| {
             let cap = cap_samples(scene.light, 30f64.to_radians(), m as usize, n as usize);
+            // A failing scorer stops the benchmark instead of timing its failure.
+            scorer.score_batch(&cap)?;
             let umbra_seconds = best_time(repeats, || {
-                std::hint::black_box(scorer.score_batch(&cap));
+                let _ = std::hint::black_box(scorer.score_batch(&cap));
             });
-            Table6Row { m, n, frames, thesis_seconds, umbra_seconds, speedup: thesis_seconds / umbra_seconds }
+            Ok(Table6Row { m, n, frames, thesis_seconds, umbra_seconds, speedup: thesis_seconds / umbra_seconds })
         })
         .collect()
 }

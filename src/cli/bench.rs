@@ -136,7 +136,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     let cube = cube_256.unwrap_or_else(|| bench_scene(BenchObject::Cube, 256, 256));
     let cpu = CpuScorer::new(&cube.camera, &cube.mesh, &cube.mask);
-    let t6 = table6(&cpu, &cube, args.repeats);
+    let t6 = table6(&cpu, &cube, args.repeats)?;
     let dir = tempfile_dir()?;
     let (evaluations, seconds_total) = (0..args.repeats.max(1))
         .map(|_| whole_command(&dir, &cube))

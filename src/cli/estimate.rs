@@ -102,7 +102,22 @@ pub struct EstimateArgs {
     /// one and the job has over 2 million directions, else the CPU).
     #[arg(long, default_value = "auto")]
     pub scorer: String,
-    /// Write the result file (DESIGN.md format).
+    /// Which pixel value marks shadow in the mask: white, black, or auto (the polarity whose
+    /// shadow class touches the object and covers less of the image). Overrides the scene's
+    /// `[inputs] mask_polarity`.
+    #[arg(long = "mask-polarity", value_parser = ["white", "black", "auto"])]
+    pub mask_polarity: Option<String>,
+    /// Exit with status 3 when the estimate raised any warning (the result is still written).
+    #[arg(long)]
+    pub strict: bool,
+    /// Exit with status 3 when the final IoU is below X (the result is still written).
+    #[arg(long = "min-iou", value_name = "X")]
+    pub min_iou: Option<f64>,
+    /// Print only warnings and errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// Write the result file (docs/formats.md); "-" writes it to stdout (the summary then goes
+    /// to stderr).
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Write the trace of every stage.
@@ -132,9 +147,63 @@ fn fmt_vec(v: glam::DVec3) -> String {
     format!("[{:.6}, {:.6}, {:.6}]", v.x, v.y, v.z)
 }
 
+/// The search flags given on the command line, for refusing those a run's method does not use.
+pub fn thesis_only_flags(args: &EstimateArgs) -> Vec<&'static str> {
+    let given = [
+        ("--preset", args.preset.is_some()),
+        ("--alpha-deg", args.alpha_deg.is_some()),
+        ("--r", args.r.is_some()),
+        ("--s", args.s.is_some()),
+        ("--m", args.m.is_some()),
+        ("--n", args.n.is_some()),
+    ];
+    given.iter().filter(|(_, g)| *g).map(|(f, _)| *f).collect()
+}
+
 pub fn run(args: EstimateArgs) -> Result<()> {
     let started = Instant::now();
     let cancel = super::cancel_flag();
+    if args.scene.is_dir() {
+        return Err(Error::input(
+            &args.scene,
+            "SCENE",
+            "is a folder; `umbra estimate` takes one scene file (scene.toml) or a views file. For a set of \
+             scenes use `umbra eval FOLDER`",
+        )
+        .into());
+    }
+    if let Some(x) = args.min_iou {
+        if !(x.is_finite() && (0.0..=1.0).contains(&x)) {
+            return Err(Error::input("command line", "--min-iou", format!("must lie in [0, 1], got {x}")).into());
+        }
+    }
+    // Output paths are checked before any work, so a typo costs no search.
+    let json_to_stdout = args.json.as_deref() == Some(std::path::Path::new("-"));
+    if let Some(p) = args.json.as_ref().filter(|_| !json_to_stdout) {
+        super::check_output_path(p, "--json", None)?;
+    }
+    if let Some(p) = &args.trace {
+        super::check_output_path(p, "--trace", None)?;
+    }
+    if let Some(p) = &args.overlay {
+        super::check_output_path(p, "--overlay", Some("png"))?;
+    }
+    let polarity = match args.mask_polarity.as_deref() {
+        None => pipeline::PolarityChoice::Scene,
+        Some(name) => pipeline::PolarityChoice::parse(name).ok_or_else(|| {
+            Error::input("command line", "--mask-polarity", format!("unknown polarity {name:?} (white, black, auto)"))
+        })?,
+    };
+    let prepare_options = pipeline::PrepareOptions { polarity };
+    // The summary goes to stderr when stdout carries the result, and nowhere with --quiet.
+    let say = |line: String| {
+        if args.quiet {
+        } else if json_to_stdout {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
     // A views file (README, "Several views") names the reference view's scene and the others.
     let (scene_path, view_paths, views_origin) = if umbra::scene::views::is_views_file(&args.scene) {
         let v = umbra::scene::views::load(&args.scene)?;
@@ -154,6 +223,19 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     })?;
     let params = resolve_params(&scene, &args);
     params.validate()?;
+    let unused_flags = thesis_only_flags(&args);
+    if method == Method::Umbra && !unused_flags.is_empty() {
+        return Err(Error::input(
+            "command line",
+            unused_flags[0],
+            format!(
+                "{} only applies to the thesis's method (--method thesis); umbra's method has no cap grid \
+                 and does not use it",
+                unused_flags.join(", ")
+            ),
+        )
+        .into());
+    }
     let joint = !view_paths.is_empty() || !args.ensemble.is_empty();
     if joint && method != Method::Umbra {
         return Err(Error::input(
@@ -174,31 +256,44 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     let mut umbra_options = args.umbra.options()?;
     // The ensemble's masks of this view, then the other views (each with its own mask).
     let ensemble: Vec<String> = if args.ensemble.iter().any(|e| e == "all") {
-        std::iter::once("mask".to_string()).chain(scene.inputs.masks.iter().map(|(n, _)| n.clone())).collect()
+        // Each distinct mask file once (a scene often names its mask again as `gt`).
+        let mut seen: Vec<PathBuf> = Vec::new();
+        let canonical = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+        let mut names = Vec::new();
+        for (name, path) in std::iter::once(("mask".to_string(), scene.inputs.mask.clone()))
+            .chain(scene.inputs.masks.iter().map(|(n, p)| (n.clone(), p.clone())))
+        {
+            let c = canonical(&path);
+            if !seen.contains(&c) {
+                seen.push(c);
+                names.push(name);
+            }
+        }
+        names
     } else {
         args.ensemble.clone()
     };
     let mut others = Vec::new();
     for name in ensemble.iter().skip(usize::from(args.mask.is_none() && !ensemble.is_empty())) {
         let choice = if name == "mask" { None } else { Some(name.as_str()) };
-        others.push(pipeline::prepare(scene.clone(), choice)?);
+        others.push(pipeline::prepare_with(scene.clone(), choice, &prepare_options)?);
     }
     if !ensemble.is_empty() {
         umbra_options.combine = umbra::search::Combine::Median;
     }
     for view in view_scenes {
-        others.push(pipeline::prepare(view, None)?);
+        others.push(pipeline::prepare_with(view, None, &prepare_options)?);
     }
     let first_mask = match (&args.mask, ensemble.first()) {
         (Some(m), _) => Some(m.clone()),
         (None, Some(name)) if name != "mask" => Some(name.clone()),
         _ => None,
     };
-    let mut prepared = pipeline::prepare(scene, first_mask.as_deref())?;
+    let mut prepared = pipeline::prepare_with(scene, first_mask.as_deref(), &prepare_options)?;
     let total = prepared.a.len() as u64 * prepared.b.len() as u64 + params.refine_evaluations();
     let scorer_name = prepared.use_scorer(scorer_choice, total)?;
 
-    let bar = ProgressBar::new(total);
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total) };
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} {msg:10} [{bar:30}] {human_pos}/{human_len} directions, {per_sec}, {eta} left",
@@ -268,23 +363,59 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     }
     // The result's total time includes writing the other files.
     result.seconds.total = started.elapsed().as_secs_f64();
-    if let Some(path) = &args.json {
+    if joint {
+        // Every view's and mask's input warnings, each once.
+        for p in &others {
+            for w in &p.warnings {
+                if !result.warnings.contains(w) {
+                    result.warnings.push(w.clone());
+                }
+            }
+        }
+    }
+    if json_to_stdout {
+        println!("{}", serde_json::to_string_pretty(&result)?);
+    } else if let Some(path) = &args.json {
         write_atomic(path, &serde_json::to_vec_pretty(&result)?)?;
     }
-    print_summary(&prepared, &params, &estimate, &result);
+    for line in summary(&prepared, &params, &estimate, &result) {
+        say(line);
+    }
+    for w in &result.warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.strict && !result.warnings.is_empty() {
+        return Err(super::Flagged(format!(
+            "{} warning(s) under --strict ({}); the result was written",
+            result.warnings.len(),
+            result.warnings.iter().map(|w| w.code).collect::<Vec<_>>().join(", ")
+        ))
+        .into());
+    }
+    if let Some(x) = args.min_iou {
+        if result.iou < x {
+            return Err(super::Flagged(format!(
+                "the final IoU {:.5} is below --min-iou {x}; the result was written",
+                result.iou
+            ))
+            .into());
+        }
+    }
     Ok(())
 }
 
-fn print_summary(
+/// The summary, line by line.
+fn summary(
     prepared: &pipeline::Prepared,
     params: &SearchParams,
     est: &umbra::search::Estimate,
     result: &ResultFile,
-) {
+) -> Vec<String> {
+    let mut out = Vec::new();
     let (az, el) = azimuth_elevation_deg(est.result.light);
     let (iaz, iel) = azimuth_elevation_deg(est.initial.light);
-    println!("scene        {}", prepared.scene.path.display());
-    println!(
+    out.push(format!("scene        {}", prepared.scene.path.display()));
+    out.push(format!(
         "mask         {} ({}), {} × {}, {} shadow pixels after preprocessing (Otsu level {}, {} contours)",
         prepared.mask_name,
         prepared.mask_path.display(),
@@ -293,49 +424,72 @@ fn print_summary(
         prepared.mask.count(),
         prepared.preprocess.otsu_level,
         prepared.preprocess.contours
-    );
-    println!(
-        "method       {} (α {}°, r {}, s {}, m × n {} × {}, scorer {})",
-        result.method, params.alpha_deg, params.r, params.s, params.m, params.n, result.params.scorer
-    );
-    println!("points       A {}, B {} → {} candidates", prepared.a.len(), prepared.b.len(), est.candidates);
-    println!(
+    ));
+    if let Some(note) = &prepared.polarity_note {
+        out.push(format!("polarity     {note}"));
+    }
+    let sel = &result.mask_preprocessing;
+    let list = |v: &[usize]| {
+        let shown: Vec<String> = v.iter().take(8).map(|n| n.to_string()).collect();
+        let more = if v.len() > 8 { format!(", … {} more", v.len() - 8) } else { String::new() };
+        format!("{}{more}", shown.join(", "))
+    };
+    out.push(format!(
+        "components   kept {} ({} px); dropped {}{}",
+        sel.kept.len(),
+        list(&sel.kept),
+        sel.dropped.len(),
+        if sel.dropped.is_empty() { String::new() } else { format!(" ({} px)", list(&sel.dropped)) }
+    ));
+    out.push(format!("rule         {}", sel.rule));
+    out.push(format!("pose         {}", result.pose.describe()));
+    if result.method == "thesis" {
+        out.push(format!(
+            "method       thesis (α {}°, r {}, s {}, m × n {} × {}, scorer {})",
+            params.alpha_deg, params.r, params.s, params.m, params.n, result.params.scorer
+        ));
+    } else {
+        out.push(format!("method       {} (scorer {})", result.method, result.params.scorer));
+    }
+    out.push(format!("points       A {}, B {} → {} candidates", prepared.a.len(), prepared.b.len(), est.candidates));
+    out.push(format!(
         "initial      {}  azimuth {:.3}°  elevation {:.3}°  IoU {:.5}",
         fmt_vec(est.initial.light),
         iaz,
         iel,
         est.initial.counts.iou()
-    );
-    println!("light        {}  azimuth {:.3}°  elevation {:.3}°", fmt_vec(est.result.light), az, el);
+    ));
+    out.push(format!("light        {}  azimuth {:.3}°  elevation {:.3}°", fmt_vec(est.result.light), az, el));
     let c = est.result.counts;
-    println!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_);
+    out.push(format!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_));
     if let Some(u) = &est.uncertainty {
         let e = &u.ellipse;
-        println!(
+        out.push(format!(
             "uncertainty  radius {:.4}°, ellipse ±{:.4}° azimuth × ±{:.4}° elevation (score {:.5}, tolerance {:.5})",
             u.radius_deg, e.azimuth_half_deg, e.elevation_half_deg, u.score, u.tolerance
-        );
+        ));
     }
     if let (Some(t), Some(angle), Some(initial_angle)) =
         (&prepared.scene.truth, result.angle_to_truth_deg, result.initial_angle_to_truth_deg)
     {
-        println!(
+        out.push(format!(
             "truth        {} ({})  angle {:.4}° (initial {:.4}°)",
             fmt_vec(t.light),
             t.kind.as_str(),
             angle,
             initial_angle
-        );
+        ));
     }
     let s = &result.seconds;
-    println!(
+    out.push(format!(
         "evaluations  {} in {:.3} s ({:.0} directions/s)",
         result.evaluations,
         s.total,
         result.evaluations as f64 / s.total.max(1e-9)
-    );
-    println!(
+    ));
+    out.push(format!(
         "stages       preprocess {:.3} s, candidates {:.3} s, refine {:.3} s",
         s.preprocess, s.candidates, s.refine
-    );
+    ));
+    out
 }

@@ -179,6 +179,16 @@ pub fn run(args: EvalArgs) -> Result<()> {
     for f in &s.failed_scenes {
         println!("failed       {}: {}", f.scene, f.error);
     }
+    if !s.warned_scenes.is_empty() {
+        println!(
+            "warnings     {} of {} scenes flagged (what estimate --strict exits 3 on; see scenes.csv)",
+            s.warned_scenes.len(),
+            s.scenes
+        );
+        for w in s.warned_scenes.iter().take(10) {
+            println!("warned       {}: {}", w.scene, w.codes.join(", "));
+        }
+    }
     println!("report       {}", args.out.join("report.md").display());
     Ok(())
 }

@@ -62,3 +62,44 @@ pub fn cancel_flag() -> &'static std::sync::atomic::AtomicBool {
     });
     &CANCEL
 }
+
+/// A finished run that `--strict` or `--min-iou` flags: exit status 3, the result written.
+#[derive(Debug)]
+pub struct Flagged(pub String);
+
+impl std::fmt::Display for Flagged {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for Flagged {}
+
+/// Checks an output path before any work: not a folder, no regular file on the way to it, and
+/// the extension `ext` where one is required. Missing folders are fine (they are created).
+pub fn check_output_path(path: &std::path::Path, flag: &str, ext: Option<&str>) -> Result<(), umbra::Error> {
+    let err = |m: String| umbra::Error::input(path, flag, m);
+    if path.as_os_str().is_empty() {
+        return Err(umbra::Error::input("command line", flag, "the path is empty"));
+    }
+    if path.is_dir() {
+        return Err(err("is a folder; give a file name".into()));
+    }
+    let mut parent = path.parent();
+    while let Some(p) = parent.filter(|p| !p.as_os_str().is_empty()) {
+        if p.exists() {
+            if !p.is_dir() {
+                return Err(err(format!("{} is a file, not a folder", p.display())));
+            }
+            break;
+        }
+        parent = p.parent();
+    }
+    if let Some(ext) = ext {
+        let ok = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext));
+        if !ok {
+            return Err(err(format!("must end in .{ext}")));
+        }
+    }
+    Ok(())
+}

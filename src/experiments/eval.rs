@@ -102,6 +102,17 @@ pub struct EvalSummary {
     pub preprocessing_flagged: Vec<String>,
     pub failed_scenes: Vec<FailedScene>,
     pub thesis: ThesisFigures,
+    /// Scenes whose answer raised a warning (docs/warnings.md), with their codes: what
+    /// `estimate --strict` would flag with exit status 3.
+    #[serde(default)]
+    pub warned_scenes: Vec<WarnedScene>,
+}
+
+/// A scene whose answer raised warnings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct WarnedScene {
+    pub scene: String,
+    pub codes: Vec<String>,
 }
 
 fn values(rows: &[Row], f: impl Fn(&Outcome) -> Option<f64>) -> Vec<f64> {
@@ -152,6 +163,15 @@ pub fn summarize(plan: &Plan, rows: &[Row]) -> EvalSummary {
             .map(|r| FailedScene { scene: r.scene.clone(), error: r.error.clone().unwrap_or_default() })
             .collect(),
         thesis: ThesisFigures::default(),
+        warned_scenes: rows
+            .iter()
+            .filter_map(|r| r.outcome.as_ref().map(|o| (r, o)))
+            .filter(|(_, o)| !o.warnings.is_empty())
+            .map(|(r, o)| WarnedScene {
+                scene: r.scene.clone(),
+                codes: o.warnings.iter().map(|w| w.code.clone()).collect(),
+            })
+            .collect(),
     }
 }
 
@@ -166,7 +186,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<EvalSummary> {
 }
 
 /// The CSV columns, one row per scene in set order.
-pub const CSV_COLUMNS: [&str; 26] = [
+pub const CSV_COLUMNS: [&str; 27] = [
     "scene",
     "status",
     "mask",
@@ -193,6 +213,7 @@ pub const CSV_COLUMNS: [&str; 26] = [
     "preprocessing_note",
     "overlay",
     "error",
+    "warnings",
 ];
 
 fn csv(rows: &[Row]) -> Vec<u8> {
@@ -229,6 +250,7 @@ fn csv(rows: &[Row]) -> Vec<u8> {
             check.and_then(|c| c.note.clone()).unwrap_or_default(),
             o.and_then(|o| o.overlay.clone()).unwrap_or_default(),
             r.error.clone().unwrap_or_default(),
+            o.map(|o| o.warnings.iter().map(|w| w.code.as_str()).collect::<Vec<_>>().join(";")).unwrap_or_default(),
         ]);
     }
     c.into_bytes()
@@ -423,6 +445,20 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
                     num(o.truth_iou, 4)
                 );
             }
+        }
+        md += "\n";
+    }
+    md += "## Warnings\n\n";
+    if s.warned_scenes.is_empty() {
+        md += "No scene's answer raised a warning.\n\n";
+    } else {
+        md += &format!(
+            "{} of {} scenes raised warnings (`umbra estimate --strict` exits with status 3 on these):\n\n",
+            s.warned_scenes.len(),
+            rows.len()
+        );
+        for w in &s.warned_scenes {
+            md += &format!("- **{}**: {}\n", w.scene, w.codes.join(", "));
         }
         md += "\n";
     }

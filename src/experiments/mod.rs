@@ -347,6 +347,16 @@ pub struct Outcome {
     /// Eval only: the pictures, relative to the output folder.
     pub overlay: Option<String>,
     pub heatmap: Option<String>,
+    /// What says this answer may not be trusted (docs/warnings.md), as in the result file.
+    #[serde(default)]
+    pub warnings: Vec<RowWarning>,
+}
+
+/// A warning as a row stores it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RowWarning {
+    pub code: String,
+    pub message: String,
 }
 
 /// One item's row file.
@@ -555,7 +565,7 @@ impl CandidateMemo {
             if cancel.load(Ordering::Relaxed) {
                 return Err(Error::Cancelled);
             }
-            counts.extend(scorer.score_batch(chunk));
+            counts.extend(scorer.score_batch(chunk)?);
             done += chunk.len() as u64;
             progress(done, total);
         }
@@ -591,15 +601,15 @@ impl Scorer for MemoScorer<'_> {
     fn name(&self) -> &'static str {
         self.inner.name()
     }
-    fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts> {
+    fn score_batch(&self, directions: &[DVec3]) -> Result<Vec<Counts>> {
         let start = self.cursor.load(Ordering::Relaxed);
         let known = self.memo.digests.get(start..start + directions.len());
         if let Some(known) = known {
             if directions.iter().zip(known).all(|(d, k)| direction_digest(*d) == *k) {
                 self.cursor.store(start + directions.len(), Ordering::Relaxed);
-                return (start..start + directions.len())
+                return Ok((start..start + directions.len())
                     .map(|i| if i == self.memo.best { self.memo.best_counts } else { self.memo.other })
-                    .collect();
+                    .collect());
             }
         }
         self.inner.score_batch(directions)
@@ -1062,6 +1072,10 @@ fn run_item(
         shadow_check: None,
         overlay: None,
         heatmap: None,
+        warnings: crate::pipeline::warnings_after(prepared, estimate.result.light, estimate.result.counts.iou())
+            .into_iter()
+            .map(|w| RowWarning { code: w.code.to_string(), message: w.message })
+            .collect(),
     };
     let scene_name = &plan.scenes[work.index];
     if plan.kind == Kind::Eval {

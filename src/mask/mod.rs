@@ -5,8 +5,10 @@
 //! whose filled region is brightest on average in the gray input (the estimator's most confident
 //! shadow), and M = that contour filled. Everything else (noise blobs, weaker shadows) is dropped.
 
+pub mod checks;
 mod fill;
 mod load;
+mod object_region;
 mod otsu;
 #[cfg(test)]
 mod tests;
@@ -21,6 +23,7 @@ use crate::error::{Error, Result};
 use fill::FilledRegion;
 
 pub use load::{image_size_error, load_gray, read_image, MAX_IMAGE_PIXELS};
+pub use object_region::ObjectRegion;
 pub use otsu::otsu_level;
 
 /// Which pixel value marks shadow in the input mask.
@@ -74,10 +77,55 @@ pub struct PreprocessReport {
     pub chosen_contour_mean: f64,
     /// |M|.
     pub shadow_pixels: usize,
+    /// Filled regions that passed the object rule, other than M, largest first (pixels).
+    pub survivors: Vec<usize>,
+    /// Filled regions the object rule dropped (too far from the object, or specks), largest
+    /// first (pixels).
+    pub dropped: Vec<usize>,
+    /// No component lay near the object: the largest was kept (`mask_far_from_object`).
+    pub fallback_largest: bool,
+    /// The rule that chose the components, in words with its numbers.
+    pub rule: String,
+    /// Fraction of the image in the thresholded shadow class (before any component is dropped).
+    pub coverage: f64,
+    /// Whether M touches all four borders of the image.
+    pub touches_every_border: bool,
+    /// Fraction of pixels with mid-gray values (`MID_GRAY_LOW..=MID_GRAY_HIGH`).
+    pub mid_gray: f64,
 }
 
+/// A preprocessed mask: M, what was done, and the other components that passed the object rule
+/// (umbra's method keeps the sizeable ones beside M).
+#[derive(Debug, Clone)]
+pub struct Preprocessed {
+    pub mask: ShadowMask,
+    pub report: PreprocessReport,
+    /// Every surviving filled region other than M, as row-major pixel indices, largest first.
+    pub survivors: Vec<Vec<u32>>,
+}
+
+/// Gray values from here to `MID_GRAY_HIGH` are "mid-gray": a mask or an estimator's
+/// confidence has them only along its edges and in soft parts; a photo has them nearly
+/// everywhere.
+pub const MID_GRAY_LOW: u8 = 32;
+pub const MID_GRAY_HIGH: u8 = 223;
+
 /// Thesis 4.1.2: polarity correction → Otsu threshold → Suzuki–Abe contours → keep the outer
-/// contour whose filled region has the highest mean intensity → M = that filled region.
+/// contour whose filled region has the highest mean intensity → M = that filled region. No
+/// object rule: see [`preprocess_near`] for the one estimates use.
+pub fn preprocess(
+    gray: &GrayImage,
+    polarity: Polarity,
+    file: &Path,
+    field: &str,
+) -> Result<(ShadowMask, PreprocessReport)> {
+    preprocess_near(gray, polarity, None, file, field).map(|p| (p.mask, p.report))
+}
+
+/// Thesis 4.1.2 with the object rule first: polarity correction → Otsu threshold → Suzuki–Abe
+/// contours → drop the filled regions that cannot be the object's shadow (`object_region`: not
+/// within `reach_px` of the object's image or footprint; specks when a larger region is near)
+/// → keep the brightest survivor → M = that filled region.
 ///
 /// Details that the thesis leaves open, fixed here:
 /// - Foreground is `pixel > level`, as imageproc's and OpenCV's binary thresholds do. An image
@@ -85,17 +133,22 @@ pub struct PreprocessReport {
 /// - Only outer contours compete (a hole border encloses background, not a shadow). The filled
 ///   region of a contour is the contour plus everything it encloses, holes and anything inside
 ///   them included, as OpenCV's `drawContours` with thickness −1 paints it.
-/// - Means are compared exactly (as integer fractions), and ties go to the first contour found,
-///   i.e. the region whose first pixel comes first in row-major order.
+/// - Means are compared exactly (as integer fractions). Ties go to the larger region, and only
+///   between regions of equal mean and size to the first found (row-major order). The thesis
+///   does not say; scan order alone let a 9-pixel speck above an exact mask's shadow win.
+/// - With `object` given and no region near it, the largest region is kept and
+///   `fallback_largest` is set (estimators do miss the footprint). Without `object` (or when the
+///   object shows nowhere in the mask) every region competes.
 ///
 /// `file` and `field` name the mask's source for errors: a mask with no foreground left after
 /// thresholding (all black, or inverted by the wrong polarity) is an input error.
-pub fn preprocess(
+pub fn preprocess_near(
     gray: &GrayImage,
     polarity: Polarity,
+    object: Option<&ObjectRegion>,
     file: &Path,
     field: &str,
-) -> Result<(ShadowMask, PreprocessReport)> {
+) -> Result<Preprocessed> {
     let (width, height) = gray.dimensions();
     let no_shadow = |level: u8| {
         let hint = match polarity {
@@ -111,6 +164,7 @@ pub fn preprocess(
     if width == 0 || height == 0 {
         return Err(no_shadow(0));
     }
+    let object = object.filter(|o| !o.is_empty() && (o.width, o.height) == (width, height));
 
     let corrected: Cow<GrayImage> = match polarity {
         Polarity::White => Cow::Borrowed(gray),
@@ -130,111 +184,184 @@ pub fn preprocess(
         return Err(Error::input(file, field, "the mask image is too large"));
     };
     let mut binary = GrayImage::new(padded_w, padded_h);
+    let mut foreground = 0usize;
+    let mut mid = 0usize;
     for (x, y, p) in corrected.enumerate_pixels() {
-        if p.0[0] > level {
+        let v = p.0[0];
+        if v > level {
             binary.put_pixel(x + 1, y + 1, image::Luma([255]));
+            foreground += 1;
         }
+        mid += (MID_GRAY_LOW..=MID_GRAY_HIGH).contains(&v) as usize;
     }
     let contours = find_contours::<u32>(&binary);
     drop(binary);
 
-    // Contour points are foreground pixels, never in the frame, so x, y ≥ 1 below.
-    let mut outer_count = 0usize;
-    let mut best: Option<(FilledRegion, u64, u64)> = None;
+    // Every outer contour's filled region. Contour points are foreground pixels, never in the
+    // frame, so x, y ≥ 1 below.
+    struct Candidate {
+        pixels: Vec<u32>,
+        sum: u64,
+        near: bool,
+    }
+    let mut candidates = Vec::new();
     for contour in contours.iter().filter(|c| c.border_type == BorderType::Outer) {
-        outer_count += 1;
         let points: Vec<(u32, u32)> = contour.points.iter().map(|p| (p.x - 1, p.y - 1)).collect();
         let Some(region) = FilledRegion::new(&points) else {
             continue;
         };
-        let (sum, count) = region.intensity(&corrected);
-        // sum / count > best_sum / best_count, exactly; strict so the first contour wins ties.
-        let better = match &best {
-            None => true,
-            Some((_, best_sum, best_count)) => sum as u128 * *best_count as u128 > *best_sum as u128 * count as u128,
-        };
-        if better {
-            best = Some((region, sum, count));
+        let (sum, _) = region.intensity(&corrected);
+        let pixels: Vec<u32> = region.pixels().map(|(x, y)| y * width + x).collect();
+        let near = object.is_none_or(|o| pixels.iter().any(|&i| o.is_near(i as usize)));
+        candidates.push(Candidate { pixels, sum, near });
+    }
+    let outer_count = candidates.len();
+    if candidates.is_empty() {
+        return Err(no_shadow(level));
+    }
+
+    // The object rule: the near regions survive; among them, specks only when nothing larger is
+    // near. With nothing near, the largest region alone.
+    let mut survivor: Vec<bool> = candidates.iter().map(|c| c.near).collect();
+    let mut fallback_largest = false;
+    if let Some(o) = object {
+        if !survivor.iter().any(|&s| s) {
+            fallback_largest = true;
+            let largest = (0..candidates.len()).max_by_key(|&i| (candidates[i].pixels.len(), usize::MAX - i));
+            if let Some(i) = largest {
+                survivor[i] = true;
+            }
+        } else if (0..candidates.len()).any(|i| survivor[i] && candidates[i].pixels.len() >= o.speck_px) {
+            for (s, c) in survivor.iter_mut().zip(&candidates) {
+                *s &= c.pixels.len() >= o.speck_px;
+            }
         }
     }
-    let Some((region, sum, count)) = best else {
+
+    // The brightest survivor (exact mean), then the larger, then the first.
+    let mut best: Option<usize> = None;
+    for i in (0..candidates.len()).filter(|&i| survivor[i]) {
+        let better = match best {
+            None => true,
+            Some(b) => {
+                let (c, bc) = (&candidates[i], &candidates[b]);
+                let lhs = c.sum as u128 * bc.pixels.len() as u128;
+                let rhs = bc.sum as u128 * c.pixels.len() as u128;
+                lhs > rhs || (lhs == rhs && c.pixels.len() > bc.pixels.len())
+            }
+        };
+        if better {
+            best = Some(i);
+        }
+    }
+    let Some(best) = best else {
         return Err(no_shadow(level));
     };
 
     let mut pixels = vec![false; width as usize * height as usize];
-    for (x, y) in region.pixels() {
-        pixels[y as usize * width as usize + x as usize] = true;
+    for &i in &candidates[best].pixels {
+        pixels[i as usize] = true;
     }
+    let touches_every_border = touches_every_border(&pixels, width as usize, height as usize);
     let mask = ShadowMask { width, height, pixels };
+    let count = candidates[best].pixels.len();
+    let chosen_sum = candidates[best].sum;
+    let mut survivors_px: Vec<Vec<u32>> = Vec::new();
+    let mut dropped = Vec::new();
+    for (i, c) in candidates.into_iter().enumerate() {
+        if i == best {
+            continue;
+        }
+        if survivor[i] {
+            survivors_px.push(c.pixels);
+        } else {
+            dropped.push(c.pixels.len());
+        }
+    }
+    survivors_px.sort_by_key(|p| std::cmp::Reverse(p.len()));
+    dropped.sort_by_key(|&n| std::cmp::Reverse(n));
+    let rule = match object {
+        Some(o) => o.rule(),
+        None => "every component (no object in the mask to test against)".to_string(),
+    };
+    let total = (width as usize * height as usize) as f64;
     let report = PreprocessReport {
         otsu_level: level,
         contours: outer_count,
-        chosen_contour_mean: sum as f64 / count as f64,
-        shadow_pixels: count as usize,
+        chosen_contour_mean: chosen_sum as f64 / count as f64,
+        shadow_pixels: count,
+        survivors: survivors_px.iter().map(|p| p.len()).collect(),
+        dropped,
+        fallback_largest,
+        rule,
+        coverage: foreground as f64 / total,
+        touches_every_border,
+        mid_gray: mid as f64 / total,
     };
-    Ok((mask, report))
+    Ok(Preprocessed { mask, report, survivors: survivors_px })
+}
+
+/// Whether the set touches the first and last row and the first and last column.
+fn touches_every_border(pixels: &[bool], w: usize, h: usize) -> bool {
+    let row = |y: usize| pixels[y * w..(y + 1) * w].iter().any(|&p| p);
+    let col = |x: usize| (0..h).any(|y| pixels[y * w + x]);
+    w > 0 && h > 0 && row(0) && row(h - 1) && col(0) && col(w - 1)
 }
 
 /// Components of the thresholded foreground smaller than this fraction of M are noise to
 /// umbra's method; larger ones are kept (an object can split its own visible shadow).
 pub const SIZEABLE_FRACTION: f64 = 0.05;
 
-/// umbra's method's mask: the thesis's M plus every other 8-connected component of the Otsu
-/// foreground with at least `min_fraction` of M's pixels. `gray` as loaded (polarity is
-/// applied here), `level` the Otsu level preprocessing used.
-pub fn with_sizeable_components(
-    gray: &GrayImage,
-    polarity: Polarity,
-    level: u8,
-    mask: &ShadowMask,
-    min_fraction: f64,
-) -> Vec<bool> {
-    let (w, h) = (mask.width as usize, mask.height as usize);
-    let fg: Vec<bool> = gray
-        .pixels()
-        .map(|p| match polarity {
-            Polarity::White => p.0[0],
-            Polarity::Black => 255 - p.0[0],
-        } > level)
-        .collect();
-    let min_size = (mask.count() as f64 * min_fraction).ceil().max(1.0) as usize;
-    let mut out = mask.pixels.clone();
-    let mut seen = vec![false; w * h];
-    let mut stack = Vec::new();
-    let mut component = Vec::new();
-    for start in 0..w * h {
-        if !fg[start] || seen[start] {
-            continue;
-        }
-        component.clear();
-        seen[start] = true;
-        stack.push(start);
-        let mut touches_m = false;
-        while let Some(i) = stack.pop() {
-            component.push(i);
-            touches_m |= mask.pixels[i];
-            let (x, y) = ((i % w) as i64, (i / w) as i64);
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let (nx, ny) = (x + dx, y + dy);
-                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                        continue;
-                    }
-                    let j = ny as usize * w + nx as usize;
-                    if fg[j] && !seen[j] {
-                        seen[j] = true;
-                        stack.push(j);
-                    }
-                }
-            }
-        }
-        if !touches_m && component.len() >= min_size {
-            for &i in &component {
-                out[i] = true;
-            }
+/// What a method kept of the preprocessed mask and what it left out (the result file's
+/// `mask_preprocessing`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Selection {
+    /// Pixels of each kept component, M first.
+    pub kept: Vec<usize>,
+    /// Pixels of each component left out, largest first.
+    pub dropped: Vec<usize>,
+    /// How the components were chosen, in words.
+    pub rule: String,
+}
+
+impl Preprocessed {
+    /// The thesis's method's selection: M alone.
+    pub fn thesis_selection(&self) -> Selection {
+        let mut dropped: Vec<usize> = self.report.survivors.iter().chain(&self.report.dropped).copied().collect();
+        dropped.sort_by_key(|&n| std::cmp::Reverse(n));
+        Selection {
+            kept: vec![self.report.shadow_pixels],
+            dropped,
+            rule: format!("{}; then the brightest component (ties: the larger)", self.report.rule),
         }
     }
-    out
+
+    /// umbra's method's mask: M plus every other surviving component with at least
+    /// `min_fraction` of M's pixels (an object can split its own visible shadow), and what it
+    /// kept and left out.
+    pub fn umbra_mask(&self, min_fraction: f64) -> (Vec<bool>, Selection) {
+        let min_size = (self.mask.count() as f64 * min_fraction).ceil().max(1.0) as usize;
+        let mut out = self.mask.pixels.clone();
+        let mut kept = vec![self.report.shadow_pixels];
+        let mut dropped = self.report.dropped.clone();
+        for component in &self.survivors {
+            if component.len() >= min_size {
+                kept.push(component.len());
+                for &i in component {
+                    out[i as usize] = true;
+                }
+            } else {
+                dropped.push(component.len());
+            }
+        }
+        dropped.sort_by_key(|&n| std::cmp::Reverse(n));
+        let rule = format!(
+            "{}; then the brightest component and every other one of at least {:.0} % of its pixels",
+            self.report.rule,
+            min_fraction * 100.0
+        );
+        (out, Selection { kept, dropped, rule })
+    }
 }
 
 /// The estimator's confidence in [0, 1] per pixel (polarity-corrected gray / 255).

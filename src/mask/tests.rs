@@ -50,10 +50,19 @@ fn brighter_of_two_blobs_is_kept() {
 }
 
 #[test]
-fn equal_means_keep_the_first_contour() {
+fn equal_means_keep_the_larger_contour_not_the_first() {
     let mut img = GrayImage::new(30, 30);
-    rect(&mut img, (15, 2, 25, 8), 200); // first in row-major order
-    rect(&mut img, (2, 12, 12, 28), 200);
+    rect(&mut img, (15, 2, 25, 8), 200); // first in row-major order, 60 px
+    rect(&mut img, (2, 12, 12, 28), 200); // 160 px
+    let (m, _) = run(&img, Polarity::White);
+    assert_eq!(m, mask_of(30, 30, |x, y| in_rect((2, 12, 12, 28), x, y)));
+}
+
+#[test]
+fn equal_means_and_sizes_keep_the_first_contour() {
+    let mut img = GrayImage::new(30, 30);
+    rect(&mut img, (15, 2, 25, 8), 200);
+    rect(&mut img, (2, 12, 12, 18), 200);
     let (m, _) = run(&img, Polarity::White);
     assert_eq!(m, mask_of(30, 30, |x, y| in_rect((15, 2, 25, 8), x, y)));
 }
@@ -188,7 +197,7 @@ impl Rng {
 
 /// M by brute force: 8-connected components of `v > level` in row-major order of their first
 /// pixel; each component's filled region is everything not 4-connected to outside the image
-/// through non-component pixels; the highest exact mean wins, ties to the first.
+/// through non-component pixels; the highest exact mean wins, ties to the larger, then the first.
 fn reference_mask(gray: &GrayImage, level: u8) -> Option<ShadowMask> {
     let (w, h) = (gray.width() as i64, gray.height() as i64);
     let idx = |x: i64, y: i64| (y * w + x) as usize;
@@ -257,7 +266,10 @@ fn reference_mask(gray: &GrayImage, level: u8) -> Option<ShadowMask> {
         }
         let better = match &best {
             None => true,
-            Some((_, bs, bc)) => (sum as u128) * (*bc as u128) > (*bs as u128) * (count as u128),
+            Some((_, bs, bc)) => {
+                let (lhs, rhs) = ((sum as u128) * (*bc as u128), (*bs as u128) * (count as u128));
+                lhs > rhs || (lhs == rhs && count > *bc)
+            }
         };
         if better {
             best = Some((filled, sum, count));
@@ -434,4 +446,139 @@ fn polarity_reads_lowercase() {
     assert_eq!(s.p, Polarity::Black);
     assert!(toml::from_str::<S>("p = \"Black\"").is_err());
     assert_eq!(Polarity::default(), Polarity::White);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The object rule
+
+/// An object region: the rectangle `r` as the object's image, no separate footprint.
+fn object_at(w: u32, h: u32, r: (u32, u32, u32, u32)) -> ObjectRegion {
+    let pixels: Vec<bool> = (0..w * h).map(|i| in_rect(r, i % w, i / w)).collect();
+    ObjectRegion::new(w, h, &pixels, &vec![false; pixels.len()])
+}
+
+fn run_near(gray: &GrayImage, object: &ObjectRegion) -> Preprocessed {
+    match preprocess_near(gray, Polarity::White, Some(object), Path::new(FILE), FIELD) {
+        Ok(r) => r,
+        Err(e) => panic!("preprocess failed: {e}"),
+    }
+}
+
+/// A 120 × 90 mask: the object's image at (40..60, 30..60), its shadow a 30 × 12 bar leaving
+/// its right side.
+const OBJECT: (u32, u32, u32, u32) = (40, 30, 60, 60);
+const SHADOW: (u32, u32, u32, u32) = (60, 45, 90, 57);
+
+fn shadow_mask() -> GrayImage {
+    let mut img = GrayImage::new(120, 90);
+    rect(&mut img, SHADOW, 255);
+    img
+}
+
+#[test]
+fn a_speck_first_in_scan_order_no_longer_wins() {
+    let mut img = shadow_mask();
+    rect(&mut img, (10, 2, 13, 5), 255); // 3 × 3, far, first in row-major order
+    let object = object_at(120, 90, OBJECT);
+    // Without the object rule the tie goes to the larger region already...
+    assert_eq!(run(&img, Polarity::White).0, mask_of(120, 90, |x, y| in_rect(SHADOW, x, y)));
+    // ...and with it the speck is dropped outright and reported.
+    let p = run_near(&img, &object);
+    assert_eq!(p.mask, mask_of(120, 90, |x, y| in_rect(SHADOW, x, y)));
+    assert_eq!(p.report.dropped, vec![9]);
+    assert!(p.report.survivors.is_empty() && !p.report.fallback_largest);
+}
+
+#[test]
+fn a_brighter_far_blob_loses_to_the_shadow_touching_the_object() {
+    let mut img = GrayImage::new(120, 90);
+    rect(&mut img, SHADOW, 200);
+    rect(&mut img, (95, 5, 115, 25), 255); // brighter and larger, far from the object
+    let p = run_near(&img, &object_at(120, 90, OBJECT));
+    assert_eq!(p.mask, mask_of(120, 90, |x, y| in_rect(SHADOW, x, y)));
+    assert_eq!(p.report.dropped, vec![400]);
+    // The thesis's rule alone would have kept the blob.
+    assert!(run(&img, Polarity::White).0.get(100, 10));
+}
+
+#[test]
+fn a_shadow_piece_beyond_the_object_survives_and_umbra_keeps_it() {
+    let mut img = shadow_mask();
+    rect(&mut img, (20, 40, 40, 50), 255); // the part on the object's other side, 200 px
+    let p = run_near(&img, &object_at(120, 90, OBJECT));
+    assert_eq!(p.report.survivors, vec![200]);
+    assert!(p.report.dropped.is_empty());
+    let (umbra, sel) = p.umbra_mask(SIZEABLE_FRACTION);
+    assert!(umbra[45 * 120 + 25] && umbra[50 * 120 + 70]);
+    assert_eq!(sel.kept, vec![360, 200]);
+    assert_eq!(p.thesis_selection().kept, vec![360]);
+    assert_eq!(p.thesis_selection().dropped, vec![200]);
+}
+
+#[test]
+fn a_bright_speck_touching_the_object_loses_to_the_dimmer_shadow() {
+    // Anti-aliasing specks of a difference mask sit on the object's outline, brighter than the
+    // shadow's soft mean.
+    let mut img = GrayImage::new(120, 90);
+    rect(&mut img, SHADOW, 200);
+    rect(&mut img, (45, 28, 47, 30), 255); // 4 px on the object's top edge
+    let object = object_at(120, 90, OBJECT);
+    assert!(object.speck_px > 4);
+    let p = run_near(&img, &object);
+    assert_eq!(p.mask, mask_of(120, 90, |x, y| in_rect(SHADOW, x, y)));
+    assert_eq!(p.report.dropped, vec![4]);
+}
+
+#[test]
+fn nothing_near_the_object_keeps_the_largest_and_says_so() {
+    let mut img = GrayImage::new(120, 90);
+    rect(&mut img, (90, 5, 100, 10), 255); // 50 px, brighter
+    rect(&mut img, (2, 70, 30, 85), 200); // 420 px
+    let p = run_near(&img, &object_at(120, 90, OBJECT));
+    assert!(p.report.fallback_largest);
+    assert_eq!(p.report.shadow_pixels, 420);
+    assert_eq!(p.report.dropped, vec![50]);
+    let warnings = checks::mask_warnings(&p.report, Polarity::White, "mask");
+    assert_eq!(warnings.iter().map(|w| w.code).collect::<Vec<_>>(), vec![crate::warning::code::MASK_FAR_FROM_OBJECT]);
+}
+
+#[test]
+fn inverted_all_white_and_photo_like_masks_are_flagged_and_soft_masks_are_not() {
+    use crate::warning::code;
+    let object = object_at(120, 90, OBJECT);
+    let codes = |img: &GrayImage| {
+        let p = run_near(img, &object);
+        checks::mask_warnings(&p.report, Polarity::White, "mask").iter().map(|w| w.code).collect::<Vec<_>>()
+    };
+    assert!(codes(&shadow_mask()).is_empty());
+    let mut inverted = shadow_mask();
+    inverted.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
+    assert_eq!(codes(&inverted), vec![code::MASK_INVERTED]);
+    assert_eq!(codes(&GrayImage::from_pixel(120, 90, Luma([255]))), vec![code::MASK_INVERTED]);
+    // A photo: mid-gray ground with texture, a dark marker.
+    let photo = GrayImage::from_fn(120, 90, |x, y| {
+        Luma([if in_rect((30, 50, 70, 80), x, y) { 20 } else { 120 + ((x * 7 + y * 13) % 40) as u8 }])
+    });
+    assert!(codes(&photo).contains(&code::MASK_LOOKS_LIKE_PHOTO));
+    // A soft confidence map: the shadow blurred, noise of a few levels.
+    let mut soft = GrayImage::new(120, 90);
+    soft_blob(&mut soft, (67.0, 45.0), 14.0, 240.0); // its core starts at the object's side
+    assert!(codes(&soft).is_empty(), "{:?}", codes(&soft));
+}
+
+#[test]
+fn auto_polarity_picks_the_class_that_touches_the_object_and_covers_less() {
+    let object = object_at(120, 90, OBJECT);
+    let mut inverted = shadow_mask();
+    inverted.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
+    assert_eq!(checks::choose_polarity(&inverted, &object).0, Polarity::Black);
+    assert_eq!(checks::choose_polarity(&shadow_mask(), &object).0, Polarity::White);
+    // All white: black has no shadow class at all.
+    assert_eq!(checks::choose_polarity(&GrayImage::from_pixel(120, 90, Luma([255])), &object).0, Polarity::White);
+    // White's class lies far from the object, black's (the lit ground) touches it.
+    let mut far = GrayImage::new(120, 90);
+    rect(&mut far, (100, 2, 118, 12), 255);
+    let (choice, looks) = checks::choose_polarity(&far, &object);
+    assert_eq!(choice, Polarity::Black);
+    assert!(!looks[0].touches_object && looks[1].touches_object);
 }

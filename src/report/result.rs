@@ -4,9 +4,11 @@
 use serde::Serialize;
 
 use super::azimuth_elevation_deg;
-use crate::pipeline::{Method, Prepared};
+use crate::mask::Selection;
+use crate::pipeline::{Method, PoseInfo, Prepared};
 use crate::search::cap::angle_between;
 use crate::search::{Estimate, SearchParams};
+use crate::warning::Warning;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct InitialLight {
@@ -36,7 +38,13 @@ pub struct Params {
     pub m: u32,
     pub n: u32,
     pub scorer: String,
+    /// The parameters above that the method did not use (umbra's method: α, r, s, m, n; its
+    /// own search has no cap grid). Empty for the thesis's method.
+    pub unused: Vec<&'static str>,
 }
+
+/// The parameters umbra's method leaves unused (it has no cap grid).
+pub const UMBRA_UNUSED_PARAMS: &[&str] = &["alpha_deg", "r", "s", "m", "n"];
 
 /// Field order follows DESIGN.md.
 #[derive(Debug, Clone, Serialize)]
@@ -68,6 +76,12 @@ pub struct ResultFile {
     /// How the views' scores combined: "mean" (views) or "median" (an ensemble of masks).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub combine: Option<&'static str>,
+    /// Everything that says this answer may not be trusted (docs/warnings.md); empty when none.
+    pub warnings: Vec<Warning>,
+    /// Where the camera pose came from.
+    pub pose: PoseInfo,
+    /// Which components of the thresholded mask the method kept and which it dropped.
+    pub mask_preprocessing: Selection,
 }
 
 /// One view of a joint estimate.
@@ -119,10 +133,20 @@ impl ResultFile {
                 m: params.m,
                 n: params.n,
                 scorer: scorer.to_string(),
+                unused: match method {
+                    Method::Thesis => Vec::new(),
+                    Method::Umbra => UMBRA_UNUSED_PARAMS.to_vec(),
+                },
             },
             uncertainty: estimate.uncertainty.clone(),
             views: None,
             combine: None,
+            warnings: crate::pipeline::warnings_after(prepared, light, estimate.result.counts.iou()),
+            pose: prepared.pose.clone(),
+            mask_preprocessing: match method {
+                Method::Thesis => prepared.selection_thesis.clone(),
+                Method::Umbra => prepared.selection_umbra.clone(),
+            },
         }
     }
 }

@@ -86,7 +86,7 @@ fn score_all(
         if cancel.load(Ordering::Relaxed) {
             return Err(Error::Cancelled);
         }
-        counts.extend(scorer.score_batch(chunk));
+        counts.extend(scorer.score_batch(chunk)?);
         *done += chunk.len() as u64;
         observe(&SearchEvent::Progress { done: *done, total });
     }

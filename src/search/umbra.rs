@@ -215,10 +215,10 @@ fn plateau_center(
     alpha: f64,
     m: usize,
     n: usize,
-) -> (DVec3, f64, u64) {
+) -> Result<(DVec3, f64, u64)> {
     let mut samples = super::cap::cap_samples(center, alpha, m, n);
     samples.push(center);
-    let per_view: Vec<Vec<Counts>> = views.iter().map(|v| v.scorer.score_batch(&samples)).collect();
+    let per_view: Vec<Vec<Counts>> = views.iter().map(|v| v.scorer.score_batch(&samples)).collect::<Result<_>>()?;
     let scores: Vec<f64> = (0..samples.len())
         .map(|k| {
             let mut s: Vec<f64> = per_view.iter().map(|c| c[k].iou()).collect();
@@ -243,7 +243,7 @@ fn plateau_center(
         .filter(|(_, &s)| s >= top - 1e-12)
         .map(|(v, _)| angle_between(*v, mid))
         .fold(0.0, f64::max);
-    (mid, radius, (samples.len() * views.len()) as u64)
+    Ok((mid, radius, (samples.len() * views.len()) as u64))
 }
 
 /// Runs umbra's method on one or more views (the first is the reference for the candidates,
@@ -278,7 +278,7 @@ pub fn estimate_umbra(
             if cancel.load(Ordering::Relaxed) {
                 return Err(Error::Cancelled);
             }
-            counts.extend(view.scorer.score_batch(chunk));
+            counts.extend(view.scorer.score_batch(chunk)?);
             evaluations += chunk.len() as u64;
             observe(&SearchEvent::Progress {
                 done: evaluations,
@@ -308,7 +308,7 @@ pub fn estimate_umbra(
     if cancel.load(Ordering::Relaxed) {
         return Err(Error::Cancelled);
     }
-    let per_view: Vec<Vec<Counts>> = views.iter().map(|v| v.scorer.score_batch(&grid)).collect();
+    let per_view: Vec<Vec<Counts>> = views.iter().map(|v| v.scorer.score_batch(&grid)).collect::<Result<_>>()?;
     evaluations += (grid.len() * views.len()) as u64;
     let grid_scores: Vec<f64> = (0..grid.len())
         .map(|g| {
@@ -359,7 +359,7 @@ pub fn estimate_umbra(
                 return Err(Error::Cancelled);
             }
             let (m, n) = options.plateau_samples;
-            let (center, radius, evals) = plateau_center(views, options.combine, light, alpha, m.max(1), n.max(1));
+            let (center, radius, evals) = plateau_center(views, options.combine, light, alpha, m.max(1), n.max(1))?;
             evaluations += evals;
             light = center;
             alpha = (3.0 * radius).max(alpha / 20.0);
@@ -383,7 +383,7 @@ pub fn estimate_umbra(
     let region = near_best_region(&f, light, score, tolerance);
     evaluations += region.evaluations;
     observe(&SearchEvent::Region { region: &region });
-    let counts = first.scorer.score_batch(&[light])[0];
+    let counts = first.scorer.score_batch(&[light])?[0];
     evaluations += 1;
     Ok(Estimate {
         result: ScoredLight { light, counts },

@@ -465,14 +465,14 @@ impl Scorer for CpuScorer {
         "cpu"
     }
 
-    fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts> {
+    fn score_batch(&self, directions: &[DVec3]) -> crate::Result<Vec<Counts>> {
         let mut out = Vec::with_capacity(directions.len());
         directions
             .par_iter()
             .with_min_len(64)
             .map_init(Scratch::default, |s, v| self.score_with(*v, s))
             .collect_into_vec(&mut out);
-        out
+        Ok(out)
     }
 }
 

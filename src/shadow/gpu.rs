@@ -314,10 +314,9 @@ impl Scorer for GpuScorer {
         "gpu"
     }
 
-    /// A GPU that fails mid-search (device lost) scores nothing: every direction gets an
-    /// empty shadow, which no search prefers; `try_score_batch` reports the failure itself.
-    fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts> {
-        self.try_score_batch(directions)
-            .unwrap_or_else(|_| vec![Counts { tp: 0, fp: 0, fn_: self.mask_pixels }; directions.len()])
+    /// A GPU that fails mid-search (device lost, a timeout) is an error, never a batch of
+    /// empty shadows that would silently yield a wrong light.
+    fn score_batch(&self, directions: &[DVec3]) -> crate::Result<Vec<Counts>> {
+        self.try_score_batch(directions).map_err(|e| crate::Error::Scorer { scorer: "gpu", message: e.to_string() })
     }
 }

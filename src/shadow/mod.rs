@@ -58,7 +58,9 @@ pub trait Scorer: Sync {
     fn name(&self) -> &'static str;
     /// Counts for every direction, in order. Directions with z ≤ 0 cast no shadow on the
     /// plane's upper side and score as an empty S(v).
-    fn score_batch(&self, directions: &[DVec3]) -> Vec<Counts>;
+    /// A scorer that fails (a GPU lost mid-search) says so: a search never takes a failure's
+    /// empty shadows for scores.
+    fn score_batch(&self, directions: &[DVec3]) -> crate::Result<Vec<Counts>>;
 }
 
 /// The index of the best counts: highest IoU, the first one on ties.
