@@ -90,6 +90,9 @@ pub struct PreprocessReport {
     pub coverage: f64,
     /// Whether M touches all four borders of the image.
     pub touches_every_border: bool,
+    /// The mask showed salt noise, and bumps of one or two thin pixels were removed before the
+    /// components were chosen.
+    pub salt_cleanup: bool,
     /// Fraction of pixels with mid-gray values (`MID_GRAY_LOW..=MID_GRAY_HIGH`).
     pub mid_gray: f64,
 }
@@ -103,6 +106,13 @@ pub struct Preprocessed {
     /// Every surviving filled region other than M, as row-major pixel indices, largest first.
     pub survivors: Vec<Vec<u32>>,
 }
+
+/// A mask with at least `SALT_MIN_SPECKS` components of at most `SALT_SPECK_MAX_PX` pixels
+/// shows salt noise; its one- and two-pixel bumps are removed (see `preprocess_near`).
+pub const SALT_MIN_SPECKS: usize = 5;
+pub const SALT_SPECK_MAX_PX: usize = 4;
+/// Thin runs of at most this many pixels are salt's bumps (see `remove_bumps`).
+pub const SALT_BUMP_MAX_PX: usize = 2;
 
 /// Gray values from here to `MID_GRAY_HIGH` are "mid-gray": a mask or an estimator's
 /// confidence has them only along its edges and in soft parts; a photo has them nearly
@@ -194,9 +204,6 @@ pub fn preprocess_near(
         }
         mid += (MID_GRAY_LOW..=MID_GRAY_HIGH).contains(&v) as usize;
     }
-    let contours = find_contours::<u32>(&binary);
-    drop(binary);
-
     // Every outer contour's filled region. Contour points are foreground pixels, never in the
     // frame, so x, y ≥ 1 below.
     struct Candidate {
@@ -204,17 +211,38 @@ pub fn preprocess_near(
         sum: u64,
         near: bool,
     }
-    let mut candidates = Vec::new();
-    for contour in contours.iter().filter(|c| c.border_type == BorderType::Outer) {
-        let points: Vec<(u32, u32)> = contour.points.iter().map(|p| (p.x - 1, p.y - 1)).collect();
-        let Some(region) = FilledRegion::new(&points) else {
-            continue;
-        };
-        let (sum, _) = region.intensity(&corrected);
-        let pixels: Vec<u32> = region.pixels().map(|(x, y)| y * width + x).collect();
-        let near = object.is_none_or(|o| pixels.iter().any(|&i| o.is_near(i as usize)));
-        candidates.push(Candidate { pixels, sum, near });
+    let regions = |binary: &GrayImage| -> Vec<Candidate> {
+        let contours = find_contours::<u32>(binary);
+        let mut candidates = Vec::new();
+        for contour in contours.iter().filter(|c| c.border_type == BorderType::Outer) {
+            let points: Vec<(u32, u32)> = contour.points.iter().map(|p| (p.x - 1, p.y - 1)).collect();
+            let Some(region) = FilledRegion::new(&points) else {
+                continue;
+            };
+            let (sum, _) = region.intensity(&corrected);
+            let pixels: Vec<u32> = region.pixels().map(|(x, y)| y * width + x).collect();
+            let near = object.is_none_or(|o| pixels.iter().any(|&i| o.is_near(i as usize)));
+            candidates.push(Candidate { pixels, sum, near });
+        }
+        candidates
+    };
+    let mut candidates = regions(&binary);
+    // Salt noise: many specks of a few pixels. The same noise lands next to the shadow too, where
+    // it joins the shadow as one-pixel bumps that bend its outline (one such pixel moved an
+    // answer by 0.23° in a 256 × 256 mask). Where the mask shows salt, thin runs of one or two
+    // pixels (in no 2 × 2 square of foreground) are removed; edges and corners down to right
+    // angles, and longer thin slivers, stay as they are. (A full 2 × 2 opening took 23 pixels of
+    // true shadow slivers from one mask.) A clean mask is left alone: its single tip pixels are
+    // signal.
+    let salt_specks = candidates.iter().filter(|c| c.pixels.len() <= SALT_SPECK_MAX_PX).count();
+    let salt_cleanup = object.is_some() && salt_specks >= SALT_MIN_SPECKS;
+    if salt_cleanup {
+        let mut opened = binary.clone();
+        if remove_bumps(&mut opened, object) > 0 {
+            candidates = regions(&opened);
+        }
     }
+    drop(binary);
     let outer_count = candidates.len();
     if candidates.is_empty() {
         return Err(no_shadow(level));
@@ -280,10 +308,16 @@ pub fn preprocess_near(
     }
     survivors_px.sort_by_key(|p| std::cmp::Reverse(p.len()));
     dropped.sort_by_key(|&n| std::cmp::Reverse(n));
-    let rule = match object {
+    let mut rule = match object {
         Some(o) => o.rule(),
         None => "every component (no object in the mask to test against)".to_string(),
     };
+    if salt_cleanup {
+        rule = format!(
+            "salt noise seen ({salt_specks} specks of at most {SALT_SPECK_MAX_PX} px): bumps of 1–2 thin pixels \
+             removed; {rule}"
+        );
+    }
     let total = (width as usize * height as usize) as f64;
     let report = PreprocessReport {
         otsu_level: level,
@@ -296,9 +330,77 @@ pub fn preprocess_near(
         rule,
         coverage: foreground as f64 / total,
         touches_every_border,
+        salt_cleanup,
         mid_gray: mid as f64 / total,
     };
     Ok(Preprocessed { mask, report, survivors: survivors_px })
+}
+
+/// Removes one- and two-pixel bumps from a binary image (0 or 255) in place: pixels in no
+/// 2 × 2 square of foreground ("thin" pixels) whose 8-connected group of thin pixels has at most
+/// `SALT_BUMP_MAX_PX` pixels. Longer thin runs (a shadow's sliver beside the object, a thin tip)
+/// stay, and so do groups touching `keep` (the object region, in image pixels without the
+/// binary image's one-pixel frame: the object's edge cuts true slivers of shadow). Returns the
+/// foreground pixels left.
+fn remove_bumps(binary: &mut GrayImage, keep: Option<&ObjectRegion>) -> usize {
+    let (w, h) = (binary.width() as usize, binary.height() as usize);
+    let raw: &mut [u8] = binary;
+    // square[i]: the 2 × 2 square whose top-left pixel is i is all foreground.
+    let mut square = vec![false; w * h];
+    for y in 0..h.saturating_sub(1) {
+        for x in 0..w.saturating_sub(1) {
+            let i = y * w + x;
+            square[i] = raw[i] != 0 && raw[i + 1] != 0 && raw[i + w] != 0 && raw[i + w + 1] != 0;
+        }
+    }
+    let thin: Vec<bool> = (0..w * h)
+        .map(|i| {
+            let (x, y) = (i % w, i / w);
+            let held = square[i]
+                || (x > 0 && square[i - 1])
+                || (y > 0 && square[i - w])
+                || (x > 0 && y > 0 && square[i - w - 1]);
+            raw[i] != 0 && !held
+        })
+        .collect();
+    let mut seen = vec![false; w * h];
+    let (mut group, mut stack) = (Vec::new(), Vec::new());
+    for start in 0..w * h {
+        if !thin[start] || seen[start] {
+            continue;
+        }
+        group.clear();
+        seen[start] = true;
+        stack.push(start);
+        while let Some(i) = stack.pop() {
+            group.push(i);
+            let (x, y) = (i % w, i / w);
+            for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                    let j = ny * w + nx;
+                    if thin[j] && !seen[j] {
+                        seen[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        // Group pixels are in the padded frame: image pixel (x − 1, y − 1).
+        let touches_kept = keep.is_some_and(|o| {
+            let ow = o.width as usize;
+            group.iter().any(|&i| {
+                let (x, y) = (i % w, i / w);
+                (y.saturating_sub(2)..(y + 1).min(o.height as usize))
+                    .any(|iy| (x.saturating_sub(2)..(x + 1).min(ow)).any(|ix| o.pixels[iy * ow + ix]))
+            })
+        });
+        if group.len() <= SALT_BUMP_MAX_PX && !touches_kept {
+            for &i in &group {
+                raw[i] = 0;
+            }
+        }
+    }
+    raw.iter().filter(|&&v| v != 0).count()
 }
 
 /// Whether the set touches the first and last row and the first and last column.

@@ -582,3 +582,27 @@ fn auto_polarity_picks_the_class_that_touches_the_object_and_covers_less() {
     assert_eq!(choice, Polarity::Black);
     assert!(!looks[0].touches_object && looks[1].touches_object);
 }
+
+#[test]
+fn salt_bumps_on_the_shadow_go_only_where_the_mask_shows_salt() {
+    let object = object_at(120, 90, OBJECT);
+    let mut bumped = shadow_mask();
+    bumped.put_pixel(75, 44, Luma([255])); // a one-pixel bump on the shadow's top edge
+    bumped.put_pixel(60, 44, Luma([255])); // a bump touching the object's image: kept
+                                           // Without salt elsewhere, a single pixel is signal: kept.
+    let p = run_near(&bumped, &object);
+    assert_eq!(p.report.shadow_pixels, 360 + 2);
+    assert!(!p.report.salt_cleanup);
+    // With salt far away (five specks), the bump away from the object is salt too.
+    let mut salted = bumped.clone();
+    for k in 0..5 {
+        salted.put_pixel(5 + 20 * k, 85, Luma([255]));
+    }
+    let p = run_near(&salted, &object);
+    assert!(p.report.salt_cleanup);
+    assert_eq!(p.report.shadow_pixels, 360 + 1);
+    assert!(p.mask.get(60, 44) && !p.mask.get(75, 44));
+    assert!(p.report.rule.starts_with("salt noise seen"));
+    // The shadow's own corners and edges are untouched.
+    assert!(p.mask.get(60, 45) && p.mask.get(89, 56) && p.mask.get(89, 45));
+}
