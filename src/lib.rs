@@ -4,8 +4,10 @@
 //! The data flow, one module per stage:
 //! `scene` (scene file, camera, object) → `mask` (preprocessing to M) → `shadow` (the
 //! visible-shadow scorer) → `search` (candidates and the cap refinement) → `report` (result
-//! file, trace, overlay). `app` is the desktop UI on top of them; nothing below it knows of it.
+//! file, trace, overlay). `app` (cargo feature `app`) is the desktop UI on top of them; nothing below it knows of it. The
+//! command line (feature `cli`) lives in the binary.
 
+#[cfg(feature = "app")]
 pub mod app;
 pub mod bench;
 pub mod error;

@@ -582,3 +582,23 @@ fn a_new_scene_is_assembled_saved_and_opened() {
     assert_eq!(made.inputs.mask.canonicalize().unwrap(), dir.path().join("mask.png").canonicalize().unwrap());
     assert_eq!(made.mesh.vertices.len(), demo.mesh.vertices.len(), "a unit box by default");
 }
+
+/// An inverted mask: the status strip shows its warning as soon as the scene opens, and the
+/// search's answer keeps it there with the answer's own (a low IoU).
+#[test]
+fn the_status_strip_shows_the_masks_and_the_answers_warnings() {
+    let (dir, scene) = demo_copy();
+    let mask = image::open(dir.path().join("mask.png")).unwrap().to_luma8();
+    let mut inverted = mask.clone();
+    inverted.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
+    inverted.save(dir.path().join("mask.png")).unwrap();
+    let mut h = harness(&scene);
+    h.step();
+    assert!(has_label_containing(&h, "warning: mask_inverted: "), "the mask's warning is not shown");
+    assert!(!has_label_containing(&h, "warning: low_iou"));
+    h.get_by_label("Run").click();
+    step_until(&mut h, "the search", finished);
+    h.step();
+    assert!(has_label_containing(&h, "warning: mask_inverted: "));
+    assert!(has_label_containing(&h, "warning: low_iou: "), "the answer's warning is not shown");
+}

@@ -156,3 +156,29 @@ fn ensemble_all_uses_each_mask_file_once() {
     assert_eq!(masks.len(), 2, "{masks:?}");
     assert!(masks[0].ends_with("mask.png") && masks[1].ends_with("mask_soft.png"), "{masks:?}");
 }
+
+#[test]
+fn eval_refuses_thesis_only_flags_for_umbra_but_compare_takes_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = dir.path().join("set");
+    let synth = Command::new(BIN)
+        .args(["synth", set.to_str().unwrap(), "--count", "1", "--seed", "4", "--models", "none"])
+        .output()
+        .unwrap();
+    assert_eq!(synth.status.code(), Some(0), "{}", String::from_utf8_lossy(&synth.stderr));
+    let out = dir.path().join("out");
+    let run = |extra: &[&str]| {
+        Command::new(BIN)
+            .args(["eval", set.to_str().unwrap(), "--out", out.to_str().unwrap(), "--scorer", "cpu", "--no-pictures"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let refused = run(&["--m", "9"]);
+    assert_eq!(refused.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&refused.stderr);
+    assert!(err.contains("--m") && err.contains("--compare"), "{err}");
+    assert!(!out.join("report.md").exists(), "work was done");
+    let compared = run(&["--compare", "--m", "9", "--n", "17", "--r", "1"]);
+    assert_eq!(compared.status.code(), Some(0), "{}", String::from_utf8_lossy(&compared.stderr));
+}

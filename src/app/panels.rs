@@ -174,7 +174,9 @@ pub fn status_bar(app: &mut UmbraApp, ui: &mut Ui) {
             (None, None) => Vec::new(),
         };
         for w in &warnings {
-            ui.label(RichText::new(format!("⚠ {}: {}", w.code, w.message)).color(Color32::from_rgb(255, 190, 60)));
+            ui.label(
+                RichText::new(format!("warning: {}: {}", w.code, w.message)).color(Color32::from_rgb(255, 190, 60)),
+            );
         }
         let mut dismiss = None;
         for (i, n) in app.notices.iter().enumerate().rev().take(3) {

@@ -17,5 +17,21 @@ pub fn run(args: AppArgs) -> Result<()> {
         // window opens; the app shows later errors itself.
         umbra::scene::Scene::load(path)?;
     }
-    umbra::app::run(args.scene)
+    run_app(args.scene)
+}
+
+#[cfg(feature = "app")]
+fn run_app(scene: Option<PathBuf>) -> Result<()> {
+    umbra::app::run(scene)
+}
+
+/// Built with `--no-default-features --features cli`: the command line without the desktop app.
+#[cfg(not(feature = "app"))]
+fn run_app(_scene: Option<PathBuf>) -> Result<()> {
+    Err(umbra::Error::input(
+        "command line",
+        "app",
+        "this umbra was built without the desktop app (cargo feature `app`); use `umbra estimate SCENE`",
+    )
+    .into())
 }
