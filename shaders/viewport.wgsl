@@ -1,5 +1,5 @@
 // The app's viewport: the camera frame, the object's cast shadow darkening it, the mask layers
-// and the virtual object, all drawn in the frame's pixel coordinates (DESIGN.md: pixel (i, j)
+// and the virtual object, all drawn in the frame's pixel coordinates (docs/conventions.md: pixel (i, j)
 // covers [i, i+1) × [j, j+1)). The CPU projects geometry with the scene's camera in f64 and
 // hands homogeneous image coordinates (u·w, v·w, w), w = depth: the GPU's clipping then cuts
 // away whatever lies behind the camera, as the library's scorer clips its shadow polygons.

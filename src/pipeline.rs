@@ -97,7 +97,7 @@ impl PoseInfo {
 /// Methods `--method` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Method {
-    /// The thesis's method exactly (DESIGN.md): the baseline.
+    /// The thesis's method exactly (docs/conventions.md): the baseline.
     Thesis,
     /// umbra's own method (README, "umbra's method"): global stage, continuous score and
     /// optimizer, near-best region. The default.

@@ -1,5 +1,5 @@
 //! The `umbra estimate` command end to end: the real binary on the demo scene and on scenes
-//! written into temporary folders. Checks the summary on stdout, the result file (DESIGN.md,
+//! written into temporary folders. Checks the summary on stdout, the result file (docs/formats.md,
 //! field for field and in order), the trace of every stage, the overlay PNG, the errors on bad
 //! input (exit status 2, file and field named, nothing written) and the parameter extremes.
 //!
@@ -277,7 +277,7 @@ struct Params {
 const DEFAULTS: Params = Params { alpha_deg: 30.0, r: 3, s: 3, m: 129, n: 513 };
 const SMALL_PARAMS: Params = Params { m: 17, n: 33, ..DEFAULTS };
 
-/// What every valid result must satisfy (DESIGN.md's result file), whatever the parameters.
+/// What every valid result must satisfy (docs/formats.md's result file), whatever the parameters.
 fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3]) -> Value {
     run.assert_ok();
     let text = std::fs::read_to_string(&run.json).expect("result file");
@@ -327,7 +327,7 @@ fn check_result(run: &Run, scene: &Path, params: Params, r_rows: &[[f64; 3]; 3])
     let iou = f(&v["iou"]);
     assert!((0.0..=1.0).contains(&iou), "iou {iou}");
 
-    // Azimuth and elevation per DESIGN.md.
+    // Azimuth and elevation per docs/conventions.md.
     let az = f(&v["azimuth_deg"]);
     let el = f(&v["elevation_deg"]);
     assert!((0.0..360.0).contains(&az), "azimuth {az}");
@@ -415,7 +415,7 @@ fn count_candidates(trace: &Value) -> u64 {
     a.iter().map(|pa| b.iter().filter(|pb| (*pa - **pb).z > 0.0).count() as u64).sum()
 }
 
-/// The cap sample direction at (φ, θ) around `center` per DESIGN.md's frame, written here
+/// The cap sample direction at (φ, θ) around `center` per docs/conventions.md's frame, written here
 /// independently of the library: i = normalize(z × v) (+x at the poles), j = v × i, k = v.
 fn cap_direction(center: DVec3, phi: f64, theta: f64) -> DVec3 {
     let k = center.normalize();
@@ -967,7 +967,7 @@ fn extreme_s_deeper_than_the_grid() {
     }
 }
 
-/// Once a sector is down to two samples on an axis, its halves are one sample each (DESIGN.md:
+/// Once a sector is down to two samples on an axis, its halves are one sample each (docs/conventions.md:
 /// "quadrants split the current index range in halves of both"), so a descent deeper than the
 /// grid ends on one sample, the best of its last sector. With halves that share their middle
 /// sample, a two-sample range [a, a+2) splits into [a, a+1) and [a, a+2) — itself — and the

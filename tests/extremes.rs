@@ -6,7 +6,7 @@
 //! - every IoU lies in [0, 1] and the counts agree with the mask (TP + FN = |M|);
 //! - samples at or below the horizon score nothing (no TP, no FP): they cast no shadow;
 //! - `--method thesis`: the result is the best sample above the plane of the last cap scored
-//!   and lies within that cap (DESIGN.md: the thesis's result may score below the initial
+//!   and lies within that cap (docs/conventions.md: the thesis's result may score below the initial
 //!   estimate, as its tables show, so "never worse than the initial estimate" is asserted
 //!   where the method promises it: r = 0 returns the initial estimate, and umbra's method);
 //! - `--method umbra` (which ignores α, r, s, m, n) gives a valid answer never worse than the

@@ -523,7 +523,7 @@ pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
     })
 }
 
-/// A unit light from azimuth and elevation in degrees (DESIGN.md's angles).
+/// A unit light from azimuth and elevation in degrees (docs/conventions.md's angles).
 pub fn light_from_az_el(az_deg: f64, el_deg: f64) -> DVec3 {
     let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
     DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())

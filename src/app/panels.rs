@@ -440,7 +440,7 @@ pub fn export_all(app: &mut UmbraApp, ctx: &egui::Context) {
     app.export_viewport_png(ctx, dir.join("viewport.png"));
 }
 
-/// Writes the result file (DESIGN.md) of the last search.
+/// Writes the result file (docs/formats.md) of the last search.
 pub fn export_result(app: &mut UmbraApp, path: PathBuf) {
     let (Some(doc), Some(live)) = (&app.doc, &app.live) else { return };
     let Some(est) = &live.estimate else { return };

@@ -337,7 +337,7 @@ pub struct Outcome {
     /// The scorer that scored the directions (`cpu` or `gpu`).
     #[serde(default)]
     pub scorer: String,
-    /// Directions handed to a scorer (DESIGN.md's `evaluations`).
+    /// Directions handed to a scorer (`evaluations`, docs/conventions.md).
     pub evaluations: u64,
     /// Time per scene: the estimate's wall time (loading, preprocessing, candidates, refine).
     pub seconds: f64,

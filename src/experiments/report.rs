@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-/// The thesis's figures (DESIGN.md, "Figures from the thesis"; shares, medians and Table 5's
+/// The thesis's figures (the thesis's Tables 4–6; shares, medians and Table 5's
 /// maxima computed from the thesis's Tables 4 and 5, 16 scenes each).
 pub mod thesis {
     /// Table 4: ground-truth shadow as input (α 30°, r 3, s 3, 129 × 513).

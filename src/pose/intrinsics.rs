@@ -3,7 +3,7 @@
 //!
 //! Distortion acts on normalized camera coordinates (x, y) = ((u − cx)/fx, (v − cy)/fy), so the
 //! half-pixel shift between OpenCV's pixel centers (integers) and umbra's (i + 0.5) only moves
-//! cx and cy: a calibration file's cx, cy get + 0.5 when read (DESIGN.md), and the coefficients
+//! cx and cy: a calibration file's cx, cy get + 0.5 when read (docs/conventions.md), and the coefficients
 //! are used as they are.
 
 use std::path::Path;

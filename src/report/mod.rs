@@ -1,4 +1,4 @@
-//! Stage 5: what an estimate leaves behind: the result file (DESIGN.md), the trace of every
+//! Stage 5: what an estimate leaves behind: the result file (docs/formats.md), the trace of every
 //! stage, and the overlay PNG. All files are written atomically.
 
 pub mod overlay;
@@ -45,7 +45,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     result.map_err(err)
 }
 
-/// Azimuth in [0°, 360°) from +x toward +y, and elevation above the plane (DESIGN.md).
+/// Azimuth in [0°, 360°) from +x toward +y, and elevation above the plane (docs/conventions.md).
 pub fn azimuth_elevation_deg(v: glam::DVec3) -> (f64, f64) {
     let az = v.y.atan2(v.x).to_degrees().rem_euclid(360.0);
     let el = v.z.atan2(v.x.hypot(v.y)).to_degrees();

@@ -1,4 +1,4 @@
-//! The result file of `umbra estimate --json` (DESIGN.md). Other tools read it: fields are
+//! The result file of `umbra estimate --json` (docs/formats.md). Other tools read it: fields are
 //! only ever added, never renamed or dropped.
 
 use serde::Serialize;
@@ -46,7 +46,7 @@ pub struct Params {
 /// The parameters umbra's method leaves unused (it has no cap grid).
 pub const UMBRA_UNUSED_PARAMS: &[&str] = &["alpha_deg", "r", "s", "m", "n"];
 
-/// Field order follows DESIGN.md.
+/// Field order follows docs/formats.md.
 #[derive(Debug, Clone, Serialize)]
 pub struct ResultFile {
     pub schema: u32,

@@ -1,4 +1,4 @@
-//! The pinhole camera of DESIGN.md: K in the pixel-center-at-(i+0.5) convention, R and t map
+//! The pinhole camera of docs/conventions.md: K in the pixel-center-at-(i+0.5) convention, R and t map
 //! marker coordinates to camera coordinates (x right, y down, z forward).
 
 use glam::{DMat3, DVec2, DVec3};

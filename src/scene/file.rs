@@ -1,4 +1,4 @@
-//! The scene file as written: serde structs that mirror `scene.toml` (DESIGN.md, "Scene files")
+//! The scene file as written: serde structs that mirror `scene.toml` (docs/formats.md)
 //! key for key, before any validation.
 //!
 //! Every field is optional here and every table denies unknown keys. Optional, because a missing
@@ -119,7 +119,7 @@ pub struct TruthTable {
     pub kind: Option<TruthKindField>,
 }
 
-/// `[search]`: parameters of the search; what is missing takes the defaults (DESIGN.md).
+/// `[search]`: parameters of the search; what is missing takes the defaults (docs/formats.md).
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SearchTable {

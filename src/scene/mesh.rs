@@ -50,7 +50,7 @@ impl Mesh {
         })
     }
 
-    /// Object points A (thesis 4.2.1, DESIGN.md): the vertices, the midpoints of the triangles'
+    /// Object points A (thesis 4.2.1, docs/conventions.md): the vertices, the midpoints of the triangles'
     /// edges and the triangles' centroids, without duplicates, in that order (first occurrence
     /// wins). A box of 12 triangles gives 8 + 18 + 12 = 38 points.
     pub fn object_points(&self) -> Vec<DVec3> {

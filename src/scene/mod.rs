@@ -1,4 +1,4 @@
-//! Stage 0: the scene file. Parses and validates `scene.toml` (DESIGN.md) into a `Scene`: the
+//! Stage 0: the scene file. Parses and validates `scene.toml` (docs/formats.md) into a `Scene`: the
 //! camera, the marker, the object's mesh placed in the marker frame, the input images, the
 //! optional true light and the search parameters.
 //!
@@ -219,7 +219,7 @@ impl Scene {
     }
 }
 
-/// Largest entry of |RᵀR − I| a rotation read from a file may have (DESIGN.md).
+/// Largest entry of |RᵀR − I| a rotation read from a file may have (docs/conventions.md).
 const ROTATION_TOLERANCE: f64 = 1e-3;
 
 /// `[camera]` validated: intrinsics resolved (K, fov_y_deg or a calibration file), the pose as

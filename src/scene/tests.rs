@@ -6,7 +6,7 @@ use glam::{DMat3, DVec3};
 
 use super::*;
 
-/// The example scene of DESIGN.md, with the commented-out lines left out.
+/// The example scene of docs/conventions.md, with the commented-out lines left out.
 const EXAMPLE: &str = r#"
 [camera]
 image_size = [256, 256]            # width, height of the image that K refers to (= the mask's size)

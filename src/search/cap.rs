@@ -9,7 +9,7 @@ pub fn angle_between(a: DVec3, b: DVec3) -> f64 {
     a.cross(b).length().atan2(a.dot(b))
 }
 
-/// The cap's local frame (DESIGN.md): i = normalize(z × v), j = v × i, k = v; at the poles,
+/// The cap's local frame (docs/conventions.md): i = normalize(z × v), j = v × i, k = v; at the poles,
 /// where z × v vanishes, i = +x.
 pub fn cap_frame(center: DVec3) -> (DVec3, DVec3, DVec3) {
     let k = center.normalize();

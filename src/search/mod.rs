@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::shadow::Counts;
 
-/// The search parameters (DESIGN.md). α in degrees here, as in files and the UI.
+/// The search parameters (docs/conventions.md). α in degrees here, as in files and the UI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SearchParams {
     pub alpha_deg: f64,
@@ -57,7 +57,7 @@ pub const MAX_DESCENT_LEVELS: u32 = 1000;
 pub const MAX_REFINE_EVALUATIONS: u64 = 1_000_000_000;
 
 impl SearchParams {
-    /// Checks the ranges of DESIGN.md; the field names are the CLI's and the scene file's.
+    /// Checks the ranges of docs/formats.md; the field names are the CLI's and the scene file's.
     pub fn validate(&self) -> crate::Result<()> {
         let bad = |field: &str, message: String| crate::Error::input("command line", field, message);
         if !(self.alpha_deg.is_finite() && self.alpha_deg > 0.0 && self.alpha_deg <= 180.0) {

@@ -1,4 +1,4 @@
-//! The thesis's method exactly (`--method thesis`, DESIGN.md): the best candidate, then r cap
+//! The thesis's method exactly (`--method thesis`, docs/conventions.md): the best candidate, then r cap
 //! samplings, each followed by a sector descent of max(s, 1) levels that picks the next cap;
 //! the result is the best sample of the last cap.
 
@@ -54,7 +54,7 @@ pub struct Estimate {
 /// Quadrant splits per descent. The thesis text: "We partition the cap in sectors and pick the
 /// one whose IoU integration per unit area is the highest. The sector is subdivided a number of
 /// times equal to parameter s" — the partition, then s subdivision levels, at least one
-/// (s = 0 behaves as s = 1, DESIGN.md). Measured on exact masks (tests/recovery.rs) this
+/// (s = 0 behaves as s = 1, docs/conventions.md). Measured on exact masks (tests/recovery.rs) this
 /// reading reproduces Table 4 (mean 0.39° against the thesis's 0.407°, max 1.40° against
 /// 1.404°); s splits in all gave a mean of 0.55° and a max of 2.0°.
 pub fn descent_splits(s: u32) -> usize {

@@ -1,6 +1,6 @@
 //! Stage 3: scoring a light direction. For a direction v the visible shadow S(v) is rendered as
 //! row spans of pixel centers and compared with the preprocessed mask M, giving exact integer
-//! counts (TP, FP, FN) and IoU = TP / (TP + FP + FN) (DESIGN.md, thesis eq. 4.1).
+//! counts (TP, FP, FN) and IoU = TP / (TP + FP + FN) (docs/conventions.md, thesis eq. 4.1).
 //!
 //! Scoring is batched behind the `Scorer` trait so the search is one code path whatever scores
 //! the directions (the CPU reference here; a GPU scorer later).

@@ -17,7 +17,7 @@
 //! 2. **Shape** ([`ErrorModel::Blobs`]): disks on the plane centered on the visible outline of
 //!    the cast shadow are added to it.
 //! 3. **Hiding**: the pixels of the object's own image are taken out (the visible shadow of
-//!    DESIGN.md), as the estimator would not mark shadow on the object.
+//!    docs/conventions.md), as the estimator would not mark shadow on the object.
 //! 4. **Shape** ([`ErrorModel::Holes`], [`ErrorModel::Missing`]): parts of the visible shadow are
 //!    taken out.
 //! 5. **Gray levels** ([`ErrorModel::Soft`]): the binary mask is blurred to gray edges, dimmed and

@@ -9,7 +9,7 @@
 //! 8 × 8 square (0 = its top-left black border cell), and a 1 is white. This is also AprilTag's
 //! own `apriltag_to_image` layout, so the drawn tag is the tag as printed.
 //!
-//! In the marker frame (DESIGN.md) the black square spans [−size/2, size/2]² and the tag is
+//! In the marker frame (docs/conventions.md) the black square spans [−size/2, size/2]² and the tag is
 //! drawn as printed on paper lying on the plane and seen from above with +x to the right and
 //! +y up: column 0 is at x = −size/2, row 0 at y = +size/2. The paper is white and
 //! [`PAPER_MARGIN_CELLS`] cells wider than the black square on each side.

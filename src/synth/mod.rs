@@ -5,7 +5,7 @@
 //! models (`errors`).
 //!
 //! A set is a folder with one subfolder per scene (`scene_000`, `scene_001`, …), each holding
-//! a `scene.toml` in DESIGN.md's format with its images, and a `set.json` that lists the
+//! a `scene.toml` in docs/formats.md's format with its images, and a `set.json` that lists the
 //! scenes, the seed and the options. Scene `i` depends only on the seed, `i` and the options
 //! (never on `count`), so a larger set extends a smaller one with the same seed.
 //!
@@ -358,7 +358,7 @@ pub struct SetRecord {
     pub scenes: Vec<SceneRecord>,
 }
 
-/// A unit vector from azimuth and elevation in degrees (DESIGN.md's convention).
+/// A unit vector from azimuth and elevation in degrees (docs/conventions.md's convention).
 pub fn from_azimuth_elevation(azimuth_deg: f64, elevation_deg: f64) -> DVec3 {
     let (a, e) = (azimuth_deg.to_radians(), elevation_deg.to_radians());
     DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())

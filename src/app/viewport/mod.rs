@@ -224,7 +224,7 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, layers: &Layers, scenery: &Scene
 
     let hover = response.hover_pos().map(|p| view.to_image(rect, p));
     if let Some(p) = hover {
-        // The frame pixel under the pointer (DESIGN.md: pixel (i, j) covers [i, i+1) × [j, j+1)).
+        // The frame pixel under the pointer (docs/conventions.md: pixel (i, j) covers [i, i+1) × [j, j+1)).
         painter.text(
             rect.left_bottom() + Vec2::new(6.0, -6.0),
             egui::Align2::LEFT_BOTTOM,
