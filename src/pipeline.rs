@@ -225,7 +225,7 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
 }
 
 /// `prepare` with options from the command line or the app.
-pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
+pub fn prepare_with(scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
     let started = Instant::now();
     let (mask_name, mask_path) = scene.mask_path(mask_choice)?;
     let field = match scene.inputs.masks.iter().find(|(n, _)| *n == mask_name) {
@@ -234,6 +234,30 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
         _ => "inputs.mask".to_string(),
     };
     let gray = mask::load_gray(&mask_path, &field)?;
+    prepare_gray(scene, mask_name, mask_path, field, gray, options, started)
+}
+
+/// `prepare_with` on a mask already in memory (a program's or a notebook's array): `mask_path`
+/// and `field` only name it in messages and the result file.
+pub fn prepare_from_gray(
+    scene: Scene,
+    mask_label: &str,
+    gray: image::GrayImage,
+    options: &PrepareOptions,
+) -> Result<Prepared> {
+    let field = "mask".to_string();
+    prepare_gray(scene, mask_label.to_string(), PathBuf::from(mask_label), field, gray, options, Instant::now())
+}
+
+fn prepare_gray(
+    mut scene: Scene,
+    mask_name: String,
+    mask_path: PathBuf,
+    field: String,
+    gray: image::GrayImage,
+    options: &PrepareOptions,
+    started: Instant,
+) -> Result<Prepared> {
     let (w, h) = gray.dimensions();
     let camera = match scene.inputs.mask_region {
         Some(region) => scene.camera.cropped(region, (w, h)),
@@ -523,4 +547,152 @@ impl Prepared {
     pub fn confidence_scorer(&self) -> SoftScorer {
         SoftScorer::new(&self.scorer, &self.scene.mesh, &self.confidence, DEFAULT_SUBROWS)
     }
+}
+
+/// What one estimate is asked for, as `umbra estimate SCENE` takes it from its flags: the
+/// method (None: the scene's `[search] method`, else umbra's), a preset and explicit
+/// parameters (the thesis's method only), the scorer and the mask's polarity.
+#[derive(Debug, Clone, Default)]
+pub struct EstimateRequest {
+    pub method: Option<String>,
+    pub preset: Option<String>,
+    pub alpha_deg: Option<f64>,
+    pub r: Option<u32>,
+    pub s: Option<u32>,
+    pub m: Option<u32>,
+    pub n: Option<u32>,
+    pub scorer: ScorerChoice,
+    pub polarity: PolarityChoice,
+}
+
+impl EstimateRequest {
+    /// The method, from the request, then the scene's `[search]`, then the default.
+    pub fn method(&self, scene: &Scene) -> Result<Method> {
+        let name =
+            self.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
+        Method::parse(&name).ok_or_else(|| {
+            Error::input("command line", "method", format!("unknown method {name:?} (known: umbra, thesis)"))
+        })
+    }
+
+    /// Search parameters: the defaults, then the scene's `[search]`, then the preset, then the
+    /// explicit values; refused for umbra's method, which does not use them.
+    pub fn params(&self, scene: &Scene, method: Method) -> Result<SearchParams> {
+        let given: Vec<&str> = [
+            ("preset", self.preset.is_some()),
+            ("alpha_deg", self.alpha_deg.is_some()),
+            ("r", self.r.is_some()),
+            ("s", self.s.is_some()),
+            ("m", self.m.is_some()),
+            ("n", self.n.is_some()),
+        ]
+        .iter()
+        .filter(|(_, g)| *g)
+        .map(|(f, _)| *f)
+        .collect();
+        if method == Method::Umbra && !given.is_empty() {
+            return Err(Error::input(
+                "command line",
+                given[0],
+                format!("{} only applies to the thesis's method (method thesis)", given.join(", ")),
+            ));
+        }
+        let preset = match &self.preset {
+            Some(name) => Some(crate::search::presets::by_name(name).ok_or_else(|| {
+                Error::input("command line", "preset", format!("unknown preset {name:?} (fast, default, precise)"))
+            })?),
+            None => None,
+        };
+        let d = SearchParams::default();
+        let f = &scene.search;
+        let p = preset.map(|p| p.params);
+        let params = SearchParams {
+            alpha_deg: self.alpha_deg.or(p.map(|p| p.alpha_deg)).or(f.alpha_deg).unwrap_or(d.alpha_deg),
+            r: self.r.or(p.map(|p| p.r)).or(f.r).unwrap_or(d.r),
+            s: self.s.or(p.map(|p| p.s)).or(f.s).unwrap_or(d.s),
+            m: self.m.or(p.map(|p| p.m)).or(f.m).unwrap_or(d.m),
+            n: self.n.or(p.map(|p| p.n)).or(f.n).unwrap_or(d.n),
+        };
+        params.validate()?;
+        Ok(params)
+    }
+}
+
+/// One estimate of a prepared view, as `umbra estimate --json` writes it (what the Python
+/// package returns): the method and parameters of `request`, umbra's default options.
+pub fn estimate_result(
+    prepared: &mut Prepared,
+    request: &EstimateRequest,
+    cancel: &AtomicBool,
+) -> Result<crate::report::result::ResultFile> {
+    let started = Instant::now();
+    let method = request.method(&prepared.scene)?;
+    let params = request.params(&prepared.scene, method)?;
+    let total = prepared.a.len() as u64 * prepared.b.len() as u64 + params.refine_evaluations();
+    let scorer = prepared.use_scorer(request.scorer, total)?;
+    let estimate = run(prepared, method, &params, cancel, &mut |_| {})?;
+    let seconds = started.elapsed().as_secs_f64() + prepared.seconds_preprocess;
+    Ok(crate::report::result::ResultFile::new(prepared, method, &params, scorer, &estimate, seconds))
+}
+
+/// The scene file's own R and t beside a pose solved from the marker.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct SceneDifference {
+    /// The scene file's R and t.
+    #[serde(rename = "R")]
+    pub r: [[f64; 3]; 3],
+    pub t: [f64; 3],
+    pub rotation_error_deg: f64,
+    /// |t − t_scene| / |t_scene|, percent.
+    pub translation_error_percent: f64,
+}
+
+/// What `umbra pose --json` writes (and the Python package's `umbra.pose` returns).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PoseFile {
+    pub schema: u32,
+    pub umbra_version: &'static str,
+    pub scene: String,
+    #[serde(flatten)]
+    pub report: crate::pose::PoseReport,
+    /// Present when the scene file gives R and t too.
+    pub scene_pose: Option<SceneDifference>,
+}
+
+/// The camera pose from the scene's marker: the scene's own solved pose when its file gave no
+/// R and t; otherwise solved anyway (clicked corners, else the detected marker) and compared
+/// with the file's.
+pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
+    let (report, difference) = match &scene.pose {
+        Some(r) => (r.clone(), None),
+        None => {
+            let report = crate::pose::solve_scene_pose(&crate::pose::PoseInputs {
+                scene_file: &scene.path,
+                k: scene.camera.k,
+                width: scene.camera.width,
+                height: scene.camera.height,
+                distortion: scene.distortion.as_ref(),
+                marker: &scene.marker,
+                frame: scene.inputs.frame.as_deref(),
+            })?;
+            let (r, t) = (report.rotation(), report.translation());
+            let m = scene.camera.r.transpose() * r;
+            let axis = DVec3::new(m.y_axis.z - m.z_axis.y, m.z_axis.x - m.x_axis.z, m.x_axis.y - m.y_axis.x);
+            let trace = m.x_axis.x + m.y_axis.y + m.z_axis.z;
+            let diff = SceneDifference {
+                r: crate::scene::camera::mat3_rows(scene.camera.r),
+                t: scene.camera.t.to_array(),
+                rotation_error_deg: axis.length().atan2(trace - 1.0).to_degrees(),
+                translation_error_percent: (t - scene.camera.t).length() / scene.camera.t.length() * 100.0,
+            };
+            (report, Some(diff))
+        }
+    };
+    Ok(PoseFile {
+        schema: 1,
+        umbra_version: env!("CARGO_PKG_VERSION"),
+        scene: scene.path.display().to_string(),
+        report,
+        scene_pose: difference,
+    })
 }

@@ -7,11 +7,10 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
-use serde::Serialize;
 
-use umbra::pose::{self, PoseInputs, PoseReport};
+use umbra::pipeline;
+use umbra::pose::{self, PoseReport};
 use umbra::report::write_atomic;
-use umbra::scene::camera::mat3_rows;
 use umbra::scene::Scene;
 use umbra::Error;
 
@@ -46,71 +45,17 @@ pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
     Ok((Scene::from_toml_str(&text, path)?, text))
 }
 
-#[derive(Serialize)]
-struct SceneDifference {
-    /// The scene file's R and t.
-    #[serde(rename = "R")]
-    r: [[f64; 3]; 3],
-    t: [f64; 3],
-    rotation_error_deg: f64,
-    /// |t − t_scene| / |t_scene|, percent.
-    translation_error_percent: f64,
-}
-
-#[derive(Serialize)]
-struct PoseFile<'a> {
-    schema: u32,
-    umbra_version: &'static str,
-    scene: String,
-    #[serde(flatten)]
-    report: &'a PoseReport,
-    /// Present when the scene file gives R and t too.
-    scene_pose: Option<&'a SceneDifference>,
-}
-
 pub fn run(args: PoseArgs) -> Result<()> {
     let (scene, _) = load_scene(&args.scene)?;
-    // The scene's own pose when the file gave none; otherwise solve anyway and compare.
-    let (report, difference) = match &scene.pose {
-        Some(r) => (r.clone(), None),
-        None => {
-            let report = pose::solve_scene_pose(&PoseInputs {
-                scene_file: &scene.path,
-                k: scene.camera.k,
-                width: scene.camera.width,
-                height: scene.camera.height,
-                distortion: scene.distortion.as_ref(),
-                marker: &scene.marker,
-                frame: scene.inputs.frame.as_deref(),
-            })?;
-            let (r, t) = (report.rotation(), report.translation());
-            let m = scene.camera.r.transpose() * r;
-            let axis = glam::DVec3::new(m.y_axis.z - m.z_axis.y, m.z_axis.x - m.x_axis.z, m.x_axis.y - m.y_axis.x);
-            let trace = m.x_axis.x + m.y_axis.y + m.z_axis.z;
-            let diff = SceneDifference {
-                r: mat3_rows(scene.camera.r),
-                t: scene.camera.t.to_array(),
-                rotation_error_deg: axis.length().atan2(trace - 1.0).to_degrees(),
-                translation_error_percent: (t - scene.camera.t).length() / scene.camera.t.length() * 100.0,
-            };
-            (report, Some(diff))
-        }
-    };
+    let file = pipeline::pose_file(&scene)?;
     if let Some(path) = &args.json {
-        let file = PoseFile {
-            schema: 1,
-            umbra_version: env!("CARGO_PKG_VERSION"),
-            scene: scene.path.display().to_string(),
-            report: &report,
-            scene_pose: difference.as_ref(),
-        };
         write_atomic(path, &serde_json::to_vec_pretty(&file)?)?;
     }
-    print_summary(&scene, &report, difference.as_ref());
+    print_summary(&scene, &file.report, file.scene_pose.as_ref());
     Ok(())
 }
 
-fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&SceneDifference>) {
+fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&pipeline::SceneDifference>) {
     println!("scene        {}", scene.path.display());
     let marker = match (&r.family, r.id) {
         (Some(f), Some(id)) => format!("{f} id {id}"),
