@@ -11,9 +11,20 @@ use umbra::search::cap::angle_between;
 use umbra::search::{candidates::shadow_points, estimate_thesis, SearchParams};
 use umbra::shadow::{Counts, CpuScorer, GpuScorer, Scorer};
 
-fn gpu(camera: &umbra::scene::camera::Camera, mesh: &Mesh, mask: &[bool]) -> GpuScorer {
-    // Any adapter will do for agreement tests, software included.
-    GpuScorer::new(camera, mesh, mask, false).expect("a GPU adapter (install mesa-vulkan-drivers for lavapipe)")
+/// The GPU scorer on any adapter (software included), or None where the machine has none: the
+/// test is then skipped with a note, except under `CI=true`, where a missing adapter fails.
+fn gpu(camera: &umbra::scene::camera::Camera, mesh: &Mesh, mask: &[bool]) -> Option<GpuScorer> {
+    match GpuScorer::new(camera, mesh, mask, false) {
+        Ok(g) => Some(g),
+        Err(e) if std::env::var("CI").as_deref() != Ok("true") => {
+            eprintln!(
+                "skipped: no wgpu adapter on this machine ({e}); `apt-get install -y mesa-vulkan-drivers` \
+                 brings lavapipe, a software one"
+            );
+            None
+        }
+        Err(e) => panic!("CI=true and no wgpu adapter (install mesa-vulkan-drivers for lavapipe): {e}"),
+    }
 }
 
 /// Pixels that differ between two counts of the same direction (a bound on the pixels whose
@@ -35,7 +46,7 @@ fn random_mask(rng: &mut Rng, w: u32, h: u32) -> Vec<bool> {
 
 /// Compares the scorers over random scenes; returns (directions, total differing pixels,
 /// worst direction's difference).
-fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scenes: usize) -> (usize, u64, u32) {
+fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scenes: usize) -> Option<(usize, u64, u32)> {
     let mut rng = Rng(seed);
     let (mut dirs_total, mut diff_total, mut worst) = (0usize, 0u64, 0u32);
     for _ in 0..scenes {
@@ -43,7 +54,7 @@ fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scene
         let camera = orbit_camera(rng.range(3.0, 8.0), rng.range(25.0, 75.0), rng.range(0.0, 360.0), 50.0, w, h);
         let mask = random_mask(&mut rng, w, h);
         let cpu = CpuScorer::new(&camera, mesh, &mask);
-        let gpu = gpu(&camera, mesh, &mask);
+        let gpu = gpu(&camera, mesh, &mask)?;
         let dirs: Vec<DVec3> = (0..400).map(|_| light_of(&mut rng)).collect();
         let a = cpu.score_batch(&dirs).expect("CPU scoring");
         let b = gpu.try_score_batch(&dirs).expect("GPU scoring");
@@ -55,10 +66,12 @@ fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scene
         }
         dirs_total += dirs.len();
     }
-    (dirs_total, diff_total, worst)
+    Some((dirs_total, diff_total, worst))
 }
 
-fn check(name: &str, (dirs, total, worst): (usize, u64, u32)) {
+/// Checks an agreement run (None: skipped, no adapter).
+fn check(name: &str, run: Option<(usize, u64, u32)>) {
+    let Some((dirs, total, worst)) = run else { return };
     println!("{name}: {dirs} directions, {total} pixels differ in all, worst direction {worst}");
     // Edge ties: a pixel center within ~1e-4 px of an edge may flip in f32. Over hundreds of
     // directions a handful of pixels, never a systematic difference.
@@ -107,7 +120,7 @@ fn a_search_returns_the_same_direction_with_either_scorer() {
         let truth = light(rng.range(90.0, 270.0), rng.range(30.0, 70.0));
         let mask = CpuScorer::new(&camera, &mesh, &vec![false; 256 * 256]).visible_shadow(truth);
         let cpu = CpuScorer::new(&camera, &mesh, &mask);
-        let gpu = gpu(&camera, &mesh, &mask);
+        let Some(gpu) = gpu(&camera, &mesh, &mask) else { return };
         let b = shadow_points(&camera, &mask);
         let params = SearchParams { m: 33, n: 129, ..SearchParams::default() };
         let never = AtomicBool::new(false);
