@@ -182,3 +182,24 @@ fn eval_refuses_thesis_only_flags_for_umbra_but_compare_takes_them() {
     let compared = run(&["--compare", "--m", "9", "--n", "17", "--r", "1"]);
     assert_eq!(compared.status.code(), Some(0), "{}", String::from_utf8_lossy(&compared.stderr));
 }
+
+/// `--gltf`: the object and a directional light whose node's −Z shines along −v (glTF axes are
+/// the marker's (x, −z, y)), as the app exports it.
+#[test]
+fn gltf_export_holds_the_light_found() {
+    let dir = tempfile::tempdir().unwrap();
+    let gltf = dir.path().join("light.gltf");
+    let (out, stdout, stderr) = estimate(&demo_scene(), &["--gltf", gltf.to_str().unwrap(), "--json", "-"]);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    let r: Value = serde_json::from_str(&stdout).unwrap();
+    let light: Vec<f64> = r["light"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let doc: Value = serde_json::from_slice(&std::fs::read(&gltf).unwrap()).unwrap();
+    assert_eq!(doc["extensionsUsed"][0], "KHR_lights_punctual");
+    let q: Vec<f64> = doc["nodes"][1]["rotation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let shine = glam::DQuat::from_xyzw(q[0], q[1], q[2], q[3]) * glam::DVec3::NEG_Z;
+    let shine_marker = glam::DVec3::new(shine.x, -shine.z, shine.y);
+    let v = glam::DVec3::new(light[0], light[1], light[2]);
+    assert!((shine_marker + v).length() < 1e-5, "{shine_marker} vs −{v}");
+    let (out, _, stderr) = estimate(&demo_scene(), &["--gltf", "light.glb"]);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+}

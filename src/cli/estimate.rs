@@ -126,6 +126,10 @@ pub struct EstimateArgs {
     /// Write an overlay PNG (TP red, FN green, FP blue) over the frame.
     #[arg(long)]
     pub overlay: Option<PathBuf>,
+    /// Write the object and the light found as glTF (a KHR_lights_punctual directional light),
+    /// as the app's "Light glTF" export does, for Blender or three.js.
+    #[arg(long)]
+    pub gltf: Option<PathBuf>,
 }
 
 /// Search parameters: the defaults, then the scene's [search], then `--preset` (a command-line
@@ -187,6 +191,9 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     }
     if let Some(p) = &args.overlay {
         super::check_output_path(p, "--overlay", Some("png"))?;
+    }
+    if let Some(p) = &args.gltf {
+        super::check_output_path(p, "--gltf", Some("gltf"))?;
     }
     let polarity = match args.mask_polarity.as_deref() {
         None => pipeline::PolarityChoice::Scene,
@@ -352,8 +359,18 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         Some(_) => Some(png_bytes(&overlay(&prepared, estimate.result.light, background(&prepared)?))?),
         None => None,
     };
+    let gltf_text = match &args.gltf {
+        Some(path) => Some(
+            umbra::scene::object::gltf_document(&prepared.scene.mesh, Some(estimate.result.light))
+                .map_err(|m| Error::input(path, "--gltf", m))?,
+        ),
+        None => None,
+    };
     if let (Some(path), Some(bytes)) = (&args.overlay, &overlay_png) {
         write_atomic(path, bytes)?;
+    }
+    if let (Some(path), Some(text)) = (&args.gltf, &gltf_text) {
+        write_atomic(path, text.as_bytes())?;
     }
     if let (Some(path), Some(mut r)) = (&args.trace, recorder) {
         r.trace.preprocess = Some(prepared.preprocess.clone());
