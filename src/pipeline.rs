@@ -99,7 +99,7 @@ impl PoseInfo {
 pub enum Method {
     /// The thesis's method exactly (docs/conventions.md): the baseline.
     Thesis,
-    /// umbra's own method (README, "umbra's method"): global stage, continuous score and
+    /// umbra's own method (docs/methods.md, "umbra's method"): global stage, continuous score and
     /// optimizer, near-best region. The default.
     #[default]
     Umbra,

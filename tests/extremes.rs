@@ -190,7 +190,7 @@ fn run(p: &Prepared, method: Method, params: SearchParams, what: &str) -> Result
         }
         Method::Umbra => {
             // umbra's method maximizes its own continuous score (M plus the foreground's
-            // sizeable components, pixels under the object don't-care; README), then centers
+            // sizeable components, pixels under the object don't-care; docs/methods.md), then centers
             // the answer on the plateau of the highest integer IoU: never worse than the
             // initial estimate on the first, or else not on the second. (Against M alone its
             // integer IoU can fall below the initial's: an object filling the image gave 0.047

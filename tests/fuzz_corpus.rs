@@ -1,7 +1,7 @@
 //! The fuzz targets' bodies (`fuzz/bodies.rs`) on stable Rust: every file of `fuzz/corpus/*`
 //! (the seeds and everything the fuzzers kept or found), then deterministic mutations of them
 //! (bit flips, byte changes, truncations, insertions, splices). The same bodies run under
-//! libFuzzer with `cargo +nightly fuzz run TARGET` (README, "Robustness"). Panics fail the test.
+//! libFuzzer with `cargo +nightly fuzz run TARGET` (docs/measurements.md, "Robustness"). Panics fail the test.
 //! `UMBRA_FUZZ_MUTATIONS` sets the mutations per target (default 3000).
 
 include!("../fuzz/bodies.rs");

@@ -2,7 +2,7 @@
 //! its uncertainty region, the ensemble of masks and the joint estimate from several views.
 //!
 //! `UMBRA_SCENES=N cargo test --release --test method -- --nocapture` prints the comparison on N
-//! scenes (README, "umbra's method").
+//! scenes (docs/methods.md, "umbra's method").
 
 mod common;
 use common::*;

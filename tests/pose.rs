@@ -3,7 +3,7 @@
 //! issue is judged in); the manual-corners path; the error cases; a distortion round trip; and
 //! the light estimated with the detected pose against the light with the true pose.
 //!
-//! Bounds (stated here and in README "Marker pose"): over the sweep, median rotation error
+//! Bounds (stated here and in docs/methods.md "Marker pose"): over the sweep, median rotation error
 //! ≤ 0.13° and median translation error ≤ 0.55 % of the distance (the judged thresholds), max
 //! rotation error ≤ 0.6°, max translation error ≤ 2 %, median corner error ≤ 0.1 px.
 //! `cargo test --release --test pose -- --nocapture` prints the measured figures.

@@ -59,7 +59,7 @@ impl UmbraArgs {
 #[derive(Debug, Args)]
 pub struct EstimateArgs {
     /// The scene file (scene.toml), or a views file (`views = ["a/scene.toml", …]`: several
-    /// views of one marker, object and light, the first the reference; README, "Several views").
+    /// views of one marker, object and light, the first the reference; docs/methods.md, "Several views and several masks").
     pub scene: PathBuf,
     /// The method: "umbra" (the default: global stage, continuous score and optimizer,
     /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
@@ -68,7 +68,7 @@ pub struct EstimateArgs {
     #[command(flatten)]
     pub umbra: UmbraArgs,
     /// umbra's method: further views of the same marker and light (scene files, each with its
-    /// own pose and mask) for one joint estimate (README, "Several views").
+    /// own pose and mask) for one joint estimate (docs/methods.md, "Several views and several masks").
     #[arg(long = "view")]
     pub views: Vec<PathBuf>,
     /// umbra's method: an ensemble of masks of this view (names from [inputs.masks] or paths,
@@ -211,7 +211,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
             println!("{line}");
         }
     };
-    // A views file (README, "Several views") names the reference view's scene and the others.
+    // A views file (docs/methods.md, "Several views and several masks") names the reference view's scene and the others.
     let (scene_path, view_paths, views_origin) = if umbra::scene::views::is_views_file(&args.scene) {
         let v = umbra::scene::views::load(&args.scene)?;
         let rest: Vec<PathBuf> = v.scenes[1..].iter().cloned().chain(args.views.iter().cloned()).collect();

@@ -1,4 +1,4 @@
-//! Several views of one scene in one file (README, "Several views"): a `views.toml` lists the
+//! Several views of one scene in one file (docs/methods.md, "Several views and several masks"): a `views.toml` lists the
 //! scene files of the frames of a moving camera, each with its own `[camera]` and mask, all
 //! of the same marker, object and light:
 //!

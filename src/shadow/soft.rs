@@ -22,7 +22,7 @@ use super::raster::{clip_to_image, convex_hull, dehomogenize};
 use super::CpuScorer;
 use crate::scene::mesh::Mesh;
 
-/// Scan lines per pixel row by default. Measured (README, "umbra's method"): 4 gives the same
+/// Scan lines per pixel row by default. Measured (docs/methods.md, "umbra's method"): 4 gives the same
 /// recovered light as 8 within 0.002° on exact masks at 640 × 480, at half the cost.
 pub const DEFAULT_SUBROWS: u32 = 4;
 
