@@ -203,3 +203,12 @@ fn gltf_export_holds_the_light_found() {
     let (out, _, stderr) = estimate(&demo_scene(), &["--gltf", "light.glb"]);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
 }
+
+#[test]
+fn the_app_without_a_display_says_what_to_do() {
+    let out = Command::new(BIN).env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY").output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("xvfb-run") && stderr.contains("umbra estimate"), "{stderr}");
+    assert!(!stderr.contains("panicked"));
+}

@@ -20,9 +20,25 @@ pub fn run(args: AppArgs) -> Result<()> {
     run_app(args.scene)
 }
 
+/// What to do on a machine where the window cannot open.
+const HEADLESS_HINT: &str = "run it under a virtual display (`apt-get install -y xvfb mesa-vulkan-drivers`, then \
+     `xvfb-run umbra`), or use the headless command: `umbra estimate assets/demo/scene.toml --json out/result.json \
+     --overlay out/overlay.png`";
+
 #[cfg(feature = "app")]
 fn run_app(scene: Option<PathBuf>) -> Result<()> {
-    umbra::app::run(scene)
+    let has_display = ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|d| !d.is_empty()));
+    if cfg!(target_os = "linux") && !has_display {
+        return Err(umbra::Error::input(
+            "environment",
+            "DISPLAY",
+            format!(
+                "no display to open the app's window on (neither DISPLAY nor WAYLAND_DISPLAY is set); {HEADLESS_HINT}"
+            ),
+        )
+        .into());
+    }
+    umbra::app::run(scene).map_err(|e| e.context(format!("the app could not start; {HEADLESS_HINT}")))
 }
 
 /// Built with `--no-default-features --features cli`: the command line without the desktop app.
