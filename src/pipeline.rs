@@ -312,20 +312,13 @@ fn prepare_gray(
         let say = |l: &mask::checks::PolarityLook| {
             format!(
                 "{} covers {:.1} % and {} the object",
-                match l.polarity {
-                    Polarity::White => "white",
-                    Polarity::Black => "black",
-                },
+                l.polarity.name(),
                 l.coverage * 100.0,
                 if l.touches_object { "touches" } else { "does not touch" }
             )
         };
-        polarity_note = Some(format!(
-            "--mask-polarity auto chose {} ({}; {})",
-            if chosen == Polarity::Black { "black" } else { "white" },
-            say(&looks[0]),
-            say(&looks[1])
-        ));
+        polarity_note =
+            Some(format!("--mask-polarity auto chose {} ({}; {})", chosen.name(), say(&looks[0]), say(&looks[1])));
     }
     let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
     let pre = mask::preprocess_near(&gray, polarity, Some(&object_region), &mask_path, &field)?;
@@ -575,10 +568,10 @@ impl EstimateRequest {
         })
     }
 
-    /// Search parameters: the defaults, then the scene's `[search]`, then the preset, then the
-    /// explicit values; refused for umbra's method, which does not use them.
-    pub fn params(&self, scene: &Scene, method: Method) -> Result<SearchParams> {
-        let given: Vec<&str> = [
+    /// The thesis-only parameters given (`preset`, `alpha_deg`, `r`, `s`, `m`, `n`, in that
+    /// order); the command line names them as flags (`--alpha-deg`, …).
+    pub fn thesis_only_given(&self) -> Vec<&'static str> {
+        [
             ("preset", self.preset.is_some()),
             ("alpha_deg", self.alpha_deg.is_some()),
             ("r", self.r.is_some()),
@@ -587,9 +580,15 @@ impl EstimateRequest {
             ("n", self.n.is_some()),
         ]
         .iter()
-        .filter(|(_, g)| *g)
-        .map(|(f, _)| *f)
-        .collect();
+        .filter(|(_, given)| *given)
+        .map(|(name, _)| *name)
+        .collect()
+    }
+
+    /// Search parameters: the defaults, then the scene's `[search]`, then the preset, then the
+    /// explicit values; refused for umbra's method, which does not use them.
+    pub fn params(&self, scene: &Scene, method: Method) -> Result<SearchParams> {
+        let given = self.thesis_only_given();
         if method == Method::Umbra && !given.is_empty() {
             return Err(Error::input(
                 "command line",
@@ -597,6 +596,14 @@ impl EstimateRequest {
                 format!("{} only applies to the thesis's method (method thesis)", given.join(", ")),
             ));
         }
+        let params = self.layered(scene)?;
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// The layering of `params` without its checks: the defaults, the scene's `[search]`, the
+    /// preset (an unknown name is an error), the explicit values.
+    pub fn layered(&self, scene: &Scene) -> Result<SearchParams> {
         let preset = match &self.preset {
             Some(name) => Some(crate::search::presets::by_name(name).ok_or_else(|| {
                 Error::input("command line", "preset", format!("unknown preset {name:?} (fast, default, precise)"))
@@ -606,15 +613,13 @@ impl EstimateRequest {
         let d = SearchParams::default();
         let f = &scene.search;
         let p = preset.map(|p| p.params);
-        let params = SearchParams {
+        Ok(SearchParams {
             alpha_deg: self.alpha_deg.or(p.map(|p| p.alpha_deg)).or(f.alpha_deg).unwrap_or(d.alpha_deg),
             r: self.r.or(p.map(|p| p.r)).or(f.r).unwrap_or(d.r),
             s: self.s.or(p.map(|p| p.s)).or(f.s).unwrap_or(d.s),
             m: self.m.or(p.map(|p| p.m)).or(f.m).unwrap_or(d.m),
             n: self.n.or(p.map(|p| p.n)).or(f.n).unwrap_or(d.n),
-        };
-        params.validate()?;
-        Ok(params)
+        })
     }
 }
 

@@ -132,19 +132,24 @@ pub struct EstimateArgs {
     pub gltf: Option<PathBuf>,
 }
 
+/// The search flags as the library's request (method, scorer and polarity are parsed apart,
+/// with their own flag names in errors).
+fn search_request(args: &EstimateArgs) -> pipeline::EstimateRequest {
+    pipeline::EstimateRequest {
+        preset: args.preset.clone(),
+        alpha_deg: args.alpha_deg,
+        r: args.r,
+        s: args.s,
+        m: args.m,
+        n: args.n,
+        ..Default::default()
+    }
+}
+
 /// Search parameters: the defaults, then the scene's [search], then `--preset` (a command-line
 /// choice beats the file), then the other flags.
-pub fn resolve_params(scene: &Scene, args: &EstimateArgs) -> SearchParams {
-    let d = SearchParams::default();
-    let s = &scene.search;
-    let p = args.preset.as_deref().and_then(umbra::search::presets::by_name).map(|p| p.params);
-    SearchParams {
-        alpha_deg: args.alpha_deg.or(p.map(|p| p.alpha_deg)).or(s.alpha_deg).unwrap_or(d.alpha_deg),
-        r: args.r.or(p.map(|p| p.r)).or(s.r).unwrap_or(d.r),
-        s: args.s.or(p.map(|p| p.s)).or(s.s).unwrap_or(d.s),
-        m: args.m.or(p.map(|p| p.m)).or(s.m).unwrap_or(d.m),
-        n: args.n.or(p.map(|p| p.n)).or(s.n).unwrap_or(d.n),
-    }
+pub fn resolve_params(scene: &Scene, args: &EstimateArgs) -> Result<SearchParams> {
+    Ok(search_request(args).layered(scene)?)
 }
 
 fn fmt_vec(v: glam::DVec3) -> String {
@@ -152,18 +157,6 @@ fn fmt_vec(v: glam::DVec3) -> String {
 }
 
 /// The search flags given on the command line, for refusing those a run's method does not use.
-pub fn thesis_only_flags(args: &EstimateArgs) -> Vec<&'static str> {
-    let given = [
-        ("--preset", args.preset.is_some()),
-        ("--alpha-deg", args.alpha_deg.is_some()),
-        ("--r", args.r.is_some()),
-        ("--s", args.s.is_some()),
-        ("--m", args.m.is_some()),
-        ("--n", args.n.is_some()),
-    ];
-    given.iter().filter(|(_, g)| *g).map(|(f, _)| *f).collect()
-}
-
 pub fn run(args: EstimateArgs) -> Result<()> {
     let started = Instant::now();
     let cancel = super::cancel_flag();
@@ -203,13 +196,10 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     };
     let prepare_options = pipeline::PrepareOptions { polarity };
     // The summary goes to stderr when stdout carries the result, and nowhere with --quiet.
-    let say = |line: String| {
-        if args.quiet {
-        } else if json_to_stdout {
-            eprintln!("{line}");
-        } else {
-            println!("{line}");
-        }
+    let say = |line: String| match (args.quiet, json_to_stdout) {
+        (true, _) => {}
+        (false, true) => eprintln!("{line}"),
+        (false, false) => println!("{line}"),
     };
     // A views file (docs/methods.md, "Several views and several masks") names the reference view's scene and the others.
     let (scene_path, view_paths, views_origin) = if umbra::scene::views::is_views_file(&args.scene) {
@@ -228,20 +218,10 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     let scorer_choice = pipeline::ScorerChoice::parse(&args.scorer).ok_or_else(|| {
         Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", args.scorer))
     })?;
-    let params = resolve_params(&scene, &args);
+    let params = resolve_params(&scene, &args)?;
     params.validate()?;
-    let unused_flags = thesis_only_flags(&args);
-    if method == Method::Umbra && !unused_flags.is_empty() {
-        return Err(Error::input(
-            "command line",
-            unused_flags[0],
-            format!(
-                "{} only applies to the thesis's method (--method thesis); umbra's method has no cap grid \
-                 and does not use it",
-                unused_flags.join(", ")
-            ),
-        )
-        .into());
+    if method == Method::Umbra {
+        super::refuse_thesis_only(&super::thesis_only_flags(&search_request(&args)), "--method thesis")?;
     }
     let joint = !view_paths.is_empty() || !args.ensemble.is_empty();
     if joint && method != Method::Umbra {

@@ -52,19 +52,16 @@ pub struct SearchOptions {
 
 impl SearchOptions {
     /// The thesis-only search flags given (α, r, s, m, n, --preset).
-    pub fn thesis_only_flags(&self) -> Vec<&'static str> {
-        [
-            ("--preset", self.preset.is_some()),
-            ("--alpha-deg", self.alpha_deg.is_some()),
-            ("--r", self.r.is_some()),
-            ("--s", self.s.is_some()),
-            ("--m", self.m.is_some()),
-            ("--n", self.n.is_some()),
-        ]
-        .iter()
-        .filter(|(_, given)| *given)
-        .map(|(flag, _)| *flag)
-        .collect()
+    pub fn thesis_only_flags(&self) -> Vec<String> {
+        super::thesis_only_flags(&umbra::pipeline::EstimateRequest {
+            preset: self.preset.clone(),
+            alpha_deg: self.alpha_deg,
+            r: self.r,
+            s: self.s,
+            m: self.m,
+            n: self.n,
+            ..Default::default()
+        })
     }
 
     /// Whether `--method` names both methods ("umbra,thesis" or "thesis,umbra").
@@ -164,18 +161,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if !args.masks.is_empty() {
         return Err(Error::input("command line", "--masks", "needs --compare (one eval takes one --mask)").into());
     }
-    let thesis_only = args.search.thesis_only_flags();
-    if args.search.method()? == Method::Umbra && !thesis_only.is_empty() {
-        return Err(Error::input(
-            "command line",
-            thesis_only[0],
-            format!(
-                "{} only applies to the thesis's method (--method thesis, or --compare, which passes it to the \
-                 thesis's runs); umbra's method has no cap grid",
-                thesis_only.join(", ")
-            ),
-        )
-        .into());
+    if args.search.method()? == Method::Umbra {
+        super::refuse_thesis_only(
+            &args.search.thesis_only_flags(),
+            "--method thesis, or --compare, which passes it to the thesis's runs",
+        )?;
     }
     let mut plan =
         eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);

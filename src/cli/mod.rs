@@ -63,6 +63,26 @@ pub fn cancel_flag() -> &'static std::sync::atomic::AtomicBool {
     &CANCEL
 }
 
+/// The thesis-only search flags given, as the command line spells them (`--alpha-deg`, …).
+pub fn thesis_only_flags(request: &umbra::pipeline::EstimateRequest) -> Vec<String> {
+    request.thesis_only_given().iter().map(|name| format!("--{}", name.replace('_', "-"))).collect()
+}
+
+/// Refuses thesis-only flags in a run of umbra's method alone; `hint` says where they do apply.
+pub fn refuse_thesis_only(flags: &[String], hint: &str) -> Result<(), umbra::Error> {
+    match flags.first() {
+        None => Ok(()),
+        Some(first) => Err(umbra::Error::input(
+            "command line",
+            first.as_str(),
+            format!(
+                "{} only applies to the thesis's method ({hint}); umbra's method has no cap grid",
+                flags.join(", ")
+            ),
+        )),
+    }
+}
+
 /// A finished run that `--strict` or `--min-iou` flags: exit status 3, the result written.
 #[derive(Debug)]
 pub struct Flagged(pub String);

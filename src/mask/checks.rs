@@ -19,10 +19,7 @@ pub const PHOTO_MID_GRAY: f64 = 0.5;
 /// `mask_far_from_object`.
 pub fn mask_warnings(report: &PreprocessReport, polarity: Polarity, mask_label: &str) -> Vec<Warning> {
     let mut out = Vec::new();
-    let other = match polarity {
-        Polarity::White => "black",
-        Polarity::Black => "white",
-    };
+    let other = polarity.other().name();
     if report.coverage > INVERTED_COVERAGE {
         out.push(Warning::new(
             code::MASK_INVERTED,
@@ -81,12 +78,7 @@ pub struct PolarityLook {
 /// choice and both looks, white first.
 pub fn choose_polarity(gray: &GrayImage, object: &ObjectRegion) -> (Polarity, [PolarityLook; 2]) {
     let look = |polarity: Polarity| {
-        let value = |v: u8| match polarity {
-            Polarity::White => v,
-            Polarity::Black => 255 - v,
-        };
-        let corrected =
-            GrayImage::from_fn(gray.width(), gray.height(), |x, y| image::Luma([value(gray.get_pixel(x, y).0[0])]));
+        let corrected = polarity.corrected(gray);
         let level = otsu_level(&corrected);
         let (mut count, mut touches) = (0usize, false);
         for (i, &v) in corrected.as_raw().iter().enumerate() {

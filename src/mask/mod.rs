@@ -37,6 +37,36 @@ pub enum Polarity {
     Black,
 }
 
+impl Polarity {
+    /// The name the scene file and `--mask-polarity` use.
+    pub fn name(self) -> &'static str {
+        match self {
+            Polarity::White => "white",
+            Polarity::Black => "black",
+        }
+    }
+
+    /// The other polarity.
+    pub fn other(self) -> Polarity {
+        match self {
+            Polarity::White => Polarity::Black,
+            Polarity::Black => Polarity::White,
+        }
+    }
+
+    /// `gray` with shadow as high values: as it is for white, inverted for black.
+    pub fn corrected(self, gray: &GrayImage) -> Cow<'_, GrayImage> {
+        match self {
+            Polarity::White => Cow::Borrowed(gray),
+            Polarity::Black => {
+                let mut inverted = gray.clone();
+                inverted.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
+                Cow::Owned(inverted)
+            }
+        }
+    }
+}
+
 /// The preprocessed binary mask M (thesis 4.1.2), row-major, `true` = shadow.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShadowMask {
@@ -176,14 +206,7 @@ pub fn preprocess_near(
     }
     let object = object.filter(|o| !o.is_empty() && (o.width, o.height) == (width, height));
 
-    let corrected: Cow<GrayImage> = match polarity {
-        Polarity::White => Cow::Borrowed(gray),
-        Polarity::Black => {
-            let mut inverted = gray.clone();
-            inverted.pixels_mut().for_each(|p| p.0[0] = 255 - p.0[0]);
-            Cow::Owned(inverted)
-        }
-    };
+    let corrected = polarity.corrected(gray);
     let level = otsu_level(&corrected);
 
     // imageproc's border following never starts an outer border at x = 0 (it looks for a
@@ -236,11 +259,9 @@ pub fn preprocess_near(
     // signal.
     let salt_specks = candidates.iter().filter(|c| c.pixels.len() <= SALT_SPECK_MAX_PX).count();
     let salt_cleanup = object.is_some() && salt_specks >= SALT_MIN_SPECKS;
-    if salt_cleanup {
-        let mut opened = binary.clone();
-        if remove_bumps(&mut opened, object) > 0 {
-            candidates = regions(&opened);
-        }
+    // The binary image is not needed after this: the cleanup works on it in place.
+    if salt_cleanup && remove_bumps(&mut binary, object) > 0 {
+        candidates = regions(&binary);
     }
     drop(binary);
     let outer_count = candidates.len();
