@@ -20,9 +20,9 @@ mod fuzz_bodies {
         let Ok(text) = std::str::from_utf8(data) else { return };
         let path = Path::new("/nonexistent-umbra-fuzz/scene.toml");
         let _ = umbra::scene::file::parse(text, path);
-        if let Ok(scene) = umbra::scene::Scene::from_toml_str(text, path) {
+        if let Ok(scene) = umbra::pipeline::scene_from_toml_str(text, path) {
             // A valid scene: its search section must validate or fail cleanly too.
-            let _ = scene.search.params().validate();
+            let _ = umbra::search::SearchParams::from_section(&scene.search).validate();
             let _ = scene.mesh.object_points();
         }
     }

@@ -9,6 +9,7 @@
 
 #[cfg(feature = "app")]
 pub mod app;
+pub mod base;
 pub mod bench;
 pub mod error;
 pub mod mask;

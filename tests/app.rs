@@ -10,10 +10,11 @@ use egui_kittest::Harness;
 use glam::{DVec2, DVec3};
 use umbra::app::recent::Recent;
 use umbra::app::UmbraApp;
-use umbra::pipeline::{self, Method};
-use umbra::report::azimuth_elevation_deg;
-use umbra::scene::{Scene, TruthKind};
-use umbra::search::cap::angle_between;
+use umbra::base::angle_between;
+use umbra::base::azimuth_elevation_deg;
+use umbra::pipeline;
+use umbra::scene::TruthKind;
+use umbra::search::Method;
 use umbra::search::SearchParams;
 
 use egui::accesskit::Role;
@@ -78,7 +79,7 @@ fn the_default_umbra_search_in_the_app_shows_the_librarys_result_and_region() {
     assert_eq!(h.state().method, Method::Umbra, "umbra's method is the default");
     h.get_by_label("Run").click();
     step_until(&mut h, "the search", finished);
-    let prepared = pipeline::prepare(Scene::load(&scene).unwrap(), None).unwrap();
+    let prepared = pipeline::prepare(umbra::pipeline::load_scene(&scene).unwrap(), None).unwrap();
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let params = h.state().params;
     let expected = pipeline::run(&prepared, Method::Umbra, &params, &cancel, &mut |_| {}).unwrap();
@@ -126,7 +127,7 @@ fn thesis_search_run_in_the_app_shows_the_librarys_result() {
     step_until(&mut h, "the search", finished);
 
     // The same search through the library.
-    let prepared = pipeline::prepare(Scene::load(&scene).unwrap(), None).unwrap();
+    let prepared = pipeline::prepare(umbra::pipeline::load_scene(&scene).unwrap(), None).unwrap();
     let cancel = std::sync::atomic::AtomicBool::new(false);
     let expected = pipeline::run(&prepared, Method::Thesis, &params, &cancel, &mut |_| {}).unwrap();
 
@@ -227,7 +228,7 @@ fn an_annotated_light_is_saved_as_egt_and_reloads() {
     h.get_by_label("Save as truth (egt)").click();
     h.step();
     assert!(!h.state().doc.as_ref().unwrap().is_dirty());
-    let saved = Scene::load(&scene).expect("the saved scene loads");
+    let saved = umbra::pipeline::load_scene(&scene).expect("the saved scene loads");
     let truth = saved.truth.expect("a truth");
     assert_eq!(truth.kind, TruthKind::Egt);
     assert!(angle_between(truth.light, annotated) < 1e-8);
@@ -544,7 +545,7 @@ fn set_text(h: &mut Harness<'_, UmbraApp>, label: &str, text: &str) {
 #[test]
 fn a_new_scene_is_assembled_saved_and_opened() {
     let (dir, scene) = demo_copy();
-    let demo = Scene::load(&scene).unwrap();
+    let demo = umbra::pipeline::load_scene(&scene).unwrap();
     let mut h = harness(&scene);
     h.step();
     h.get_by_label("File").click();
@@ -577,7 +578,7 @@ fn a_new_scene_is_assembled_saved_and_opened() {
     assert!(app.new_scene.is_none(), "the form closed: {:?}", app.new_scene);
     let doc = app.doc.as_ref().expect("the new scene is open");
     assert_eq!(doc.path(), new_path.as_path());
-    let made = Scene::load(&new_path).expect("the saved scene loads");
+    let made = umbra::pipeline::load_scene(&new_path).expect("the saved scene loads");
     assert!((made.camera.r - demo.camera.r).abs_diff_eq(glam::DMat3::ZERO, 1e-9));
     assert_eq!(made.inputs.mask.canonicalize().unwrap(), dir.path().join("mask.png").canonicalize().unwrap());
     assert_eq!(made.mesh.vertices.len(), demo.mesh.vertices.len(), "a unit box by default");

@@ -4,6 +4,7 @@
 mod common;
 use common::Rng;
 use glam::DVec3;
+use umbra::base::angle_between;
 use umbra::search::cap::*;
 
 fn check_samples(center: DVec3, alpha: f64, m: usize, n: usize) {
@@ -30,7 +31,7 @@ fn check_samples(center: DVec3, alpha: f64, m: usize, n: usize) {
 
 #[test]
 fn cap_samples_are_unit_vectors_at_the_stated_angles() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     for _ in 0..20 {
         let v = DVec3::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(0.05, 1.0)).normalize();
         check_samples(v, rng.range(0.001, 1.2), 1 + (rng.next_u64() % 9) as usize, 1 + (rng.next_u64() % 17) as usize);
@@ -61,7 +62,7 @@ fn brute_sum(values: &[f64], n: usize, phi: (usize, usize), theta_start: usize, 
 
 #[test]
 fn integral_image_sums_equal_brute_force_also_across_two_pi() {
-    let mut rng = Rng(12);
+    let mut rng = Rng::new(12);
     for _ in 0..50 {
         let m = 1 + (rng.next_u64() % 20) as usize;
         let n = 1 + (rng.next_u64() % 40) as usize;

@@ -855,7 +855,8 @@ fn bad_input_cylinder_without_radius() {
 
 #[test]
 fn mask_region_crop_at_reduced_scale_recovers_the_light() {
-    use umbra::scene::camera::{mat3_from_rows, orthonormalize, Camera};
+    use umbra::base::{mat3_from_rows, orthonormalize};
+    use umbra::scene::camera::Camera;
     use umbra::shadow::CpuScorer;
 
     let cam = demo_camera();

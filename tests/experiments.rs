@@ -18,9 +18,9 @@ use common::*;
 use glam::DVec3;
 use image::{GrayImage, Luma};
 use serde_json::Value;
-use umbra::scene::camera::{mat3_rows, Camera};
+use umbra::base::mat3_rows;
+use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
-use umbra::scene::Scene;
 use umbra::shadow::CpuScorer;
 
 const BIN: &str = env!("CARGO_BIN_EXE_umbra");
@@ -104,7 +104,7 @@ fn write_scene(set: &Path, spec: &Spec) {
         row(spec.light.to_array())
     );
     std::fs::write(dir.join("scene.toml"), toml).expect("scene.toml");
-    let scene = Scene::load(&dir.join("scene.toml")).expect("scene loads");
+    let scene = umbra::pipeline::load_scene(&dir.join("scene.toml")).expect("scene loads");
     let (w, h) = (c.width, c.height);
     let shadow = match spec.kind {
         MaskKind::Exact => {
@@ -656,14 +656,15 @@ fn ctrl_c_leaves_whole_rows_and_a_rerun_resumes() {
 fn replayed_candidates_give_the_same_estimates() {
     use std::sync::atomic::AtomicBool;
     use umbra::experiments::{search, CandidateMemo, MemoScorer};
-    use umbra::pipeline::{prepare, Method};
+    use umbra::pipeline::prepare;
+    use umbra::search::Method;
     use umbra::search::SearchParams;
 
     let tmp = tempfile::tempdir().expect("tmp");
     let set = tiny_set(tmp.path());
     let cancel = AtomicBool::new(false);
     for name in ["a_cube", "d_twin"] {
-        let scene = Scene::load(&set.join(name).join("scene.toml")).expect("scene");
+        let scene = umbra::pipeline::load_scene(&set.join(name).join("scene.toml")).expect("scene");
         let prepared = prepare(scene, Some("est")).expect("prepare");
         let memo = CandidateMemo::new(&prepared, &prepared.scorer, &cancel, &mut |_, _| {}).expect("memo");
         for params in [

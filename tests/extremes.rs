@@ -21,11 +21,14 @@ use std::sync::atomic::AtomicBool;
 use common::{light, orbit_camera, Rng};
 use glam::{DVec2, DVec3};
 use image::{GrayImage, Luma};
-use umbra::pipeline::{self, Method, Prepared};
-use umbra::scene::camera::{mat3_rows, Camera};
+use umbra::base::angle_between;
+use umbra::base::mat3_rows;
+use umbra::pipeline::{self, Prepared};
+use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
 use umbra::scene::Scene;
-use umbra::search::cap::{angle_between, cap_samples};
+use umbra::search::cap::cap_samples;
+use umbra::search::Method;
 use umbra::search::{Estimate, SearchEvent, SearchParams};
 use umbra::shadow::{Counts, CpuScorer};
 use umbra::Error;
@@ -79,7 +82,7 @@ fn fixture(camera: &Camera, object: &str, meshes: &[(&str, &Mesh)], mask: MaskSp
     }
     let path = dir.path().join("scene.toml");
     std::fs::write(&path, &text).expect("write scene");
-    let scene = Scene::load(&path).unwrap_or_else(|e| panic!("scene does not load: {e}\n{text}"));
+    let scene = umbra::pipeline::load_scene(&path).unwrap_or_else(|e| panic!("scene does not load: {e}\n{text}"));
     let image = match mask {
         MaskSpec::Exact(v) => {
             let (w, h) = (scene.camera.width, scene.camera.height);
@@ -453,10 +456,10 @@ fn many_components_mask() {
 
 #[test]
 fn noise_masks() {
-    let mut rng = Rng(77);
+    let mut rng = Rng::new(77);
     let noise = mask_image(|_, _| (rng.next_u64() & 0xff) as u8);
     answers(&with_mask(noise), small(), "uniform noise");
-    let mut rng = Rng(78);
+    let mut rng = Rng::new(78);
     let salt = mask_image(|_, _| if rng.next_u64() % 50 == 0 { 255 } else { 0 });
     answers(&with_mask(salt), small(), "salt noise");
     // One gray value everywhere: either an answer (all foreground) or the clear error for a
@@ -519,7 +522,7 @@ fn gltf_case(mesh: &Mesh, what: &str) -> Option<Estimate> {
     text += "[object]\nkind = \"gltf\"\npath = \"m.gltf\"\n\n[inputs]\nmask = \"mask.png\"\n";
     let scene_path = dir.path().join("scene.toml");
     std::fs::write(&scene_path, &text).unwrap();
-    let scene = match Scene::load(&scene_path) {
+    let scene = match umbra::pipeline::load_scene(&scene_path) {
         Ok(s) => s,
         Err(e) => {
             assert_clear(&e, what);

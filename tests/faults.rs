@@ -49,7 +49,7 @@ impl Fixture {
     }
     /// The scene loaded by the library, for its camera and object.
     fn loaded(&self) -> umbra::scene::Scene {
-        umbra::scene::Scene::load(&self.scene).expect("scene")
+        umbra::pipeline::load_scene(&self.scene).expect("scene")
     }
 }
 

@@ -8,6 +8,8 @@ include!("../fuzz/bodies.rs");
 
 use std::path::Path;
 
+use umbra::base::SplitMix64 as Rng;
+
 fn corpus(target: &str) -> Vec<Vec<u8>> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz").join("corpus").join(target);
     let mut files: Vec<_> = std::fs::read_dir(&dir)
@@ -18,21 +20,6 @@ fn corpus(target: &str) -> Vec<Vec<u8>> {
     let inputs: Vec<Vec<u8>> = files.iter().map(|p| std::fs::read(p).expect("corpus file")).collect();
     assert!(!inputs.is_empty(), "empty corpus {}", dir.display());
     inputs
-}
-
-/// SplitMix64.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
 }
 
 /// Tokens worth splicing into text inputs (scene files, glTF JSON).
@@ -65,39 +52,39 @@ const TOKENS: &[&[u8]] = &[
 ];
 
 fn mutate(rng: &mut Rng, seeds: &[Vec<u8>]) -> Vec<u8> {
-    let mut data = seeds[rng.below(seeds.len())].clone();
-    for _ in 0..1 + rng.below(4) {
+    let mut data = seeds[below(rng, seeds.len())].clone();
+    for _ in 0..1 + below(rng, 4) {
         let len = data.len();
-        match rng.below(7) {
+        match below(rng, 7) {
             0 if len > 0 => {
-                let i = rng.below(len);
-                data[i] ^= 1 << rng.below(8);
+                let i = below(rng, len);
+                data[i] ^= 1 << below(rng, 8);
             }
             1 if len > 0 => {
-                let i = rng.below(len);
-                data[i] = [0x00, 0xff, 0x7f, 0x80, b'9', b'-'][rng.below(6)];
+                let i = below(rng, len);
+                data[i] = [0x00, 0xff, 0x7f, 0x80, b'9', b'-'][below(rng, 6)];
             }
-            2 => data.truncate(rng.below(len + 1)),
+            2 => data.truncate(below(rng, len + 1)),
             3 => {
-                let i = rng.below(len + 1);
-                let t = TOKENS[rng.below(TOKENS.len())];
+                let i = below(rng, len + 1);
+                let t = TOKENS[below(rng, TOKENS.len())];
                 data.splice(i..i, t.iter().copied());
             }
             4 if len > 1 => {
-                let (a, b) = (rng.below(len), rng.below(len));
+                let (a, b) = (below(rng, len), below(rng, len));
                 let (a, b) = (a.min(b), a.max(b));
                 data.drain(a..b);
             }
             5 => {
-                let other = &seeds[rng.below(seeds.len())];
-                let (i, j) = (rng.below(len + 1), rng.below(other.len() + 1));
+                let other = &seeds[below(rng, seeds.len())];
+                let (i, j) = (below(rng, len + 1), below(rng, other.len() + 1));
                 data.truncate(i);
                 data.extend_from_slice(&other[j..]);
             }
             _ if len > 0 => {
                 // Overwrite a 4-byte field (sizes, offsets, counts) with an extreme value.
-                let i = rng.below(len);
-                let v: u32 = [0, 1, u32::MAX, 0x7fff_ffff, 0x10000][rng.below(5)];
+                let i = below(rng, len);
+                let v: u32 = [0, 1, u32::MAX, 0x7fff_ffff, 0x10000][below(rng, 5)];
                 for (k, b) in v.to_be_bytes().iter().enumerate() {
                     if let Some(x) = data.get_mut(i + k) {
                         *x = *b;
@@ -119,7 +106,7 @@ fn replay(target: &str, body: fn(&[u8]), seed: u64) {
     for s in &seeds {
         body(s);
     }
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     for _ in 0..mutations() {
         let input = mutate(&mut rng, &seeds);
         body(&input);
@@ -139,4 +126,9 @@ fn mask_loader_corpus_and_mutations() {
 #[test]
 fn gltf_loader_corpus_and_mutations() {
     replay("gltf_loader", fuzz_bodies::gltf_loader, 3);
+}
+
+/// Uniform in 0..n, as a slice index.
+fn below(rng: &mut Rng, n: usize) -> usize {
+    rng.below(n as u64) as usize
 }

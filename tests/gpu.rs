@@ -6,8 +6,8 @@ mod common;
 use common::*;
 use glam::DVec3;
 use std::sync::atomic::AtomicBool;
+use umbra::base::angle_between;
 use umbra::scene::mesh::Mesh;
-use umbra::search::cap::angle_between;
 use umbra::search::{candidates::shadow_points, estimate_thesis, SearchParams};
 use umbra::shadow::{Counts, CpuScorer, GpuScorer, Scorer};
 
@@ -47,7 +47,7 @@ fn random_mask(rng: &mut Rng, w: u32, h: u32) -> Vec<bool> {
 /// Compares the scorers over random scenes; returns (directions, total differing pixels,
 /// worst direction's difference).
 fn agreement(mesh: &Mesh, light_of: impl Fn(&mut Rng) -> DVec3, seed: u64, scenes: usize) -> Option<(usize, u64, u32)> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let (mut dirs_total, mut diff_total, mut worst) = (0usize, 0u64, 0u32);
     for _ in 0..scenes {
         let (w, h) = (200, 150);
@@ -112,7 +112,7 @@ fn lights_below_the_plane_and_off_image_shadows_agree() {
 
 #[test]
 fn a_search_returns_the_same_direction_with_either_scorer() {
-    let mut rng = Rng(27);
+    let mut rng = Rng::new(27);
     let mesh = box_mesh(DVec3::ONE);
     let a = mesh.object_points();
     for _ in 0..2 {

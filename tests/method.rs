@@ -9,9 +9,9 @@ use common::*;
 use glam::DVec3;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
+use umbra::base::angle_between;
 use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
-use umbra::search::cap::angle_between;
 use umbra::search::{
     candidates::shadow_points, estimate_thesis, estimate_umbra, Combine, SearchParams, UmbraOptions, UmbraView,
 };
@@ -28,7 +28,7 @@ struct Case {
 /// Recovery-style scenes (tests/recovery.rs) at `w × h`: shadow inside the frame and mostly
 /// visible.
 fn cases(seed: u64, count: usize, w: u32, h: u32, mesh: &Mesh) -> Vec<Case> {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut out = Vec::new();
     while out.len() < count {
         let camera_azimuth = rng.range(0.0, 360.0);
@@ -132,8 +132,8 @@ fn scene_count(default: usize) -> usize {
 
 #[test]
 fn umbra_is_the_default_method() {
-    assert_eq!(umbra::pipeline::Method::default(), umbra::pipeline::Method::Umbra);
-    assert_eq!(umbra::pipeline::Method::parse("thesis"), Some(umbra::pipeline::Method::Thesis));
+    assert_eq!(umbra::search::Method::default(), umbra::search::Method::Umbra);
+    assert_eq!(umbra::search::Method::parse("thesis"), Some(umbra::search::Method::Thesis));
 }
 
 #[test]
@@ -159,7 +159,7 @@ fn an_ensemble_of_masks_is_robust_to_one_bad_mask() {
     let case = &cases(11, 1, 640, 480, &box_mesh(DVec3::ONE))[0];
     let empty = CpuScorer::new(&case.camera, &case.mesh, &vec![false; 640 * 480]);
     // A bad mask: the shadow of a light 15° of azimuth away.
-    let (az, el) = umbra::report::azimuth_elevation_deg(case.truth);
+    let (az, el) = umbra::base::azimuth_elevation_deg(case.truth);
     let bad_mask = empty.visible_shadow(light(az + 15.0, el));
     // A second good mask: the exact one less its pixels on one row out of ten (estimator noise).
     let mut thinned = case.mask.clone();

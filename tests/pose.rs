@@ -14,9 +14,11 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec2, DVec3};
 use image::{GrayImage, RgbImage};
-use umbra::pose::{self, detect, Distortion};
+use umbra::base::mat3_rows;
+use umbra::pose::{self, detect};
 use umbra::render::{render_frame_with, FrameStyle, Scenery};
-use umbra::scene::camera::{mat3_rows, Camera};
+use umbra::scene::camera::Camera;
+use umbra::scene::lens::Distortion;
 use umbra::scene::mesh::Mesh;
 use umbra::scene::Scene;
 use umbra::synth::marker::TagPattern;
@@ -55,7 +57,7 @@ fn render(cam: &Camera, tag: &TagPattern, blur: f32, noise: f64, seed: u64) -> R
         img = imageproc::filter::gaussian_blur_f32(&img, blur);
     }
     if noise > 0.0 {
-        let mut rng = common::Rng(seed);
+        let mut rng = common::Rng::new(seed);
         for p in img.pixels_mut() {
             let n = gaussian(&mut rng) * noise;
             for c in p.0.iter_mut() {
@@ -119,7 +121,7 @@ fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
 /// The sweep: 5 distances × 4 elevations × 3 image conditions, azimuth, field of view, aim and
 /// tag id varied.
 fn sweep() -> Vec<(String, FrameErrors)> {
-    let mut rng = common::Rng(42);
+    let mut rng = common::Rng::new(42);
     let mut out = Vec::new();
     let conditions = [(0.0f32, 0.0), (0.8, 2.0), (1.2, 5.0)];
     for (ci, (blur, noise)) in conditions.iter().enumerate() {
@@ -195,7 +197,7 @@ fn write_scene(frame: &RgbImage, cam: &Camera, extra_marker: &str, extra_camera:
 }
 
 fn input_error(path: &Path) -> (String, String) {
-    match Scene::load(path) {
+    match umbra::pipeline::load_scene(path) {
         Err(umbra::Error::Input { field, message, .. }) => (field, message),
         Err(e) => panic!("expected an input error, got {e}"),
         Ok(_) => panic!("expected an input error, got a scene"),
@@ -212,7 +214,7 @@ fn test_frame(id: u32) -> (Camera, RgbImage) {
 fn scene_without_r_and_t_detects_the_marker() {
     let (cam, img) = test_frame(17);
     let (_dir, path) = write_scene(&img, &cam, "family = \"tag36h11\"\nid = 17", "");
-    let scene = Scene::load(&path).expect("pose solved");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose solved");
     let report = scene.pose.as_ref().expect("a pose report");
     assert_eq!(report.source, pose::PoseSource::Detected);
     assert_eq!((report.family.as_deref(), report.id), (Some("tag36h11"), Some(17)));
@@ -222,7 +224,7 @@ fn scene_without_r_and_t_detects_the_marker() {
     assert!((scene.camera.t - cam.t).length() / cam.t.length() < 0.005);
     // Without an id: the only (largest) marker.
     let (_dir, path) = write_scene(&img, &cam, "", "");
-    assert_eq!(Scene::load(&path).unwrap().pose.unwrap().chosen_by, "only marker");
+    assert_eq!(umbra::pipeline::load_scene(&path).unwrap().pose.unwrap().chosen_by, "only marker");
 }
 
 #[test]
@@ -230,7 +232,7 @@ fn manual_corners_solve_the_pose() {
     let (cam, img) = test_frame(3);
     let corners = true_corners(&cam).map(|c| [c.x, c.y]);
     let (_dir, path) = write_scene(&img, &cam, &format!("corners = {corners:?}"), "");
-    let scene = Scene::load(&path).expect("pose from corners");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose from corners");
     let report = scene.pose.unwrap();
     assert_eq!(report.source, pose::PoseSource::Corners);
     assert!(report.reprojection_error_px < 1e-6);
@@ -322,11 +324,11 @@ fn several_markers_pick_the_scene_id_else_the_largest() {
         &scenery,
     );
     let (_d, path) = write_scene(&img, &cam, "", "");
-    let report = Scene::load(&path).unwrap().pose.unwrap();
+    let report = umbra::pipeline::load_scene(&path).unwrap().pose.unwrap();
     assert_eq!(report.markers_found.len(), 2, "{:?}", report.markers_found);
     assert_eq!((report.id, report.chosen_by.as_str()), (Some(11), "largest of 2"));
     let (_d, path) = write_scene(&img, &cam, "id = 22", "");
-    let report = Scene::load(&path).unwrap().pose.unwrap();
+    let report = umbra::pipeline::load_scene(&path).unwrap().pose.unwrap();
     assert_eq!((report.id, report.chosen_by.as_str()), (Some(22), "scene id"));
 }
 
@@ -369,11 +371,11 @@ fn distortion_round_trip() {
     let seen = distort_frame(&pinhole, &cam, &d);
     let coeffs = format!("distortion = {:?}", d.coefficients());
     let (_d1, path) = write_scene(&seen, &cam, "", &coeffs);
-    let scene = Scene::load(&path).expect("pose with distortion");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose with distortion");
     let rot = angle_deg(&scene.camera.r, &cam.r);
     let trans = (scene.camera.t - cam.t).length() / cam.t.length() * 100.0;
     let (_d2, path) = write_scene(&seen, &cam, "", "");
-    let ignored = Scene::load(&path).expect("pose without distortion");
+    let ignored = umbra::pipeline::load_scene(&path).expect("pose without distortion");
     let rot_ignored = angle_deg(&ignored.camera.r, &cam.r);
     let trans_ignored = (ignored.camera.t - cam.t).length() / cam.t.length() * 100.0;
     eprintln!("distortion declared: rot {rot:.4}° trans {trans:.3}%; ignored: rot {rot_ignored:.4}° trans {trans_ignored:.3}%");
@@ -386,7 +388,7 @@ fn distortion_round_trip() {
         let u = d.undistort_pixel(&cam.k, DVec2::new(x as f64 + 0.5, y as f64 + 0.5));
         p.0[0] = if (u - DVec2::new(500.0, 380.0)).length() < 40.0 { 255 } else { 0 };
     }
-    let back = umbra::pose::intrinsics::undistort_mask(&mask, &cam, None, &d, 0);
+    let back = umbra::scene::lens::undistort_mask(&mask, &cam, None, &d, 0);
     let mut wrong = 0;
     for (x, y, p) in back.enumerate_pixels() {
         let inside = (DVec2::new(x as f64 + 0.5, y as f64 + 0.5) - DVec2::new(500.0, 380.0)).length() < 40.0;
@@ -402,7 +404,7 @@ fn distortion_round_trip() {
 fn light_with_detected_pose_matches_light_with_true_pose() {
     use umbra::pipeline;
     use umbra::search::SearchParams;
-    let mut rng = common::Rng(5);
+    let mut rng = common::Rng::new(5);
     let mut angles = Vec::new();
     for i in 0..6 {
         let distance = 0.5 + 0.08 * i as f64;
@@ -410,7 +412,7 @@ fn light_with_detected_pose_matches_light_with_true_pose() {
         let light = common::light(rng.range(0.0, 360.0), rng.range(30.0, 70.0));
         let img = render(&cam, &TagPattern::tag36h11(i).unwrap(), 0.6, 2.0, i as u64);
         let (dir, detected_path) = write_scene(&img, &cam, "", "");
-        let detected = Scene::load(&detected_path).unwrap();
+        let detected = umbra::pipeline::load_scene(&detected_path).unwrap();
         // The true pose's scene and its exact visible-shadow mask.
         let text = std::fs::read_to_string(&detected_path).unwrap().replacen(
             "\n\n[marker]",
@@ -419,7 +421,7 @@ fn light_with_detected_pose_matches_light_with_true_pose() {
         );
         let true_path = dir.path().join("true.toml");
         std::fs::write(&true_path, text).unwrap();
-        let truth = Scene::load(&true_path).unwrap();
+        let truth = umbra::pipeline::load_scene(&true_path).unwrap();
         let shadow = umbra::shadow::CpuScorer::new(&truth.camera, &truth.mesh, &vec![false; (W * H) as usize])
             .visible_shadow(light);
         let mask = GrayImage::from_fn(W, H, |x, y| image::Luma([if shadow[(y * W + x) as usize] { 255 } else { 0 }]));
@@ -428,7 +430,7 @@ fn light_with_detected_pose_matches_light_with_true_pose() {
         let never = std::sync::atomic::AtomicBool::new(false);
         let estimate = |scene: Scene| {
             let prepared = pipeline::prepare(scene, None).unwrap();
-            pipeline::run(&prepared, pipeline::Method::Thesis, &params, &never, &mut |_| {}).unwrap().result.light
+            pipeline::run(&prepared, umbra::search::Method::Thesis, &params, &never, &mut |_| {}).unwrap().result.light
         };
         let (a, b) = (estimate(truth), estimate(detected));
         angles.push(a.cross(b).length().atan2(a.dot(b)).to_degrees());
@@ -479,7 +481,7 @@ fn pose_and_prepare_commands() {
     let crop = image::open(prep.join("object_mask_256.png")).unwrap().to_luma8();
     assert_eq!(crop.dimensions(), (256, 256));
     assert!(crop.pixels().any(|p| p.0[0] == 255), "the object is in the crop");
-    let scene = Scene::load(&prep.join("scene.toml")).expect("the prepared scene loads");
+    let scene = umbra::pipeline::load_scene(&prep.join("scene.toml")).expect("the prepared scene loads");
     assert!(scene.pose.is_none(), "R and t are written");
     assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
     assert!(scene.inputs.mask_region.is_some());

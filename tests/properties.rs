@@ -6,7 +6,8 @@ mod common;
 use common::{box_mesh, brute_force_visible_shadow, l_prism, light, orbit_camera};
 use glam::DVec3;
 use proptest::prelude::*;
-use umbra::search::cap::{angle_between, cap_frame, cap_samples, descend, IntegralImage, Sector};
+use umbra::base::angle_between;
+use umbra::search::cap::{cap_frame, cap_samples, descend, IntegralImage, Sector};
 use umbra::shadow::{Counts, CpuScorer, Scorer};
 
 /// A unit vector anywhere on the sphere, the poles and the horizon included.

@@ -5,13 +5,13 @@ mod common;
 use common::*;
 use glam::DVec3;
 use std::sync::atomic::AtomicBool;
-use umbra::search::cap::angle_between;
+use umbra::base::angle_between;
 use umbra::search::{candidates::shadow_points, estimate_thesis, SearchParams};
 use umbra::shadow::CpuScorer;
 
 #[test]
 fn default_search_recovers_the_light_from_exact_masks() {
-    let mut rng = Rng(2024);
+    let mut rng = Rng::new(2024);
     let mesh = box_mesh(DVec3::ONE);
     let a = mesh.object_points();
     assert_eq!(a.len(), 38);

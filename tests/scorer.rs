@@ -34,7 +34,7 @@ fn random_mask(rng: &mut Rng, w: u32, h: u32) -> Vec<bool> {
 
 /// Differences between scorer and brute force, in pixels, over many random cases.
 fn compare(mesh: &umbra::scene::mesh::Mesh, lights: impl Fn(&mut Rng) -> DVec3, seed: u64, cases: usize) {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     for case in 0..cases {
         let (w, h) = (160, 120);
         let camera = orbit_camera(rng.range(3.0, 6.0), rng.range(25.0, 75.0), rng.range(0.0, 360.0), 50.0, w, h);

@@ -28,12 +28,13 @@ fn shipped_l_block_is_l_block_mesh() {
 // so pixel statistics are plane statistics).
 
 use glam::{DVec2, DVec3};
+use umbra::base::SplitMix64;
 use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
 use umbra::scene::object::box_mesh;
 use umbra::shadow::CpuScorer;
 use umbra::synth::errors::{self, ErrorKind, ErrorModel, MaskSetting};
-use umbra::synth::{from_azimuth_elevation, SplitMix64};
+use umbra::synth::from_azimuth_elevation;
 
 const SIDE: u32 = 800;
 
@@ -288,7 +289,6 @@ use std::process::Command;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use kornia_apriltag::family::TagFamily;
-use umbra::scene::Scene;
 use umbra::synth::marker::TagPattern;
 use umbra::synth::{generate_set, SynthOptions};
 
@@ -357,11 +357,12 @@ fn synth_is_deterministic_and_every_scene_loads_with_its_exact_mask() {
     let kinds: Vec<&str> = scenes.iter().map(|s| s["object"]["kind"].as_str().unwrap_or("")).collect();
     assert_eq!(kinds, ["cube", "box", "cylinder", "sphere", "gltf"]);
     for (i, record) in scenes.iter().enumerate() {
-        let scene = Scene::load(&a.path().join(format!("scene_{i:03}/scene.toml"))).expect("the scene loads");
+        let scene =
+            umbra::pipeline::load_scene(&a.path().join(format!("scene_{i:03}/scene.toml"))).expect("the scene loads");
         let truth = scene.truth.expect("truth");
         assert_eq!(scene.marker.family.as_deref(), Some("tag36h11"));
         assert_eq!(scene.marker.id.map(u64::from), record["marker"]["id"].as_u64());
-        let (deg_az, deg_el) = umbra::report::azimuth_elevation_deg(truth.light);
+        let (deg_az, deg_el) = umbra::base::azimuth_elevation_deg(truth.light);
         assert!((15.0..=80.0).contains(&deg_el), "elevation {deg_el}");
         assert!((deg_az - record["light_azimuth_deg"].as_f64().unwrap_or(-1.0)).abs() < 1e-9);
         // [inputs] mask is the ground truth, listed as gt, and is exactly the visible shadow.
@@ -390,7 +391,7 @@ fn synth_is_deterministic_and_every_scene_loads_with_its_exact_mask() {
 }
 
 fn names_of(scene: &Path) -> Vec<String> {
-    Scene::load(scene).expect("scene").inputs.masks.iter().map(|(n, _)| n.clone()).collect()
+    umbra::pipeline::load_scene(scene).expect("scene").inputs.masks.iter().map(|(n, _)| n.clone()).collect()
 }
 
 #[test]
@@ -402,8 +403,8 @@ fn crop256_writes_square_256_masks_of_the_same_scenes() {
     let cropped = SynthOptions { crop256: true, ..options.clone() };
     generate_set(crop.path(), &cropped, false, &never, &mut |_| {}).expect("crop set");
     for i in 0..3 {
-        let a = Scene::load(&full.path().join(format!("scene_{i:03}/scene.toml"))).expect("full");
-        let b = Scene::load(&crop.path().join(format!("scene_{i:03}/scene.toml"))).expect("crop");
+        let a = umbra::pipeline::load_scene(&full.path().join(format!("scene_{i:03}/scene.toml"))).expect("full");
+        let b = umbra::pipeline::load_scene(&crop.path().join(format!("scene_{i:03}/scene.toml"))).expect("crop");
         assert_eq!(a.camera, b.camera, "the same camera with and without --crop256");
         assert_eq!(a.truth, b.truth);
         assert_eq!(a.inputs.mask_region, None);
@@ -461,7 +462,7 @@ fn the_tag_in_a_rendered_frame_reads_back_as_its_id() {
     generate_set(dir.path(), &options, false, &never, &mut |_| {}).expect("set");
     let family = TagFamily::tag36_h11().expect("family");
     for i in 0..4 {
-        let scene = Scene::load(&dir.path().join(format!("scene_{i:03}/scene.toml"))).expect("scene");
+        let scene = umbra::pipeline::load_scene(&dir.path().join(format!("scene_{i:03}/scene.toml"))).expect("scene");
         let frame = image::open(scene.inputs.frame.as_ref().expect("frame")).expect("frame").into_luma8();
         let id = scene.marker.id.expect("id");
         let tag = TagPattern::tag36h11(id).expect("tag");
@@ -498,7 +499,7 @@ fn cancelling_leaves_only_complete_scenes() {
     let mut names = names;
     names.sort();
     assert_eq!(names, ["scene_000", "set.json"]);
-    Scene::load(&dir.path().join("scene_000/scene.toml")).expect("the finished scene is complete");
+    umbra::pipeline::load_scene(&dir.path().join("scene_000/scene.toml")).expect("the finished scene is complete");
     let set: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path().join("set.json")).expect("set")).expect("json");
     assert_eq!(set["complete"], false);
@@ -588,7 +589,7 @@ fn the_frame_with_the_object_is_shadowed_where_the_gt_mask_says() {
     let options = SynthOptions { models: vec![], ..small_options(5) };
     generate_set(dir.path(), &options, false, &never, &mut |_| {}).expect("set");
     for i in 0..5 {
-        let scene = Scene::load(&dir.path().join(format!("scene_{i:03}/scene.toml"))).expect("scene");
+        let scene = umbra::pipeline::load_scene(&dir.path().join(format!("scene_{i:03}/scene.toml"))).expect("scene");
         let plain = image::open(scene.inputs.frame.as_ref().expect("frame")).expect("frame").into_rgb8();
         let with = image::open(scene.inputs.frame_with_object.as_ref().expect("frame")).expect("frame").into_rgb8();
         let (w, h) = (plain.width() as usize, plain.height() as usize);

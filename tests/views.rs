@@ -12,8 +12,8 @@ use common::*;
 use glam::DVec3;
 use image::{GrayImage, Luma};
 use serde_json::Value;
-use umbra::scene::camera::{mat3_rows, Camera};
-use umbra::scene::Scene;
+use umbra::base::mat3_rows;
+use umbra::scene::camera::Camera;
 use umbra::shadow::CpuScorer;
 
 const BIN: &str = env!("CARGO_BIN_EXE_umbra");
@@ -51,7 +51,7 @@ fn write_view(dir: &Path, camera: &Camera, size: f64, light: DVec3) -> PathBuf {
     );
     let file = dir.join("scene.toml");
     std::fs::write(&file, toml).expect("scene.toml");
-    let scene = Scene::load(&file).expect("scene loads");
+    let scene = umbra::pipeline::load_scene(&file).expect("scene loads");
     let (w, h) = (camera.width, camera.height);
     let shadow = CpuScorer::new(&scene.camera, &scene.mesh, &vec![false; (w * h) as usize]).visible_shadow(light);
     GrayImage::from_fn(w, h, |x, y| Luma([if shadow[(y * w + x) as usize] { 255 } else { 0 }]))

@@ -17,7 +17,6 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use umbra::pipeline::{self, EstimateRequest, PolarityChoice, PrepareOptions, ScorerChoice};
-use umbra::scene::Scene;
 
 create_exception!(_umbra, InputError, PyValueError, "Bad input: the message names the file and the field.");
 
@@ -121,7 +120,7 @@ fn estimate_json(
     let gray = mask_array.as_ref().map(gray_from_array).transpose()?;
     let request = EstimateRequest { method, preset, alpha_deg, r, s, m, n, scorer, polarity };
     run_cancellable(py, move |cancel| {
-        let scene = Scene::load(&scene)?;
+        let scene = umbra::pipeline::load_scene(&scene)?;
         let options = PrepareOptions { polarity: request.polarity };
         let mut prepared = match gray {
             Some(g) => pipeline::prepare_from_gray(scene, "<array>", g, &options)?,
@@ -136,9 +135,9 @@ fn estimate_json(
 #[pyfunction]
 fn scene_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
     run_cancellable(py, move |_| {
-        let scene = Scene::load(&path)?;
+        let scene = umbra::pipeline::load_scene(&path)?;
         let c = &scene.camera;
-        let rows = |m: glam::DMat3| umbra::scene::camera::mat3_rows(m);
+        let rows = |m: glam::DMat3| umbra::base::mat3_rows(m);
         let value = serde_json::json!({
             "path": scene.path.display().to_string(),
             "camera": {
@@ -154,7 +153,7 @@ fn scene_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
             "mask": scene.inputs.mask.display().to_string(),
             "masks": scene.inputs.masks.iter().map(|(n, p)| (n.clone(), p.display().to_string())).collect::<std::collections::BTreeMap<_, _>>(),
             "truth": scene.truth.map(|t| serde_json::json!({"light": t.light.to_array(), "kind": t.kind.as_str()})),
-            "pose": pipeline::PoseInfo::of(&scene),
+            "pose": umbra::report::result::PoseInfo::of(&scene),
         });
         Ok(value.to_string())
     })
@@ -164,7 +163,7 @@ fn scene_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
 #[pyfunction]
 fn pose_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
     run_cancellable(py, move |_| {
-        let scene = Scene::load(&path)?;
+        let scene = umbra::pipeline::load_scene(&path)?;
         let file = pipeline::pose_file(&scene)?;
         serde_json::to_string(&file).map_err(|e| umbra::Error::input("pose", "json", e.to_string()))
     })
@@ -175,7 +174,7 @@ fn pose_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
 #[pyfunction]
 fn visible_shadow(py: Python<'_>, path: PathBuf, light: [f64; 3]) -> PyResult<(Vec<u8>, u32, u32)> {
     run_cancellable(py, move |_| {
-        let scene = Scene::load(&path)?;
+        let scene = umbra::pipeline::load_scene(&path)?;
         let v = glam::DVec3::from_array(light);
         if !(v.is_finite() && v.length() > 0.0) {
             return Err(umbra::Error::input("arguments", "light", "must be a finite, non-zero vector"));

@@ -7,7 +7,8 @@ use egui::{Color32, ColorImage, Pos2, Rect, Sense, Shape, Stroke, TextureHandle,
 use glam::DVec3;
 
 use super::worker::CapData;
-use crate::search::cap::{angle_between, cap_frame, ChosenSector};
+use crate::base::angle_between;
+use crate::search::cap::{cap_frame, ChosenSector};
 
 /// Pixels per side of the heatmap texture.
 const SIDE: usize = 320;

@@ -11,8 +11,8 @@ use std::time::{Duration, Instant};
 use glam::DVec3;
 
 use super::viewport::{overlay_rgba, Layers, Texture};
+use crate::base::write_atomic;
 use crate::pipeline::{self, Prepared};
-use crate::report::write_atomic;
 use crate::scene::edit;
 use crate::scene::{Scene, TruthKind};
 use crate::{Error, Result};
@@ -71,7 +71,7 @@ impl Document {
 
     /// A document from scene text as if it were the file at `path` (nothing is written).
     pub fn from_text(path: &Path, text: String, mask_choice: Option<String>) -> Result<Document> {
-        let scene = Scene::from_toml_str(&text, path)?;
+        let scene = crate::pipeline::scene_from_toml_str(&text, path)?;
         let prepared = pipeline::prepare(scene.clone(), mask_choice.as_deref())?;
         let frame = match &scene.inputs.frame {
             Some(p) => load_frame(p, "inputs.frame", &scene)?,
@@ -198,7 +198,7 @@ impl Document {
     /// removes the autosave.
     pub fn save(&mut self) -> Result<()> {
         let text = self.text_to_save()?;
-        let scene = Scene::from_toml_str(&text, self.path())?;
+        let scene = crate::pipeline::scene_from_toml_str(&text, self.path())?;
         write_atomic(self.path(), text.as_bytes())?;
         self.scene.truth = scene.truth;
         self.prepared.scene.truth = scene.truth;
@@ -321,12 +321,12 @@ fn read_autosave(scene: &Path) -> Option<DVec3> {
         return None;
     }
     let text = std::fs::read_to_string(&path).ok()?;
-    let autosaved = Scene::from_toml_str(&text, scene).ok()?;
+    let autosaved = crate::pipeline::scene_from_toml_str(&text, scene).ok()?;
     autosaved.truth.filter(|t| t.kind == TruthKind::Egt).map(|t| t.light)
 }
 
 fn load_frame(path: &Path, field: &str, scene: &Scene) -> Result<Texture> {
-    let img = crate::mask::read_image(path, field)?.to_rgba8();
+    let img = crate::base::images::read_image(path, field)?.to_rgba8();
     let (w, h) = img.dimensions();
     if (w, h) != (scene.camera.width, scene.camera.height) {
         return Err(Error::input(

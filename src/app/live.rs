@@ -8,9 +8,9 @@ use glam::DVec3;
 
 use super::capview::CapPlot;
 use super::worker::Message;
-use crate::pipeline::Method;
-use crate::report::azimuth_elevation_deg;
+use crate::base::azimuth_elevation_deg;
 use crate::search::uncertainty::Uncertainty;
+use crate::search::Method;
 use crate::search::{Estimate, SearchParams};
 use crate::shadow::Counts;
 

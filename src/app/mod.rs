@@ -24,7 +24,8 @@ use std::time::{Duration, Instant};
 use egui::{Color32, Key, KeyboardShortcut, Modifiers};
 use glam::DVec3;
 
-use crate::pipeline::{Method, ScorerChoice};
+use crate::pipeline::ScorerChoice;
+use crate::search::Method;
 use crate::search::SearchParams;
 use document::{Backdrop, Document};
 use live::LiveSearch;
@@ -192,7 +193,7 @@ impl UmbraApp {
                 self.run = None;
                 self.live = None;
                 self.selected_cap = 0;
-                self.params = doc.scene.search.params();
+                self.params = crate::search::SearchParams::from_section(&doc.scene.search);
                 if let Some(m) = doc.scene.search.method.as_deref().and_then(Method::parse) {
                     self.method = m;
                 }
@@ -471,7 +472,7 @@ impl UmbraApp {
         let ppp = ctx.pixels_per_point();
         ctx.request_screenshot(move |image| {
             let result = crop_png(&image, rect, ppp).and_then(|bytes| {
-                crate::report::write_atomic(&path, &bytes).map_err(|e| e.to_string()).map(|_| path.clone())
+                crate::base::write_atomic(&path, &bytes).map_err(|e| e.to_string()).map(|_| path.clone())
             });
             let _ = tx.send(result);
         });

@@ -12,11 +12,11 @@ use super::document::Backdrop;
 use super::skyplot::{candidates_image, light_gizmo, show_sky, Mark};
 use super::viewport::{self, Scenery};
 use super::{light_from_az_el, NewSceneForm, UmbraApp};
-use crate::pipeline::{Method, ScorerChoice};
-use crate::report::azimuth_elevation_deg;
-use crate::report::result::ResultFile;
-use crate::search::cap::angle_between;
+use crate::base::angle_between;
+use crate::base::azimuth_elevation_deg;
+use crate::pipeline::ScorerChoice;
 use crate::search::presets::{self, PRESETS};
+use crate::search::Method;
 
 const TRUTH_COLOR: Color32 = Color32::from_rgb(255, 80, 200);
 const RESULT_COLOR: Color32 = Color32::from_rgb(120, 230, 255);
@@ -444,7 +444,7 @@ pub fn export_all(app: &mut UmbraApp, ctx: &egui::Context) {
 pub fn export_result(app: &mut UmbraApp, path: PathBuf) {
     let (Some(doc), Some(live)) = (&app.doc, &app.live) else { return };
     let Some(est) = &live.estimate else { return };
-    let result = ResultFile::new(
+    let result = crate::pipeline::result_file(
         &doc.prepared,
         live.method,
         &live.params,
@@ -454,7 +454,7 @@ pub fn export_result(app: &mut UmbraApp, path: PathBuf) {
     );
     let written = serde_json::to_vec_pretty(&result)
         .map_err(|e| e.to_string())
-        .and_then(|bytes| crate::report::write_atomic(&path, &bytes).map_err(|e| e.to_string()));
+        .and_then(|bytes| crate::base::write_atomic(&path, &bytes).map_err(|e| e.to_string()));
     match written {
         Ok(()) => app.info(format!("wrote {}", path.display())),
         Err(e) => app.error(e),
@@ -465,7 +465,7 @@ pub fn export_result(app: &mut UmbraApp, path: PathBuf) {
 pub fn export_light(app: &mut UmbraApp, path: PathBuf) {
     let Some(doc) = &app.doc else { return };
     let written = crate::scene::object::gltf_document(&doc.scene.mesh, Some(doc.light))
-        .and_then(|text| crate::report::write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string()));
+        .and_then(|text| crate::base::write_atomic(&path, text.as_bytes()).map_err(|e| e.to_string()));
     match written {
         Ok(()) => app.info(format!("wrote {}", path.display())),
         Err(e) => app.error(e),
@@ -943,7 +943,7 @@ fn build_new_scene(form: &NewSceneForm) -> Result<PathBuf, String> {
         marker_size: form.marker_size,
         object,
     };
-    new.save(&scene_path).map_err(|e| e.to_string())?;
+    crate::pipeline::save_new_scene(&new, &scene_path).map_err(|e| e.to_string())?;
     Ok(scene_path)
 }
 
@@ -978,8 +978,8 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
         }
         Some(p) => {
             let what = match p.source {
-                crate::pose::PoseSource::Corners => "from the clicked corners".to_string(),
-                crate::pose::PoseSource::Detected => format!(
+                crate::scene::pose_report::PoseSource::Corners => "from the clicked corners".to_string(),
+                crate::scene::pose_report::PoseSource::Detected => format!(
                     "detected: {} id {} ({})",
                     p.family.as_deref().unwrap_or("?"),
                     p.id.map_or("?".to_string(), |i| i.to_string()),

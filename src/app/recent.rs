@@ -41,7 +41,7 @@ impl Recent {
         self.scenes.truncate(KEEP);
         if let (Some(file), Ok(bytes)) = (&self.file, serde_json::to_vec_pretty(&self.scenes)) {
             // The list is a convenience: failing to store it must not disturb the user.
-            let _ = crate::report::write_atomic(file, &bytes);
+            let _ = crate::base::write_atomic(file, &bytes);
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::report::write_atomic;
+use crate::base::write_atomic;
 use crate::Result;
 
 /// A sample scene: its name, a line about it, and its file.

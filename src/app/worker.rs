@@ -12,10 +12,11 @@ use std::time::{Duration, Instant};
 
 use glam::DVec3;
 
-use crate::pipeline::{self, Method, ScorerChoice};
+use crate::pipeline::{self, ScorerChoice};
 use crate::scene::Scene;
 use crate::search::cap::ChosenSector;
 use crate::search::uncertainty::Uncertainty;
+use crate::search::Method;
 use crate::search::{Estimate, SearchEvent, SearchParams};
 use crate::shadow::Counts;
 

@@ -179,7 +179,7 @@ pub fn table6(scorer: &dyn Scorer, scene: &BenchScene, repeats: usize) -> Result
 /// Times `umbra estimate`'s whole work on a scene written to `dir` (loading included), as
 /// `evaluations / seconds.total` reads it.
 pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
-    use crate::report::write_atomic;
+    use crate::base::write_atomic;
     let (w, h) = (scene.camera.width, scene.camera.height);
     let img =
         image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
@@ -187,7 +187,7 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     img.write_to(&mut png, image::ImageFormat::Png)
         .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), error: std::io::Error::other(e) })?;
     write_atomic(&dir.join("mask.png"), png.get_ref())?;
-    let rows = crate::scene::camera::mat3_rows;
+    let rows = crate::base::mat3_rows;
     let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);
     let (k, r) = (rows(scene.camera.k), rows(scene.camera.r));
     let toml = format!(
@@ -197,11 +197,11 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     let path = dir.join("scene.toml");
     write_atomic(&path, toml.as_bytes())?;
     let started = Instant::now();
-    let loaded = crate::scene::Scene::load(&path)?;
+    let loaded = crate::pipeline::load_scene(&path)?;
     let prepared = crate::pipeline::prepare(loaded, None)?;
     let estimate = crate::pipeline::run(
         &prepared,
-        crate::pipeline::Method::Thesis,
+        crate::search::Method::Thesis,
         &SearchParams::default(),
         &AtomicBool::new(false),
         &mut |_| {},

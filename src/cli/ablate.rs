@@ -8,7 +8,7 @@ use anyhow::Result;
 use clap::Args;
 
 use umbra::experiments::{ablate, AblateSpec, SceneSet, Shard};
-use umbra::pipeline::Method;
+use umbra::search::Method;
 use umbra::Error;
 
 /// `M×N` (or `MxN`): a cap resolution.

@@ -15,7 +15,7 @@ pub fn run(args: AppArgs) -> Result<()> {
     if let Some(path) = &args.scene {
         // A scene that does not load is reported here, with its file and field, before a
         // window opens; the app shows later errors itself.
-        umbra::scene::Scene::load(path)?;
+        umbra::pipeline::load_scene(path)?;
     }
     run_app(args.scene)
 }

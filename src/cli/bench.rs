@@ -10,8 +10,8 @@ use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
 
+use umbra::base::write_atomic;
 use umbra::bench::{bench_scene, measure, table6, whole_command, BenchObject, BenchRow, BenchScene, Table6Row};
-use umbra::report::write_atomic;
 use umbra::shadow::{CpuScorer, GpuScorer, Scorer};
 
 #[derive(Debug, Args)]
@@ -121,7 +121,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
     for path in &args.scenes {
         eprintln!("bench: {} …", path.display());
-        let scene = umbra::scene::Scene::load(path)?;
+        let scene = umbra::pipeline::load_scene(path)?;
         let prepared = umbra::pipeline::prepare(scene, None)?;
         let s = BenchScene {
             object: BenchObject::Cube,

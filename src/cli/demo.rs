@@ -9,9 +9,10 @@ use clap::Args;
 use glam::DVec3;
 use image::{GrayImage, Luma};
 
+use umbra::base::mat3_rows;
+use umbra::base::write_atomic;
 use umbra::render::{render_frame, FrameStyle};
-use umbra::report::write_atomic;
-use umbra::scene::camera::{mat3_rows, Camera};
+use umbra::scene::camera::Camera;
 use umbra::scene::object::box_mesh;
 use umbra::shadow::CpuScorer;
 

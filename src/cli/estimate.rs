@@ -8,12 +8,13 @@ use anyhow::Result;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use umbra::pipeline::{self, Method};
+use umbra::base::{azimuth_elevation_deg, write_atomic};
+use umbra::pipeline;
 use umbra::report::overlay::{background, overlay, png_bytes};
 use umbra::report::result::ResultFile;
 use umbra::report::trace::TraceRecorder;
-use umbra::report::{azimuth_elevation_deg, write_atomic};
 use umbra::scene::Scene;
+use umbra::search::Method;
 use umbra::search::{SearchEvent, SearchParams};
 use umbra::Error;
 
@@ -209,7 +210,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     } else {
         (args.scene.clone(), args.views.clone(), PathBuf::from("command line"))
     };
-    let scene = Scene::load(&scene_path)?;
+    let scene = umbra::pipeline::load_scene(&scene_path)?;
     let method_name =
         args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
     let method = Method::parse(&method_name).ok_or_else(|| {
@@ -234,7 +235,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     }
     let mut view_scenes = Vec::new();
     for path in &view_paths {
-        view_scenes.push(Scene::load(path)?);
+        view_scenes.push(umbra::pipeline::load_scene(path)?);
     }
     if !view_scenes.is_empty() {
         let all: Vec<Scene> = std::iter::once(scene.clone()).chain(view_scenes.iter().cloned()).collect();
@@ -320,7 +321,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     bar.finish_and_clear();
     let estimate = estimate?;
     let mut result =
-        ResultFile::new(&prepared, method, &params, scorer_name, &estimate, started.elapsed().as_secs_f64());
+        pipeline::result_file(&prepared, method, &params, scorer_name, &estimate, started.elapsed().as_secs_f64());
     if joint {
         result.views = Some(
             std::iter::once(&prepared)
@@ -336,7 +337,10 @@ pub fn run(args: EstimateArgs) -> Result<()> {
 
     // Outputs are built in memory first so a failure leaves nothing half written.
     let overlay_png = match &args.overlay {
-        Some(_) => Some(png_bytes(&overlay(&prepared, estimate.result.light, background(&prepared)?))?),
+        Some(_) => {
+            let shadow = prepared.scorer.visible_shadow(estimate.result.light);
+            Some(png_bytes(&overlay(&shadow, &prepared.mask, background(&prepared.scene, &prepared.mask)?))?)
+        }
         None => None,
     };
     let gltf_text = match &args.gltf {

@@ -9,8 +9,8 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use umbra::experiments::compare::{self, ComparePlan};
 use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
-use umbra::pipeline::Method;
 use umbra::search::presets::{self, PRESET_NAMES};
+use umbra::search::Method;
 use umbra::search::SearchParams;
 use umbra::Error;
 

@@ -8,9 +8,9 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 
+use umbra::base::write_atomic;
 use umbra::pipeline;
 use umbra::pose::{self, PoseReport};
-use umbra::report::write_atomic;
 use umbra::scene::Scene;
 use umbra::Error;
 
@@ -36,13 +36,13 @@ pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
     };
     let text = if needs_mask {
         if let Some(toml::Value::Table(t)) = table.get_mut("inputs") {
-            t.insert("mask".into(), toml::Value::String(pose::prepare::SHADOW_MASK_FILE.into()));
+            t.insert("mask".into(), toml::Value::String(umbra::render::estimator_inputs::SHADOW_MASK_FILE.into()));
         }
         toml::to_string(&table)?
     } else {
         text
     };
-    Ok((Scene::from_toml_str(&text, path)?, text))
+    Ok((umbra::pipeline::scene_from_toml_str(&text, path)?, text))
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {

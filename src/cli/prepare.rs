@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 
-use umbra::pose::prepare::{prepare_inputs, SHADOW_MASK_FILE};
-use umbra::report::write_atomic;
+use umbra::base::write_atomic;
+use umbra::render::estimator_inputs::{prepare_inputs, SHADOW_MASK_FILE};
 
 #[derive(Debug, Args)]
 pub struct PrepareArgs {

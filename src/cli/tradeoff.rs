@@ -7,7 +7,7 @@ use anyhow::Result;
 use clap::Args;
 
 use umbra::experiments::{tradeoff, SceneSet, Shard, TradeoffSpec};
-use umbra::pipeline::Method;
+use umbra::search::Method;
 use umbra::Error;
 
 #[derive(Debug, Args)]

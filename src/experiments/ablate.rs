@@ -18,8 +18,9 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::report::{csv_num, improvement_pct, thesis, with_change, Csv, Stats, Table};
-use super::{load_complete_rows, write_file, write_json, AblateSpec, ConfigSpec, Kind, Plan, Row, SceneSet};
-use crate::pipeline::Method;
+use super::{load_complete_rows, write_json, AblateSpec, ConfigSpec, Kind, Plan, Row, SceneSet};
+use crate::base::write_atomic;
+use crate::search::Method;
 use crate::search::SearchParams;
 use crate::Result;
 
@@ -236,7 +237,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
             ]);
         }
     }
-    write_file(&out.join("ablation.csv"), &csv.into_bytes())?;
+    write_atomic(&out.join("ablation.csv"), &csv.into_bytes())?;
 
     let mut csv = Csv::new(&["m", "n", "scene", "alpha_deg", "iou", "iou_change_pct", "angle_deg", "angle_change_pct"]);
     for &(res, ref avg) in &resolution_average {
@@ -268,7 +269,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
             ]);
         }
     }
-    write_file(&out.join("resolution.csv"), &csv.into_bytes())?;
+    write_atomic(&out.join("resolution.csv"), &csv.into_bytes())?;
 
     // Markdown.
     let mut md = String::new();
@@ -386,7 +387,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<AblateSummary> {
             md += "\n";
         }
     }
-    write_file(&out.join("ablation.md"), md.as_bytes())?;
+    write_atomic(&out.join("ablation.md"), md.as_bytes())?;
 
     let summary = AblateSummary {
         schema: super::SCHEMA,

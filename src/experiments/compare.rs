@@ -20,8 +20,9 @@ use serde::{Deserialize, Serialize};
 
 use super::eval::{self, EvalSummary, ThesisFigures};
 use super::report::{csv_num, deg, num, seconds, thesis, Csv, Table};
-use super::{load_complete_rows, read_plan, write_file, write_json, Plan, Row, SceneSet};
-use crate::pipeline::Method;
+use super::{load_complete_rows, read_plan, write_json, Plan, Row, SceneSet};
+use crate::base::write_atomic;
+use crate::search::Method;
 use crate::search::SearchParams;
 use crate::{Error, Result};
 
@@ -145,7 +146,7 @@ pub fn read_compare_plan(dir: &Path) -> Result<Option<ComparePlan>> {
 pub fn all_masks(set: &SceneSet) -> Result<Vec<Option<String>>> {
     let mut scenes = Vec::new();
     for s in &set.scenes {
-        scenes.push(crate::scene::Scene::load(&s.path)?);
+        scenes.push(crate::pipeline::load_scene(&s.path)?);
     }
     let Some(first) = scenes.first() else { return Ok(Vec::new()) };
     let names: Vec<String> = first
@@ -426,9 +427,9 @@ pub fn write_reports(out: &Path, plan: &ComparePlan) -> Result<CompareSummary> {
         thesis: ThesisFigures::default(),
     };
     write_json(&out.join("compare.json"), &summary)?;
-    write_file(&out.join("compare.csv"), &csv(&summary))?;
-    write_file(&out.join("compare_scenes.csv"), &pairs_csv.into_bytes())?;
-    write_file(&out.join("compare.md"), markdown(&summary, &md_scenes).as_bytes())?;
+    write_atomic(&out.join("compare.csv"), &csv(&summary))?;
+    write_atomic(&out.join("compare_scenes.csv"), &pairs_csv.into_bytes())?;
+    write_atomic(&out.join("compare.md"), markdown(&summary, &md_scenes).as_bytes())?;
     Ok(summary)
 }
 

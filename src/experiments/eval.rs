@@ -12,10 +12,12 @@ use serde::{Deserialize, Serialize};
 
 use super::charts::{self, text};
 use super::report::{self, csv_num, deg, num, pct, seconds, thesis, Csv, Stats, Table};
-use super::{foreground, load_complete_rows, write_file, write_json, ConfigSpec, Kind, Outcome, Plan, Row, SceneSet};
+use super::{foreground, load_complete_rows, write_json, ConfigSpec, Kind, Outcome, Plan, Row, SceneSet};
+use crate::base::write_atomic;
 use crate::mask;
-use crate::pipeline::{Method, Prepared};
+use crate::pipeline::Prepared;
 use crate::report::overlay::{background, overlay, png_bytes, FN_COLOR, FP_COLOR, TP_COLOR};
+use crate::search::Method;
 use crate::search::{Estimate, SearchParams};
 use crate::Result;
 
@@ -180,8 +182,8 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<EvalSummary> {
     let rows = load_complete_rows(out, plan)?;
     let summary = summarize(plan, &rows);
     write_json(&out.join("summary.json"), &summary)?;
-    write_file(&out.join("scenes.csv"), &csv(&rows))?;
-    write_file(&out.join("report.md"), markdown(plan, &rows, &summary).as_bytes())?;
+    write_atomic(&out.join("scenes.csv"), &csv(&rows))?;
+    write_atomic(&out.join("report.md"), markdown(plan, &rows, &summary).as_bytes())?;
     Ok(summary)
 }
 
@@ -510,7 +512,7 @@ const DROPPED_COLOR: [u8; 3] = [240, 210, 30];
 /// The overlay picture of one scene: the initial and the final light side by side over the
 /// frame, TP red, FN green, FP blue, pixels preprocessing dropped yellow, with a legend.
 pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outcome, name: &str) -> Result<Vec<u8>> {
-    let bg = background(prepared)?;
+    let bg = background(&prepared.scene, &prepared.mask)?;
     // What the thresholded mask held before preprocessing kept one contour.
     let field = "inputs.mask";
     let raw = mask::load_gray(&prepared.mask_path, field)
@@ -518,7 +520,7 @@ pub fn overlay_picture(prepared: &Prepared, estimate: &Estimate, outcome: &Outco
         .unwrap_or_default();
     let mut any_dropped = false;
     let mut panel = |light| {
-        let mut img = overlay(prepared, light, bg.clone());
+        let mut img = overlay(&prepared.scorer.visible_shadow(light), &prepared.mask, bg.clone());
         if raw.len() == prepared.mask.pixels.len() {
             // Dropped pixels: filled yellow where the light casts no shadow (elsewhere they
             // score as FP, blue), and outlined yellow everywhere so the lost pieces show.

@@ -16,7 +16,8 @@ use image::{Rgb, RgbImage};
 use plotters::prelude::*;
 
 use super::charts::{self, text};
-use crate::search::cap::{angle_between, cap_frame, ChosenSector};
+use crate::base::angle_between;
+use crate::search::cap::{cap_frame, ChosenSector};
 use crate::search::SearchEvent;
 use crate::Result;
 

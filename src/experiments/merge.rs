@@ -9,7 +9,8 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{read_plan, read_row, write_file, write_json, Kind, Plan, Row};
+use super::{read_plan, read_row, write_json, Kind, Plan, Row};
+use crate::base::write_atomic;
 use crate::{Error, Result};
 
 /// What a merge did.
@@ -142,7 +143,7 @@ pub fn merge(out: &Path, inputs: &[PathBuf]) -> Result<Merged> {
                 for pic in [&o.overlay, &o.heatmap].into_iter().flatten() {
                     let from = src.join(pic);
                     let bytes = std::fs::read(&from).map_err(|error| Error::Read { path: from.clone(), error })?;
-                    write_file(&out.join(pic), &bytes)?;
+                    write_atomic(&out.join(pic), &bytes)?;
                 }
             }
             write_json(&out.join(&rel), row)?;

@@ -1,6 +1,6 @@
 //! Writers shared by the experiment reports: Markdown tables, CSV (RFC 4180 quoting), number
 //! formats, summary statistics, and the thesis's figures the reports quote beside umbra's.
-//! Every file is written atomically (`write_file`).
+//! Every file is written atomically (`crate::base::write_atomic`).
 
 use std::fmt::Write as _;
 

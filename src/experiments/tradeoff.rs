@@ -12,10 +12,11 @@ use serde::Serialize;
 
 use super::charts::{tradeoff_chart, ChartPanel, ChartPoint};
 use super::report::{csv_num, deg, num, seconds, Csv, Stats, Table};
-use super::{load_complete_rows, write_file, write_json, ConfigSpec, Kind, Plan, Row, SceneSet, TradeoffSpec};
-use crate::pipeline::Method;
+use super::{load_complete_rows, write_json, ConfigSpec, Kind, Plan, Row, SceneSet, TradeoffSpec};
+use crate::base::write_atomic;
 use crate::report::overlay::png_bytes;
 use crate::search::presets::{self, PRESETS};
+use crate::search::Method;
 use crate::search::SearchParams;
 use crate::Result;
 
@@ -254,7 +255,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             p.preset.clone().unwrap_or_default(),
         ]);
     }
-    write_file(&out.join("tradeoff.csv"), &csv.into_bytes())?;
+    write_atomic(&out.join("tradeoff.csv"), &csv.into_bytes())?;
 
     // Chart.
     let mut groups: Vec<(u32, u32)> = points.iter().map(|p| (p.params.m, p.params.n)).collect();
@@ -303,7 +304,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     );
     let legend: Vec<String> = groups.iter().map(|(m, n)| format!("{m} × {n}")).collect();
     let img = tradeoff_chart(&title, "refinement time per scene (s, log scale)", &panels, &legend)?;
-    write_file(&out.join("tradeoff.png"), &png_bytes(&img)?)?;
+    write_atomic(&out.join("tradeoff.png"), &png_bytes(&img)?)?;
 
     // Markdown.
     let mut md = String::new();
@@ -370,7 +371,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     md += &points_table(&front).render();
     md += "\n## Every configuration\n\n";
     md += &points_table(&points.iter().collect::<Vec<_>>()).render();
-    write_file(&out.join("tradeoff.md"), md.as_bytes())?;
+    write_atomic(&out.join("tradeoff.md"), md.as_bytes())?;
 
     let summary = TradeoffSummary {
         schema: super::SCHEMA,

@@ -22,7 +22,7 @@ use imageproc::contours::{find_contours, BorderType};
 use crate::error::{Error, Result};
 use fill::FilledRegion;
 
-pub use load::{image_size_error, load_gray, read_image, MAX_IMAGE_PIXELS};
+pub use load::load_gray;
 pub use object_region::ObjectRegion;
 pub use otsu::otsu_level;
 
@@ -384,28 +384,14 @@ fn remove_bumps(binary: &mut GrayImage, keep: Option<&ObjectRegion>) -> usize {
             raw[i] != 0 && !held
         })
         .collect();
-    let mut seen = vec![false; w * h];
-    let (mut group, mut stack) = (Vec::new(), Vec::new());
-    for start in 0..w * h {
-        if !thin[start] || seen[start] {
-            continue;
+    let (labels, count) = component_labels(&thin, w);
+    let mut groups: Vec<Vec<usize>> = vec![Vec::new(); count + 1];
+    for (i, &label) in labels.iter().enumerate() {
+        if label > 0 {
+            groups[label as usize].push(i);
         }
-        group.clear();
-        seen[start] = true;
-        stack.push(start);
-        while let Some(i) = stack.pop() {
-            group.push(i);
-            let (x, y) = (i % w, i / w);
-            for ny in y.saturating_sub(1)..(y + 2).min(h) {
-                for nx in x.saturating_sub(1)..(x + 2).min(w) {
-                    let j = ny * w + nx;
-                    if thin[j] && !seen[j] {
-                        seen[j] = true;
-                        stack.push(j);
-                    }
-                }
-            }
-        }
+    }
+    for group in &groups[1..] {
         // Group pixels are in the padded frame: image pixel (x − 1, y − 1).
         let touches_kept = keep.is_some_and(|o| {
             let ow = o.width as usize;
@@ -416,12 +402,33 @@ fn remove_bumps(binary: &mut GrayImage, keep: Option<&ObjectRegion>) -> usize {
             })
         });
         if group.len() <= SALT_BUMP_MAX_PX && !touches_kept {
-            for &i in &group {
+            for &i in group {
                 raw[i] = 0;
             }
         }
     }
     raw.iter().filter(|&&v| v != 0).count()
+}
+
+/// 8-connected component labels of a row-major pixel set `width` wide (0 = not in the set,
+/// 1..=count the components) and the component count: imageproc's labelling, on the set as an
+/// image.
+pub fn component_labels(pixels: &[bool], width: usize) -> (Vec<u32>, usize) {
+    let height = pixels.len().checked_div(width).unwrap_or(0);
+    if width == 0 || height == 0 {
+        return (vec![0; pixels.len()], 0);
+    }
+    let image = GrayImage::from_fn(width as u32, height as u32, |x, y| {
+        image::Luma([if pixels[y as usize * width + x as usize] { 255 } else { 0 }])
+    });
+    let labels = imageproc::region_labelling::connected_components(
+        &image,
+        imageproc::region_labelling::Connectivity::Eight,
+        image::Luma([0u8]),
+    )
+    .into_raw();
+    let count = labels.iter().copied().max().unwrap_or(0) as usize;
+    (labels, count)
 }
 
 /// Whether the set touches the first and last row and the first and last column.

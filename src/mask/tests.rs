@@ -181,18 +181,11 @@ fn regions_touching_the_image_border_are_filled() {
 
 // ---- Independent reference: connected-component labeling and hole filling by brute force. ----
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> u64 {
-        // xorshift64*
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
-    }
-    fn below(&mut self, n: u32) -> u32 {
-        (self.next() >> 33) as u32 % n
-    }
+use crate::base::SplitMix64 as Rng;
+
+/// Uniform in 0..n, as image coordinates.
+fn below(rng: &mut Rng, n: u32) -> u32 {
+    rng.below(u64::from(n)) as u32
 }
 
 /// M by brute force: 8-connected components of `v > level` in row-major order of their first
@@ -281,23 +274,23 @@ fn reference_mask(gray: &GrayImage, level: u8) -> Option<ShadowMask> {
 /// Random scenes of filled and hollow rectangles (nested, overlapping, touching the border and
 /// each other diagonally) over sparse low-level noise.
 fn random_scene(rng: &mut Rng) -> GrayImage {
-    let (w, h) = (20 + rng.below(40), 16 + rng.below(32));
+    let (w, h) = (20 + below(rng, 40), 16 + below(rng, 32));
     let mut img = GrayImage::new(w, h);
     for p in img.pixels_mut() {
-        if rng.below(6) == 0 {
-            p.0[0] = rng.below(60) as u8;
+        if below(rng, 6) == 0 {
+            p.0[0] = below(rng, 60) as u8;
         }
     }
-    for _ in 0..1 + rng.below(8) {
-        let (x0, y0) = (rng.below(w), rng.below(h));
-        let (x1, y1) = ((x0 + 1 + rng.below(w / 2)).min(w), (y0 + 1 + rng.below(h / 2)).min(h));
-        let v = 100 + rng.below(156) as u8;
+    for _ in 0..1 + below(rng, 8) {
+        let (x0, y0) = (below(rng, w), below(rng, h));
+        let (x1, y1) = ((x0 + 1 + below(rng, w / 2)).min(w), (y0 + 1 + below(rng, h / 2)).min(h));
+        let v = 100 + below(rng, 156) as u8;
         rect(&mut img, (x0, y0, x1, y1), v);
-        if rng.below(2) == 0 && x1 - x0 > 2 && y1 - y0 > 2 {
-            let t = 1 + rng.below(2);
+        if below(rng, 2) == 0 && x1 - x0 > 2 && y1 - y0 > 2 {
+            let t = 1 + below(rng, 2);
             let inner = (x0 + t, y0 + t, x1.saturating_sub(t), y1.saturating_sub(t));
             if inner.0 < inner.2 && inner.1 < inner.3 {
-                rect(&mut img, inner, rng.below(40) as u8);
+                rect(&mut img, inner, below(rng, 40) as u8);
             }
         }
     }
@@ -306,7 +299,7 @@ fn random_scene(rng: &mut Rng) -> GrayImage {
 
 #[test]
 fn kept_region_matches_brute_force() {
-    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut rng = Rng::new(0x9E37_79B9_7F4A_7C15);
     let mut checked = 0;
     for _ in 0..300 {
         let img = random_scene(&mut rng);
@@ -333,14 +326,14 @@ fn kept_region_matches_brute_force() {
 
 #[test]
 fn otsu_matches_imageproc() {
-    let mut rng = Rng(12345);
+    let mut rng = Rng::new(12345);
     for case in 0..200 {
-        let (w, h) = (1 + rng.below(50), 1 + rng.below(50));
+        let (w, h) = (1 + below(&mut rng, 50), 1 + below(&mut rng, 50));
         let spread = [1, 2, 3, 16, 256][case % 5];
-        let base = rng.below(256 - spread + 1);
+        let base = below(&mut rng, 256 - spread + 1);
         let mut img = GrayImage::new(w, h);
         for p in img.pixels_mut() {
-            p.0[0] = (base + rng.below(spread)) as u8;
+            p.0[0] = (base + below(&mut rng, spread)) as u8;
         }
         assert_eq!(otsu_level(&img), imageproc::contrast::otsu_level(&img), "case {case}");
     }

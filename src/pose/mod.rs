@@ -2,81 +2,24 @@
 //!
 //! `detect` finds and decodes AprilTags (kornia-apriltag) and `refine` moves their corners to
 //! lines fitted to the outer square's edges; `solve` turns four corners into R, t (homography,
-//! IPPE's two-fold ambiguity, Levenberg–Marquardt); `intrinsics` reads OpenCV calibration files
-//! and applies lens distortion; `prepare` renders the estimator's inputs (composite, object
-//! mask, 256 × 256 crop). [`solve_scene_pose`] is what `Scene::load` calls when the scene file
-//! gives no R and t; [`pose_from_corners`] is what the app calls with four clicked corners.
+//! IPPE's two-fold ambiguity, Levenberg–Marquardt). [`resolve`] gives a parsed scene its pose
+//! (the pipeline's `load_scene` calls it); [`pose_from_corners`] is what the app calls with four
+//! clicked corners.
 
 pub mod detect;
-pub mod intrinsics;
-pub mod prepare;
 pub mod refine;
 pub mod solve;
 
 use std::path::Path;
 
-use glam::{DMat3, DVec2, DVec3};
-use serde::Serialize;
+use glam::{DMat3, DVec2};
 
-pub use intrinsics::Distortion;
+use crate::scene::lens::Distortion;
+pub use crate::scene::pose_report::{FoundMarker, PoseReport, PoseSource};
+use crate::scene::{ParsedScene, Scene};
 pub use solve::{SolveError, SquarePose};
 
 use crate::{Error, Result};
-
-/// How a pose was obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PoseSource {
-    /// `[marker] corners` of the scene file (clicked by hand).
-    Corners,
-    /// The marker detected in `inputs.frame`.
-    Detected,
-}
-
-/// A marker seen in the frame (all of them are listed, the chosen one included).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FoundMarker {
-    pub family: String,
-    pub id: u32,
-    pub area_px: f64,
-}
-
-/// What the pose stage did: written by `umbra pose`, kept in `Scene.pose`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PoseReport {
-    pub source: PoseSource,
-    /// Rotation marker → camera, row by row.
-    #[serde(rename = "R")]
-    pub r: [[f64; 3]; 3],
-    /// Translation marker → camera.
-    pub t: [f64; 3],
-    /// RMS distance between the corners (undistorted) and the pose's reprojection, pixels.
-    pub reprojection_error_px: f64,
-    /// The same for the other solution of the planar two-fold ambiguity.
-    pub alternative_error_px: Option<f64>,
-    pub family: Option<String>,
-    pub id: Option<u32>,
-    /// The corners the pose used, frame pixels (umbra's convention, as seen: distorted),
-    /// marker-frame order (−, −), (+, −), (+, +), (−, +).
-    pub corners: [[f64; 2]; 4],
-    /// The detector's own corners before refinement (detected markers only).
-    pub detector_corners: Option<[[f64; 2]; 4]>,
-    /// RMS distance of the edge points to the fitted edge lines, pixels.
-    pub edge_rms_px: Option<f64>,
-    /// Why this marker: "scene id", "largest of N", "only marker", "scene corners".
-    pub chosen_by: String,
-    /// Every marker found in the frame.
-    pub markers_found: Vec<FoundMarker>,
-}
-
-impl PoseReport {
-    pub fn rotation(&self) -> DMat3 {
-        crate::scene::camera::mat3_from_rows(self.r)
-    }
-    pub fn translation(&self) -> DVec3 {
-        DVec3::from_array(self.t)
-    }
-}
 
 /// The pose of a marker of side `size` from four corners seen in the frame (marker-frame order
 /// (−, −), (+, −), (+, +), (−, +), umbra's pixel convention), for a camera with intrinsics `k`
@@ -95,6 +38,29 @@ pub fn pose_from_corners(
         None => seen,
     };
     solve::solve_square(k, size, &pinhole)
+}
+
+/// The scene with its camera pose resolved: R and t from the file when it gives them, else
+/// solved from `[marker] corners`, else from the marker detected in `inputs.frame`.
+pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
+    if let Some((r, t)) = parsed.given_pose {
+        return parsed.with_pose(r, t, None, "camera.t");
+    }
+    let report = solve_scene_pose(&PoseInputs {
+        scene_file: &parsed.path,
+        k: parsed.k,
+        width: parsed.width,
+        height: parsed.height,
+        distortion: parsed.distortion.as_ref(),
+        marker: &parsed.marker,
+        frame: parsed.inputs.frame.as_deref(),
+    })?;
+    let field = match report.source {
+        PoseSource::Corners => "marker.corners",
+        PoseSource::Detected => "inputs.frame",
+    };
+    let (r, t) = (report.rotation(), report.translation());
+    parsed.with_pose(r, t, Some(report), field)
 }
 
 /// What [`solve_scene_pose`] needs of a scene (the intrinsics are resolved, the pose is not).
@@ -118,12 +84,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let file = p.scene_file;
     let size = p.marker.size;
     let to_report = |pose: &SquarePose| {
-        (
-            crate::scene::camera::mat3_rows(pose.r),
-            pose.t.to_array(),
-            pose.reprojection_error_px,
-            pose.alternative_error_px,
-        )
+        (crate::base::mat3_rows(pose.r), pose.t.to_array(), pose.reprojection_error_px, pose.alternative_error_px)
     };
     let in_frame = |c: &DVec2| {
         c.x >= EDGE_MARGIN_PX
@@ -174,7 +135,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             "no camera pose: give R and t, [marker] corners, or inputs.frame to detect the marker in",
         )
     })?;
-    let img = crate::mask::read_image(frame, "inputs.frame")?;
+    let img = crate::base::images::read_image(frame, "inputs.frame")?;
     let gray = img.to_luma8();
     if gray.dimensions() != (p.width, p.height) {
         return Err(Error::input(

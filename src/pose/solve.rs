@@ -11,7 +11,7 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
-use crate::scene::camera::orthonormalize;
+use crate::base::{orthonormalize, solve_n};
 
 /// Why four corners give no pose.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -198,7 +198,7 @@ fn refine_lm(k: &DMat3, object: &[DVec3; 4], corners: &[DVec2; 4], r: DMat3, t: 
             for a in 0..6 {
                 m[a][a] += mu * jtj[a][a].max(1e-12);
             }
-            let Some(dx) = solve6(m, jtr.map(|v| -v)) else { break };
+            let Some(dx) = solve_n(m, jtr.map(|v| -v)) else { break };
             let (rn, tn) = apply(&r, t, &dx);
             let rn = orthonormalize(rn);
             let resn = residuals(&rn, tn);
@@ -217,31 +217,6 @@ fn refine_lm(k: &DMat3, object: &[DVec3; 4], corners: &[DVec2; 4], r: DMat3, t: 
         }
     }
     (r, t)
-}
-
-/// Solves the 6 × 6 system `m x = b` by Gaussian elimination with partial pivoting.
-fn solve6(mut m: [[f64; 6]; 6], mut b: [f64; 6]) -> Option<[f64; 6]> {
-    for col in 0..6 {
-        let pivot = (col..6).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
-        if m[pivot][col].abs() < 1e-300 {
-            return None;
-        }
-        m.swap(col, pivot);
-        b.swap(col, pivot);
-        for row in col + 1..6 {
-            let f = m[row][col] / m[col][col];
-            for k in col..6 {
-                m[row][k] -= f * m[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = [0.0; 6];
-    for row in (0..6).rev() {
-        let s: f64 = (row + 1..6).map(|k| m[row][k] * x[k]).sum();
-        x[row] = (b[row] - s) / m[row][row];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 /// The homography (columns) mapping plane points `src` to image points `dst`, from four or
@@ -279,30 +254,6 @@ pub fn homography(src: &[DVec2], dst: &[DVec2]) -> Option<DMat3> {
     let h = solve_n(ata, atb)?;
     let hn = DMat3::from_cols(DVec3::new(h[0], h[3], h[6]), DVec3::new(h[1], h[4], h[7]), DVec3::new(h[2], h[5], 1.0));
     Some(td.inverse() * hn * ts)
-}
-
-fn solve_n<const N: usize>(mut m: [[f64; N]; N], mut b: [f64; N]) -> Option<[f64; N]> {
-    for col in 0..N {
-        let pivot = (col..N).max_by(|&i, &j| m[i][col].abs().total_cmp(&m[j][col].abs()))?;
-        if m[pivot][col].abs() < 1e-300 {
-            return None;
-        }
-        m.swap(col, pivot);
-        b.swap(col, pivot);
-        for row in col + 1..N {
-            let f = m[row][col] / m[col][col];
-            for k in col..N {
-                m[row][k] -= f * m[col][k];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = [0.0; N];
-    for row in (0..N).rev() {
-        let s: f64 = (row + 1..N).map(|k| m[row][k] * x[k]).sum();
-        x[row] = (b[row] - s) / m[row][row];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
 #[cfg(test)]

@@ -2,11 +2,15 @@
 //! object shaded by a light with the shadow it casts. It shares no code with the scorer (the
 //! shadow here is a ray cast toward the light), so frames it renders are an independent check
 //! of the overlays. Used for the demo scene (`render_frame`) and synthetic scene sets
-//! (`render_frame_with`, which takes the ground, marker and colors from a [`Scenery`]).
+//! (`render_frame_with`, which takes the ground, marker and colors from a [`Scenery`]);
+//! `estimator_inputs` composites the virtual object into a photo for a shadow estimator
+//! (`umbra prepare`).
 //!
 //! Rows are rendered in parallel, and rays are tested against the mesh only when they meet its
 //! bounding sphere, so meshes of hundreds of triangles (spheres, cylinders) stay fast; neither
 //! changes a pixel.
+
+pub mod estimator_inputs;
 
 use glam::{DVec2, DVec3};
 use image::RgbImage;

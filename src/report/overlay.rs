@@ -1,10 +1,10 @@
 //! The overlay PNG: the visible shadow of a light compared with M over the frame, colored as
 //! thesis figure 5: TP red, FN green, FP blue.
 
-use glam::DVec3;
 use image::{imageops, Rgb, RgbImage};
 
-use crate::pipeline::Prepared;
+use crate::mask::ShadowMask;
+use crate::scene::Scene;
 use crate::{Error, Result};
 
 pub const TP_COLOR: [u8; 3] = [230, 40, 40];
@@ -13,18 +13,18 @@ pub const FP_COLOR: [u8; 3] = [50, 90, 240];
 
 /// The background in the mask's pixels: the scene's frame (cropped to `mask_region` and
 /// resampled to the mask's size), or the gray mask itself, dimmed, when there is no frame.
-pub fn background(prepared: &Prepared) -> Result<RgbImage> {
-    let (w, h) = (prepared.mask.width, prepared.mask.height);
-    let Some(frame_path) = &prepared.scene.inputs.frame else {
+pub fn background(scene: &Scene, mask: &ShadowMask) -> Result<RgbImage> {
+    let (w, h) = (mask.width, mask.height);
+    let Some(frame_path) = &scene.inputs.frame else {
         let mut img = RgbImage::new(w, h);
         for (x, y, p) in img.enumerate_pixels_mut() {
-            let v = if prepared.mask.get(x, y) { 110 } else { 40 };
+            let v = if mask.get(x, y) { 110 } else { 40 };
             *p = Rgb([v, v, v]);
         }
         return Ok(img);
     };
-    let frame = crate::mask::read_image(frame_path, "inputs.frame")?.to_rgb8();
-    let cam = &prepared.scene.camera;
+    let frame = crate::base::images::read_image(frame_path, "inputs.frame")?.to_rgb8();
+    let cam = &scene.camera;
     if frame.dimensions() != (cam.width, cam.height) {
         return Err(Error::input(
             frame_path,
@@ -38,7 +38,7 @@ pub fn background(prepared: &Prepared) -> Result<RgbImage> {
             ),
         ));
     }
-    Ok(match prepared.scene.inputs.mask_region {
+    Ok(match scene.inputs.mask_region {
         None => frame,
         Some([x, y, rw, rh]) => {
             let (x0, y0) = (x.max(0.0).floor() as u32, y.max(0.0).floor() as u32);
@@ -50,11 +50,11 @@ pub fn background(prepared: &Prepared) -> Result<RgbImage> {
     })
 }
 
-/// TP / FN / FP of `light` against M, blended over `background` (mask-sized).
-pub fn overlay(prepared: &Prepared, light: DVec3, mut background: RgbImage) -> RgbImage {
-    let shadow = prepared.scorer.visible_shadow(light);
-    let w = prepared.mask.width as usize;
-    for (i, (&s, &m)) in shadow.iter().zip(&prepared.mask.pixels).enumerate() {
+/// TP / FN / FP of a light's visible shadow (`shadow`, row-major in the mask's pixels) against
+/// M, blended over `background` (mask-sized).
+pub fn overlay(shadow: &[bool], mask: &ShadowMask, mut background: RgbImage) -> RgbImage {
+    let w = mask.width as usize;
+    for (i, (&s, &m)) in shadow.iter().zip(&mask.pixels).enumerate() {
         let color = match (s, m) {
             (true, true) => TP_COLOR,
             (false, true) => FN_COLOR,

@@ -3,11 +3,8 @@
 
 use serde::Serialize;
 
-use super::azimuth_elevation_deg;
 use crate::mask::Selection;
-use crate::pipeline::{Method, PoseInfo, Prepared};
-use crate::search::cap::angle_between;
-use crate::search::{Estimate, SearchParams};
+use crate::scene::Scene;
 use crate::warning::Warning;
 
 #[derive(Debug, Clone, Serialize)]
@@ -91,62 +88,51 @@ pub struct ViewRef {
     pub mask: String,
 }
 
-impl ResultFile {
-    /// Builds the result; `seconds_total` is the whole command, loading included.
-    pub fn new(
-        prepared: &Prepared,
-        method: Method,
-        params: &SearchParams,
-        scorer: &str,
-        estimate: &Estimate,
-        seconds_total: f64,
-    ) -> ResultFile {
-        let light = estimate.result.light;
-        let (azimuth_deg, elevation_deg) = azimuth_elevation_deg(light);
-        let truth = prepared.scene.truth.as_ref();
-        ResultFile {
-            schema: 1,
-            umbra_version: env!("CARGO_PKG_VERSION"),
-            scene: prepared.scene.path.display().to_string(),
-            mask: prepared.mask_path.display().to_string(),
-            method: method.name(),
-            light: light.to_array(),
-            light_camera: (prepared.camera.r * light).to_array(),
-            azimuth_deg,
-            elevation_deg,
-            iou: estimate.result.counts.iou(),
-            initial: InitialLight { light: estimate.initial.light.to_array(), iou: estimate.initial.counts.iou() },
-            truth: truth.map(|t| TruthLight { light: t.light.to_array(), kind: t.kind.as_str() }),
-            angle_to_truth_deg: truth.map(|t| angle_between(light, t.light).to_degrees()),
-            initial_angle_to_truth_deg: truth.map(|t| angle_between(estimate.initial.light, t.light).to_degrees()),
-            evaluations: estimate.evaluations,
-            seconds: Seconds {
-                total: seconds_total,
-                preprocess: prepared.seconds_preprocess,
-                candidates: estimate.seconds_candidates,
-                refine: estimate.seconds_refine,
+/// Where the pose came from, for the result file and the summary.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PoseInfo {
+    /// "file" (R, t in the scene), "detected" (the marker in the frame) or "corners" (clicked).
+    pub source: &'static str,
+    pub family: Option<String>,
+    pub id: Option<u32>,
+    /// RMS reprojection error of the marker's corners, pixels; null for a pose from the file.
+    pub reprojection_error_px: Option<f64>,
+}
+
+impl PoseInfo {
+    pub fn of(scene: &Scene) -> PoseInfo {
+        match &scene.pose {
+            None => PoseInfo {
+                source: "file",
+                family: scene.marker.family.clone(),
+                id: scene.marker.id,
+                reprojection_error_px: None,
             },
-            params: Params {
-                alpha_deg: params.alpha_deg,
-                r: params.r,
-                s: params.s,
-                m: params.m,
-                n: params.n,
-                scorer: scorer.to_string(),
-                unused: match method {
-                    Method::Thesis => Vec::new(),
-                    Method::Umbra => UMBRA_UNUSED_PARAMS.to_vec(),
+            Some(p) => PoseInfo {
+                source: match p.source {
+                    crate::scene::pose_report::PoseSource::Corners => "corners",
+                    crate::scene::pose_report::PoseSource::Detected => "detected",
                 },
-            },
-            uncertainty: estimate.uncertainty.clone(),
-            views: None,
-            combine: None,
-            warnings: crate::pipeline::warnings_after(prepared, light, estimate.result.counts.iou()),
-            pose: prepared.pose.clone(),
-            mask_preprocessing: match method {
-                Method::Thesis => prepared.selection_thesis.clone(),
-                Method::Umbra => prepared.selection_umbra.clone(),
+                family: p.family.clone().or_else(|| scene.marker.family.clone()),
+                id: p.id.or(scene.marker.id),
+                reprojection_error_px: Some(p.reprojection_error_px),
             },
         }
+    }
+
+    /// One line for the summary.
+    pub fn describe(&self) -> String {
+        let marker = match (&self.family, self.id) {
+            (Some(f), Some(id)) => format!(", marker {f} id {id}"),
+            (Some(f), None) => format!(", marker {f}"),
+            _ => String::new(),
+        };
+        let error = self.reprojection_error_px.map(|e| format!(", reprojection error {e:.3} px")).unwrap_or_default();
+        let source = match self.source {
+            "file" => "from the scene file (camera.R, camera.t)",
+            "detected" => "detected in inputs.frame",
+            _ => "from the clicked corners (marker.corners)",
+        };
+        format!("{source}{marker}{error}")
     }
 }

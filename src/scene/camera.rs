@@ -3,6 +3,8 @@
 
 use glam::{DMat3, DVec2, DVec3};
 
+use crate::base::mat3_from_rows;
+
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Camera {
     /// Intrinsics [fx 0 cx; 0 fy cy; 0 0 1], for an image of `width` × `height` pixels.
@@ -13,32 +15,6 @@ pub struct Camera {
     pub r: DMat3,
     /// Translation marker → camera.
     pub t: DVec3,
-}
-
-/// A 3 × 3 matrix from its rows (files write matrices row by row; glam stores columns).
-pub fn mat3_from_rows(rows: [[f64; 3]; 3]) -> DMat3 {
-    DMat3::from_cols_array_2d(&rows).transpose()
-}
-
-/// The rows of a 3 × 3 matrix, for writing it to a file.
-pub fn mat3_rows(m: DMat3) -> [[f64; 3]; 3] {
-    m.transpose().to_cols_array_2d()
-}
-
-/// The nearest rotation to `m` (polar decomposition by Newton iteration), used to clean up
-/// rotations read from files that are orthonormal only to a few digits.
-pub fn orthonormalize(m: DMat3) -> DMat3 {
-    let mut q = m;
-    for _ in 0..30 {
-        let inv_t = q.inverse().transpose();
-        let next = (q + inv_t) * 0.5;
-        let change = (next - q).to_cols_array().iter().map(|x| x.abs()).fold(0.0, f64::max);
-        q = next;
-        if change < 1e-15 {
-            break;
-        }
-    }
-    q
 }
 
 impl Camera {
@@ -116,6 +92,7 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::base::orthonormalize;
 
     fn demo_camera() -> Camera {
         Camera {

@@ -1,16 +1,16 @@
 //! Edits of a scene file that keep everything else in it: the app saves an annotated light
 //! (EGT), clicked marker corners or a new scene through here. The file is edited as a TOML
-//! document (toml_edit), so comments, key order and keys umbra does not touch survive, and the
-//! edited text is validated as a scene before it replaces the file atomically.
+//! document (toml_edit), so comments, key order and keys umbra does not touch survive. The
+//! functions here make text; `crate::pipeline::edit_scene_file` validates it as a scene (pose
+//! included) before it replaces the file atomically.
 
 use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use toml_edit::{value, Array, DocumentMut, Item, Table};
 
-use super::{Scene, TruthKind};
+use super::TruthKind;
 use crate::error::{Error, Result};
-use crate::report::write_atomic;
 
 /// Rounds to 9 decimals: a light or a pixel needs no more, and files stay readable.
 fn rounded(x: f64) -> f64 {
@@ -81,16 +81,6 @@ pub fn with_gltf_object(text: &str, path: &Path, file: &Path) -> Result<String> 
     object["kind"] = value("gltf");
     object["path"] = value(relative_to(file, dir));
     Ok(doc.to_string())
-}
-
-/// Applies `edit` to the scene file at `path`, checks that the result still loads as a scene,
-/// and replaces the file atomically. Returns the reloaded scene.
-pub fn edit_file(path: &Path, edit: impl FnOnce(&str, &Path) -> Result<String>) -> Result<Scene> {
-    let text = std::fs::read_to_string(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
-    let edited = edit(&text, path)?;
-    let scene = Scene::from_toml_str(&edited, path)?;
-    write_atomic(path, edited.as_bytes())?;
-    Ok(scene)
 }
 
 fn parse(text: &str, path: &Path) -> Result<DocumentMut> {
@@ -189,14 +179,6 @@ impl NewScene {
         doc["inputs"] = Item::Table(inputs);
         doc.to_string()
     }
-
-    /// Validates the new scene as a scene file and writes it atomically.
-    pub fn save(&self, scene_path: &Path) -> Result<Scene> {
-        let text = self.to_toml(scene_path);
-        let scene = Scene::from_toml_str(&text, scene_path)?;
-        write_atomic(scene_path, text.as_bytes())?;
-        Ok(scene)
-    }
 }
 
 #[cfg(test)]
@@ -210,7 +192,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/scene.toml");
         let light = DVec3::new(0.2, -0.3, 0.9).normalize();
         let text = with_truth(DEMO, &path, light, TruthKind::Egt).unwrap();
-        let scene = Scene::from_toml_str(&text, &path).unwrap();
+        let scene = crate::scene::ParsedScene::from_toml_str(&text, &path).unwrap();
         let truth = scene.truth.expect("truth");
         assert_eq!(truth.kind, TruthKind::Egt);
         assert!((truth.light - light).length() < 1e-8);
@@ -241,7 +223,7 @@ mod tests {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/scene.toml");
         let corners = [[10.5, 20.25], [100.0, 20.0], [100.0, 90.0], [10.0, 90.0]];
         let text = with_marker_corners(DEMO, &path, &corners).unwrap();
-        let scene = Scene::from_toml_str(&text, &path).unwrap();
+        let scene = crate::scene::ParsedScene::from_toml_str(&text, &path).unwrap();
         assert_eq!(scene.marker.corners.unwrap(), corners.to_vec());
     }
 
@@ -252,23 +234,23 @@ mod tests {
         for name in ["frame.png", "mask_soft.png"] {
             std::fs::copy(demo.join(name), dir.path().join(name)).unwrap();
         }
-        let scene = Scene::load(&demo.join("scene.toml")).unwrap();
+        let scene = crate::pipeline::load_scene(&demo.join("scene.toml")).unwrap();
         let new = NewScene {
             frame: Some(dir.path().join("frame.png")),
             mask: dir.path().join("mask_soft.png"),
             frame_with_object: None,
             image_size: [scene.camera.width, scene.camera.height],
             fov_y_deg: 40.0,
-            k: Some(crate::scene::camera::mat3_rows(scene.camera.k)),
-            pose: Some((crate::scene::camera::mat3_rows(scene.camera.r), scene.camera.t.to_array())),
+            k: Some(crate::base::mat3_rows(scene.camera.k)),
+            pose: Some((crate::base::mat3_rows(scene.camera.r), scene.camera.t.to_array())),
             marker_size: scene.marker.size,
             object: NewObject::Box { size: [1.0, 1.0, 1.0] },
         };
         let path = dir.path().join("scene.toml");
-        let saved = new.save(&path).unwrap();
+        let saved = crate::pipeline::save_new_scene(&new, &path).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         assert!(text.contains("mask = \"mask_soft.png\""), "{text}");
-        let reloaded = Scene::load(&path).unwrap();
+        let reloaded = crate::pipeline::load_scene(&path).unwrap();
         assert_eq!(reloaded.inputs.mask, saved.inputs.mask);
         assert!((reloaded.camera.k - scene.camera.k).abs_diff_eq(glam::DMat3::ZERO, 1e-6));
     }

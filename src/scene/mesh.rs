@@ -10,6 +10,37 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// Outward face normals (length = twice the area) when the mesh is closed and consistently oriented (every directed edge
+    /// appears once and its reverse once); `None` otherwise, and then no triangle is culled.
+    pub fn outward_normals(&self) -> Option<Vec<DVec3>> {
+        use std::collections::HashMap;
+        let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
+        for tri in &self.triangles {
+            for k in 0..3 {
+                *edges.entry((tri[k], tri[(k + 1) % 3])).or_default() += 1;
+            }
+        }
+        let closed = edges.iter().all(|(&(a, b), &count)| count == 1 && edges.get(&(b, a)) == Some(&1));
+        if !closed {
+            return None;
+        }
+        let normals: Vec<DVec3> = (0..self.triangles.len())
+            .map(|t| {
+                let [a, b, c] = self.triangle(t);
+                (b - a).cross(c - a)
+            })
+            .collect();
+        // Signed volume tells whether the consistent orientation points outward.
+        let volume: f64 = (0..self.triangles.len())
+            .map(|t| {
+                let [a, b, c] = self.triangle(t);
+                a.dot(b.cross(c))
+            })
+            .sum();
+        let sign = if volume < 0.0 { -1.0 } else { 1.0 };
+        Some(normals.into_iter().map(|n| n * sign).collect())
+    }
+
     /// The triangle's three corners.
     pub fn triangle(&self, t: usize) -> [DVec3; 3] {
         let [a, b, c] = self.triangles[t];

@@ -8,8 +8,10 @@
 pub mod camera;
 pub mod edit;
 pub mod file;
+pub mod lens;
 pub mod mesh;
 pub mod object;
+pub mod pose_report;
 pub mod views;
 
 use std::path::{Path, PathBuf};
@@ -31,9 +33,9 @@ pub struct Scene {
     pub camera: camera::Camera,
     /// Lens distortion, when the scene declares it (`camera.distortion` or the calibration
     /// file); `camera.k` is then the pinhole part, and pixels are undistorted before use.
-    pub distortion: Option<crate::pose::Distortion>,
+    pub distortion: Option<lens::Distortion>,
     /// How the pose was solved, when the file gave no `R` and `t`.
-    pub pose: Option<crate::pose::PoseReport>,
+    pub pose: Option<pose_report::PoseReport>,
     pub marker: Marker,
     /// The object as the file specifies it.
     pub object: ObjectSpec,
@@ -108,34 +110,41 @@ pub struct SearchSection {
     pub n: Option<u32>,
 }
 
-impl SearchSection {
-    /// The search parameters this section gives, the defaults of the search stage elsewhere.
-    pub fn params(&self) -> crate::search::SearchParams {
-        let d = crate::search::SearchParams::default();
-        crate::search::SearchParams {
-            alpha_deg: self.alpha_deg.unwrap_or(d.alpha_deg),
-            r: self.r.unwrap_or(d.r),
-            s: self.s.unwrap_or(d.s),
-            m: self.m.unwrap_or(d.m),
-            n: self.n.unwrap_or(d.n),
-        }
-    }
+/// A scene file parsed and validated, its camera pose not yet resolved: what this module does
+/// alone, with no computer vision. The pose stage turns it into a [`Scene`]
+/// (`crate::pose::resolve`), from R and t when the file gives them, else from the marker's
+/// corners or by detecting the marker in the frame; `crate::pipeline::load_scene` does both.
+#[derive(Debug, Clone)]
+pub struct ParsedScene {
+    pub path: PathBuf,
+    pub dir: PathBuf,
+    /// Intrinsics, pinhole part when `distortion` is declared.
+    pub k: glam::DMat3,
+    pub width: u32,
+    pub height: u32,
+    /// `[camera] R` and `t` when the file gives them (orthonormalized).
+    pub given_pose: Option<(glam::DMat3, DVec3)>,
+    pub distortion: Option<lens::Distortion>,
+    pub marker: Marker,
+    pub object: ObjectSpec,
+    pub mesh: mesh::Mesh,
+    pub inputs: Inputs,
+    pub truth: Option<Truth>,
+    /// `[search]` as given; the search stage checks it (`crate::search::check_section`).
+    pub search: SearchSection,
 }
 
-/// Methods `[search] method` may name.
-pub const KNOWN_METHODS: &[&str] = &["thesis", "umbra"];
-
-impl Scene {
+impl ParsedScene {
     /// Reads and validates the scene file at `path`.
-    pub fn load(path: &Path) -> Result<Scene> {
+    pub fn load(path: &Path) -> Result<ParsedScene> {
         let text =
             std::fs::read_to_string(path).map_err(|source| Error::Read { path: path.to_path_buf(), error: source })?;
-        Scene::from_toml_str(&text, path)
+        ParsedScene::from_toml_str(&text, path)
     }
 
     /// Validates scene text as if read from `path`: `path` is named in errors, and relative
     /// paths (masks, frames, the glTF file, which is loaded now) start from its folder.
-    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene> {
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<ParsedScene> {
         let table = file::parse(text, path)?;
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -147,39 +156,20 @@ impl Scene {
         let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
         let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
         let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
-        // No R and t in the file: the pose stage solves them from the marker.
-        let (r, t, pose, field) = match spec.pose {
-            Some((r, t)) => (r, t, None, "camera.t"),
-            None => {
-                let report = crate::pose::solve_scene_pose(&crate::pose::PoseInputs {
-                    scene_file: path,
-                    k: spec.k,
-                    width: spec.width,
-                    height: spec.height,
-                    distortion: spec.distortion.as_ref(),
-                    marker: &marker,
-                    frame: inputs.frame.as_deref(),
-                })?;
-                let field = match report.source {
-                    crate::pose::PoseSource::Corners => "marker.corners",
-                    crate::pose::PoseSource::Detected => "inputs.frame",
-                };
-                (report.rotation(), report.translation(), Some(report), field)
-            }
-        };
-        let camera = camera::Camera { k: spec.k, width: spec.width, height: spec.height, r, t };
-        check_pose(&camera, path, field)?;
-        let distortion = spec.distortion;
+        if let Some((r, t)) = spec.pose {
+            check_pose(&camera::Camera { k: spec.k, width: spec.width, height: spec.height, r, t }, path, "camera.t")?;
+        }
         let truth = table.truth.as_ref().map(|t| validate_truth(t, path)).transpose()?;
-        let search = validate_search(table.search.as_ref(), path)?;
+        let search = table.search.as_ref().map(search_section).unwrap_or_default();
         let mesh = object.build_mesh(path)?;
-
-        Ok(Scene {
+        Ok(ParsedScene {
             path: path.to_path_buf(),
             dir,
-            camera,
-            distortion,
-            pose,
+            k: spec.k,
+            width: spec.width,
+            height: spec.height,
+            given_pose: spec.pose,
+            distortion: spec.distortion,
             marker,
             object,
             mesh,
@@ -189,6 +179,35 @@ impl Scene {
         })
     }
 
+    /// The scene with the camera pose `r`, `t`, obtained as `record` says (`None`: from the
+    /// file). `field` names where the pose came from in errors ("camera.t", "marker.corners",
+    /// "inputs.frame").
+    pub fn with_pose(
+        self,
+        r: glam::DMat3,
+        t: DVec3,
+        record: Option<pose_report::PoseReport>,
+        field: &str,
+    ) -> Result<Scene> {
+        let camera = camera::Camera { k: self.k, width: self.width, height: self.height, r, t };
+        check_pose(&camera, &self.path, field)?;
+        Ok(Scene {
+            path: self.path,
+            dir: self.dir,
+            camera,
+            distortion: self.distortion,
+            pose: record,
+            marker: self.marker,
+            object: self.object,
+            mesh: self.mesh,
+            inputs: self.inputs,
+            truth: self.truth,
+            search: self.search,
+        })
+    }
+}
+
+impl Scene {
     /// The mask chosen with `--mask`: `None` is `[inputs] mask`; a name listed in
     /// `[inputs.masks]` is that mask; anything else is a path relative to the current folder,
     /// which must exist. Returns the name to show (and write in results) and the path.
@@ -228,7 +247,7 @@ struct CameraSpec {
     k: glam::DMat3,
     width: u32,
     height: u32,
-    distortion: Option<crate::pose::Distortion>,
+    distortion: Option<lens::Distortion>,
     pose: Option<(glam::DMat3, DVec3)>,
 }
 
@@ -237,7 +256,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
 
     let calibration = match &t.calibration {
         Some(p) if p.trim().is_empty() => return Err(err("calibration", "is an empty path".into())),
-        Some(p) => Some(crate::pose::intrinsics::read_calibration(&dir.join(p))?),
+        Some(p) => Some(lens::read_calibration(&dir.join(p))?),
         None => None,
     };
 
@@ -252,7 +271,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
         return Err(err("image_size", format!("must be two positive integers, not [{w}, {h}]")));
     }
     let (width, height) = (w as u32, h as u32);
-    if let Some(message) = crate::mask::image_size_error(u64::from(width), u64::from(height)) {
+    if let Some(message) = crate::base::images::image_size_error(u64::from(width), u64::from(height)) {
         return Err(err("image_size", message));
     }
     if let Some([cw, ch]) = calibration.as_ref().and_then(|c| c.image_size) {
@@ -286,7 +305,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             if (bottom[0].abs() > 1e-9) || (bottom[1].abs() > 1e-9) || ((bottom[2] - 1.0).abs() > 1e-9) {
                 return Err(err("K", format!("the last row must be [0, 0, 1], not {bottom:?}")));
             }
-            camera::mat3_from_rows(rows)
+            crate::base::mat3_from_rows(rows)
         }
         (None, Some(fov), None) => {
             if !(fov.is_finite() && fov > 0.0 && fov < 180.0) {
@@ -294,7 +313,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             }
             let (cx, cy) = (f64::from(width) / 2.0, f64::from(height) / 2.0);
             let f = cy / (fov.to_radians() / 2.0).tan();
-            camera::mat3_from_rows([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+            crate::base::mat3_from_rows([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
         }
     };
 
@@ -304,7 +323,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             return Err(err("distortion", "the calibration file declares distortion too: give it in one place".into()))
         }
         (Some(c), None) => {
-            let d = crate::pose::Distortion::from_coefficients(c).map_err(|m| err("distortion", m))?;
+            let d = lens::Distortion::from_coefficients(c).map_err(|m| err("distortion", m))?;
             (!d.is_zero()).then_some(d)
         }
         (None, d) => d,
@@ -322,7 +341,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             if rows.iter().flatten().any(|v| !v.is_finite()) {
                 return Err(err("R", "entries must be finite".into()));
             }
-            let r = camera::mat3_from_rows(rows);
+            let r = crate::base::mat3_from_rows(rows);
             let off =
                 (r.transpose() * r - glam::DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
             if off > ROTATION_TOLERANCE {
@@ -334,7 +353,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             if tv.iter().any(|v| !v.is_finite()) {
                 return Err(err("t", "entries must be finite".into()));
             }
-            Some((camera::orthonormalize(r), DVec3::from_array(tv)))
+            Some((crate::base::orthonormalize(r), DVec3::from_array(tv)))
         }
     };
     Ok(CameraSpec { k, width, height, distortion, pose })
@@ -432,40 +451,6 @@ fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {
     Ok(Truth { light, kind })
 }
 
-fn validate_search(t: Option<&file::SearchTable>, path: &Path) -> Result<SearchSection> {
-    let Some(t) = t else { return Ok(SearchSection::default()) };
-    let err = |field: &str, message: String| Error::input(path, format!("search.{field}"), message);
-    if let Some(method) = &t.method {
-        if !KNOWN_METHODS.contains(&method.as_str()) {
-            return Err(err("method", format!("unknown method {method:?} (known: {})", KNOWN_METHODS.join(", "))));
-        }
-    }
-    if let Some(alpha) = t.alpha_deg {
-        if !(alpha.is_finite() && alpha > 0.0 && alpha <= 180.0) {
-            return Err(err("alpha_deg", format!("must be greater than 0 and at most 180 degrees, not {alpha}")));
-        }
-    }
-    for (field, value) in [("m", t.m), ("n", t.n)] {
-        if value == Some(0) {
-            return Err(err(field, "must be at least 1".into()));
-        }
-    }
-    for (field, value, max) in [("r", t.r, crate::search::MAX_SAMPLINGS), ("s", t.s, crate::search::MAX_DESCENT_LEVELS)]
-    {
-        if let Some(v) = value.filter(|&v| v > max) {
-            return Err(err(field, format!("must be at most {max}, not {v}")));
-        }
-    }
-    let d = crate::search::SearchParams::default();
-    let (m, n) = (u64::from(t.m.unwrap_or(d.m)), u64::from(t.n.unwrap_or(d.n)));
-    if m * n > crate::search::MAX_CAP_SAMPLES {
-        return Err(err(
-            "m",
-            format!("m × n = {} exceeds the limit of {} samples per cap", m * n, crate::search::MAX_CAP_SAMPLES),
-        ));
-    }
-    Ok(SearchSection { method: t.method.clone(), alpha_deg: t.alpha_deg, r: t.r, s: t.s, m: t.m, n: t.n })
+fn search_section(t: &file::SearchTable) -> SearchSection {
+    SearchSection { method: t.method.clone(), alpha_deg: t.alpha_deg, r: t.r, s: t.s, m: t.m, n: t.n }
 }
-
-#[cfg(test)]
-mod tests;

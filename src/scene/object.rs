@@ -472,7 +472,7 @@ pub fn turn_and_move(mut mesh: Mesh, yaw_deg: f64, position: DVec2) -> Mesh {
 /// file is written atomically.
 pub fn write_gltf(mesh: &Mesh, path: &Path) -> Result<()> {
     let text = gltf_document(mesh, None).map_err(|message| Error::input(path, "mesh", message))?;
-    crate::report::write_atomic(path, text.as_bytes())
+    crate::base::write_atomic(path, text.as_bytes())
 }
 
 /// The .gltf text of `mesh` (as `write_gltf` writes it) and, when `light` is given (marker

@@ -4,10 +4,7 @@
 use glam::DVec3;
 use serde::Serialize;
 
-/// Angle between unit vectors, atan2(|a × b|, a · b): accurate at 0 and π, unlike acos.
-pub fn angle_between(a: DVec3, b: DVec3) -> f64 {
-    a.cross(b).length().atan2(a.dot(b))
-}
+use crate::base::angle_between;
 
 /// The cap's local frame (docs/conventions.md): i = normalize(z × v), j = v × i, k = v; at the poles,
 /// where z × v vanishes, i = +x.

@@ -16,7 +16,56 @@ pub use uncertainty::Uncertainty;
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::scene::SearchSection;
 use crate::shadow::Counts;
+
+/// Methods `--method` accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Method {
+    /// The thesis's method exactly (docs/conventions.md): the baseline.
+    Thesis,
+    /// umbra's own method (docs/methods.md, "umbra's method"): global stage, continuous score and
+    /// optimizer, near-best region. The default.
+    #[default]
+    Umbra,
+}
+
+/// The names `--method` accepts, the default first.
+pub const METHOD_NAMES: &[&str] = &["umbra", "thesis"];
+
+impl Method {
+    pub fn parse(name: &str) -> Option<Method> {
+        match name {
+            "thesis" => Some(Method::Thesis),
+            "umbra" => Some(Method::Umbra),
+            _ => None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Thesis => "thesis",
+            Method::Umbra => "umbra",
+        }
+    }
+}
+
+/// Checks the scene file's `[search]` (at `scene_file`): a known method and, for the parameters
+/// it gives, the ranges the command line is held to. Errors name the file and `search.FIELD`.
+pub fn check_section(section: &SearchSection, scene_file: &std::path::Path) -> crate::Result<()> {
+    if let Some(name) = &section.method {
+        if Method::parse(name).is_none() {
+            return Err(crate::Error::input(
+                scene_file,
+                "search.method",
+                format!("unknown method {name:?} (known: {})", METHOD_NAMES.join(", ")),
+            ));
+        }
+    }
+    let d = SearchParams::default();
+    let cap = (section.m.unwrap_or(d.m), section.n.unwrap_or(d.n));
+    check_ranges(section.alpha_deg, section.r, section.s, section.m, section.n, cap)
+        .map_err(|e| crate::Error::input(scene_file, format!("search.{}", e.param), e.message))
+}
 
 /// The search parameters (docs/conventions.md). α in degrees here, as in files and the UI.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -56,43 +105,74 @@ pub const MAX_DESCENT_LEVELS: u32 = 1000;
 /// runs for days.
 pub const MAX_REFINE_EVALUATIONS: u64 = 1_000_000_000;
 
+/// A parameter outside its range: which one (its name in `[search]`) and why.
+struct OutOfRange {
+    param: &'static str,
+    message: String,
+}
+
+/// The range checks of docs/formats.md for the parameters that are given, shared by the command
+/// line and the scene file's `[search]` so both say the same. `cap` is the m × n a search would
+/// use (given values or defaults).
+fn check_ranges(
+    alpha_deg: Option<f64>,
+    r: Option<u32>,
+    s: Option<u32>,
+    m: Option<u32>,
+    n: Option<u32>,
+    cap: (u32, u32),
+) -> std::result::Result<(), OutOfRange> {
+    let bad = |param, message: String| Err(OutOfRange { param, message });
+    if let Some(alpha) = alpha_deg.filter(|a| !(a.is_finite() && *a > 0.0 && *a <= 180.0)) {
+        return bad("alpha_deg", format!("must be greater than 0 and at most 180 degrees, not {alpha}"));
+    }
+    for (param, value) in [("m", m), ("n", n)] {
+        if value == Some(0) {
+            return bad(param, "must be at least 1".into());
+        }
+    }
+    if let Some(r) = r.filter(|&r| r > MAX_SAMPLINGS) {
+        return bad("r", format!("must be at most {MAX_SAMPLINGS} cap samplings, not {r}"));
+    }
+    if let Some(s) = s.filter(|&s| s > MAX_DESCENT_LEVELS) {
+        return bad(
+            "s",
+            format!(
+                "must be at most {MAX_DESCENT_LEVELS} subdivision levels, not {s} (a cap is down to one sample after \
+                 26 levels; deeper ones change nothing)"
+            ),
+        );
+    }
+    let samples = u64::from(cap.0) * u64::from(cap.1);
+    if (m.is_some() || n.is_some()) && samples > MAX_CAP_SAMPLES {
+        return bad("m", format!("m × n = {samples} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap"));
+    }
+    Ok(())
+}
+
 impl SearchParams {
-    /// Checks the ranges of docs/formats.md; the field names are the CLI's and the scene file's.
+    /// The parameters `[search]` gives, the defaults of the search stage elsewhere.
+    pub fn from_section(section: &SearchSection) -> SearchParams {
+        let d = SearchParams::default();
+        SearchParams {
+            alpha_deg: section.alpha_deg.unwrap_or(d.alpha_deg),
+            r: section.r.unwrap_or(d.r),
+            s: section.s.unwrap_or(d.s),
+            m: section.m.unwrap_or(d.m),
+            n: section.n.unwrap_or(d.n),
+        }
+    }
+
+    /// Checks the ranges of docs/formats.md; errors name the command-line flag.
     pub fn validate(&self) -> crate::Result<()> {
-        let bad = |field: &str, message: String| crate::Error::input("command line", field, message);
-        if !(self.alpha_deg.is_finite() && self.alpha_deg > 0.0 && self.alpha_deg <= 180.0) {
-            return Err(bad("--alpha-deg", format!("must be in (0°, 180°], got {}", self.alpha_deg)));
-        }
-        if self.m == 0 {
-            return Err(bad("--m", "must be at least 1".into()));
-        }
-        if self.n == 0 {
-            return Err(bad("--n", "must be at least 1".into()));
-        }
-        if self.r > MAX_SAMPLINGS {
-            return Err(bad("--r", format!("must be at most {MAX_SAMPLINGS} cap samplings, got {}", self.r)));
-        }
-        if self.s > MAX_DESCENT_LEVELS {
-            return Err(bad(
-                "--s",
-                format!(
-                    "must be at most {MAX_DESCENT_LEVELS} subdivision levels, got {} (a cap is down to one sample \
-                     after 26 levels; deeper ones change nothing)",
-                    self.s
-                ),
-            ));
-        }
-        if self.m as u64 * self.n as u64 > MAX_CAP_SAMPLES {
-            return Err(bad(
-                "--m",
-                format!(
-                    "m × n = {} exceeds the limit of {MAX_CAP_SAMPLES} samples per cap",
-                    self.m as u64 * self.n as u64
-                ),
-            ));
-        }
+        let (a, r, s, m, n) = (self.alpha_deg, self.r, self.s, self.m, self.n);
+        check_ranges(Some(a), Some(r), Some(s), Some(m), Some(n), (m, n)).map_err(|e| {
+            let flag = if e.param == "alpha_deg" { "--alpha-deg".to_string() } else { format!("--{}", e.param) };
+            crate::Error::input("command line", flag, e.message)
+        })?;
         if self.refine_evaluations() > MAX_REFINE_EVALUATIONS {
-            return Err(bad(
+            return Err(crate::Error::input(
+                "command line",
                 "--r",
                 format!(
                     "r × m × n = {} directions exceeds the limit of {MAX_REFINE_EVALUATIONS} for one search",

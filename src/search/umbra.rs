@@ -15,9 +15,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::candidates::candidate_directions;
-use super::cap::angle_between;
 use super::uncertainty::{chart_direction, near_best_region};
 use super::{Estimate, Observer, ScoredLight, SearchEvent};
+use crate::base::angle_between;
 use crate::shadow::{best_index, Counts, Scorer, SoftScorer};
 use crate::{Error, Result};
 

@@ -6,8 +6,9 @@ use glam::{DVec2, DVec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::cap::{angle_between, cap_frame};
-use crate::report::azimuth_elevation_deg;
+use super::cap::cap_frame;
+use crate::base::angle_between;
+use crate::base::azimuth_elevation_deg;
 
 /// Rays cast from the best direction.
 pub const RAYS: usize = 32;

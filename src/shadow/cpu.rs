@@ -5,7 +5,7 @@
 use glam::{DMat3, DVec2, DVec3};
 use rayon::prelude::*;
 
-use super::raster::{clip_to_image, convex_hull, dehomogenize, scan_convex, RowBounds};
+use super::raster::{clip_to_image, convex_hull, dehomogenize, scaled_shadow_point, scan_convex, RowBounds};
 use super::{Counts, Scorer};
 use crate::scene::camera::Camera;
 use crate::scene::mesh::Mesh;
@@ -163,7 +163,7 @@ impl CpuScorer {
             Silhouette::ConvexHull { vertices: mesh.vertices.clone() }
         } else {
             let triangles: Vec<[DVec3; 3]> = (0..mesh.triangles.len()).map(|t| mesh.triangle(t)).collect();
-            let normals = outward_normals(mesh);
+            let normals = mesh.outward_normals();
             Silhouette::TriangleUnion { triangles, normals }
         };
         let wants_outline = match &silhouette {
@@ -171,7 +171,7 @@ impl CpuScorer {
             Silhouette::ConvexHull { vertices } => vertices.len() > HULL_MAX_VERTICES,
         };
         let outline = if wants_outline {
-            match (mesh_edges(mesh), outward_normals(mesh)) {
+            match (mesh_edges(mesh), mesh.outward_normals()) {
                 (Some(edges), Some(normals)) => Some(Outline { vertices: mesh.vertices.clone(), edges, normals }),
                 _ => None,
             }
@@ -476,12 +476,6 @@ impl Scorer for CpuScorer {
     }
 }
 
-/// The shadow of `p` on the plane z = 0 along −light, scaled by light.z so it stays O(1) for
-/// grazing light: (light.z · p.xy − p.z · light.xy), to be read with homogeneous weight light.z.
-fn scaled_shadow_point(p: DVec3, light: DVec3) -> DVec2 {
-    DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)
-}
-
 /// The object's own image: the union of its projected triangles, each clipped to the view.
 fn object_image(camera: &Camera, mesh: &Mesh) -> Vec<bool> {
     let (w, h) = (camera.width, camera.height);
@@ -522,33 +516,3 @@ fn mesh_edges(mesh: &Mesh) -> Option<Vec<MeshEdge>> {
     Some(edges)
 }
 
-/// Outward unit normals when the mesh is closed and consistently oriented (every directed edge
-/// appears once and its reverse once); `None` otherwise, and then no triangle is culled.
-fn outward_normals(mesh: &Mesh) -> Option<Vec<DVec3>> {
-    use std::collections::HashMap;
-    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
-    for tri in &mesh.triangles {
-        for k in 0..3 {
-            *edges.entry((tri[k], tri[(k + 1) % 3])).or_default() += 1;
-        }
-    }
-    let closed = edges.iter().all(|(&(a, b), &count)| count == 1 && edges.get(&(b, a)) == Some(&1));
-    if !closed {
-        return None;
-    }
-    let normals: Vec<DVec3> = (0..mesh.triangles.len())
-        .map(|t| {
-            let [a, b, c] = mesh.triangle(t);
-            (b - a).cross(c - a)
-        })
-        .collect();
-    // Signed volume tells whether the consistent orientation points outward.
-    let volume: f64 = (0..mesh.triangles.len())
-        .map(|t| {
-            let [a, b, c] = mesh.triangle(t);
-            a.dot(b.cross(c))
-        })
-        .sum();
-    let sign = if volume < 0.0 { -1.0 } else { 1.0 };
-    Some(normals.into_iter().map(|n| n * sign).collect())
-}

@@ -231,3 +231,9 @@ mod tests {
         assert!((area - 1.0).abs() < 1e-12, "counter-clockwise unit square");
     }
 }
+
+/// The shadow of `p` on the plane z = 0 along −light, scaled by light.z so it stays O(1) for
+/// grazing light: (light.z · p.xy − p.z · light.xy), to be read with homogeneous weight light.z.
+pub(crate) fn scaled_shadow_point(p: DVec3, light: DVec3) -> DVec2 {
+    DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)
+}

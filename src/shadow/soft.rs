@@ -18,7 +18,7 @@ use glam::{DMat3, DVec2, DVec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::raster::{clip_to_image, convex_hull, dehomogenize};
+use super::raster::{clip_to_image, convex_hull, dehomogenize, scaled_shadow_point};
 use super::CpuScorer;
 use crate::scene::mesh::Mesh;
 
@@ -114,7 +114,7 @@ impl SoftScorer {
             Shape::Convex(mesh.vertices.clone())
         } else {
             let triangles = (0..mesh.triangles.len()).map(|t| mesh.triangle(t)).collect();
-            Shape::Triangles { triangles, normals: outward_normals(mesh) }
+            Shape::Triangles { triangles, normals: mesh.outward_normals() }
         };
         SoftScorer {
             width,
@@ -259,36 +259,3 @@ impl SoftScorer {
     }
 }
 
-/// The shadow of `p` on the plane along −light, scaled by light.z (read with weight light.z).
-fn scaled_shadow_point(p: DVec3, light: DVec3) -> DVec2 {
-    DVec2::new(light.z * p.x - p.z * light.x, light.z * p.y - p.z * light.y)
-}
-
-/// Outward normals of a closed, consistently oriented mesh (for culling back faces).
-fn outward_normals(mesh: &Mesh) -> Option<Vec<DVec3>> {
-    use std::collections::HashMap;
-    let mut edges: HashMap<(u32, u32), i32> = HashMap::new();
-    for tri in &mesh.triangles {
-        for k in 0..3 {
-            *edges.entry((tri[k], tri[(k + 1) % 3])).or_default() += 1;
-        }
-    }
-    if !edges.iter().all(|(&(a, b), &c)| c == 1 && edges.get(&(b, a)) == Some(&1)) {
-        return None;
-    }
-    let volume: f64 = (0..mesh.triangles.len())
-        .map(|t| {
-            let [a, b, c] = mesh.triangle(t);
-            a.dot(b.cross(c))
-        })
-        .sum();
-    let sign = if volume < 0.0 { -1.0 } else { 1.0 };
-    Some(
-        (0..mesh.triangles.len())
-            .map(|t| {
-                let [a, b, c] = mesh.triangle(t);
-                (b - a).cross(c - a) * sign
-            })
-            .collect(),
-    )
-}

@@ -34,7 +34,7 @@ use glam::{DMat3, DVec2, DVec3};
 use image::GrayImage;
 use serde::Serialize;
 
-use super::SplitMix64;
+use crate::base::SplitMix64;
 use crate::scene::camera::Camera;
 use crate::scene::mesh::Mesh;
 use crate::shadow::CpuScorer;

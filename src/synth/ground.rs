@@ -6,7 +6,7 @@
 use glam::DVec2;
 use serde::Serialize;
 
-use super::SplitMix64;
+use crate::base::SplitMix64;
 
 /// One ground.
 #[derive(Debug, Clone, PartialEq, Serialize)]

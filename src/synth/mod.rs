@@ -41,64 +41,18 @@ use image::ImageFormat;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::base::mat3_rows;
+use crate::base::SplitMix64;
+use crate::base::{azimuth_elevation_deg, write_atomic};
 use crate::mask::{self, Polarity};
 use crate::render::{render_frame_with, FrameStyle, Scenery};
-use crate::report::{azimuth_elevation_deg, write_atomic};
-use crate::scene::camera::{mat3_rows, Camera};
+use crate::scene::camera::Camera;
 use crate::scene::mesh::Mesh;
 use crate::scene::{ObjectSpec, Scene, Shape};
 use crate::{Error, Result};
 use errors::{ErrorKind, ErrorModel, MaskSetting, MaskStats};
 use ground::Ground;
 use marker::TagPattern;
-
-/// SplitMix64 (Steele, Lea and Flood 2014): a tiny, fast, well-mixed generator; every random
-/// draw of a set comes from one, seeded from the set's seed.
-#[derive(Debug, Clone)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    pub fn new(seed: u64) -> SplitMix64 {
-        SplitMix64(seed)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-
-    /// Uniform in 0..n (0 for n = 0).
-    pub fn below(&mut self, n: u64) -> u64 {
-        if n == 0 {
-            0
-        } else {
-            ((self.next_u64() as u128 * n as u128) >> 64) as u64
-        }
-    }
-
-    /// An independent generator for the sub-task named `tag` (so adding a draw to one part of a
-    /// scene does not change the others).
-    pub fn fork(&self, tag: &str) -> SplitMix64 {
-        // FNV-1a of the tag, mixed with the state.
-        let h = tag.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
-        let mut g = SplitMix64(self.0 ^ h);
-        g.next_u64();
-        g
-    }
-}
 
 /// The objects a set can hold.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -769,7 +723,7 @@ pub fn generate_scene(options: &SynthOptions, index: usize, dir: &Path) -> Resul
             // Checked again as a reader of the file gets it (R re-orthonormalized, the light
             // normalized), so the masks are exactly those of the scene file.
             let text = scene_toml(&draw, &cand, options, &models);
-            let scene = Scene::from_toml_str(&text, &toml_path)?;
+            let scene = crate::pipeline::scene_from_toml_str(&text, &toml_path)?;
             let visible_fraction = match check_masks(&scene, region) {
                 Ok(v) => v,
                 Err(why) => {

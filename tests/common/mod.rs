@@ -1,4 +1,4 @@
-//! Helpers shared by the integration tests: a small deterministic RNG, meshes built by hand
+//! Helpers shared by the integration tests: the deterministic RNG, meshes built by hand
 //! (independent of the scene module), and cameras around the marker.
 #![allow(dead_code)]
 
@@ -6,22 +6,9 @@ use glam::{DVec2, DVec3};
 use umbra::scene::camera::Camera;
 use umbra::scene::mesh::Mesh;
 
-/// SplitMix64: deterministic, good enough for test scenes.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+/// The library's own generator, so a test seed means what a synth seed means.
+#[allow(unused_imports)]
+pub use umbra::base::SplitMix64 as Rng;
 
 /// A light from azimuth and elevation in degrees.
 pub fn light(azimuth_deg: f64, elevation_deg: f64) -> DVec3 {

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use glam::{DMat3, DVec2};
 
-use crate::scene::camera::mat3_from_rows;
+use crate::base::mat3_from_rows;
 use crate::{Error, Result};
 
 /// OpenCV's radial–tangential model: k1, k2, p1, p2, k3.

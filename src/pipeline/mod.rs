@@ -1,17 +1,25 @@
 //! One estimate from end to end: scene → mask M → points A and B → scorer → search. The CLI
 //! and the app call this; each stage lives in its own module.
 
+mod load;
+
+pub use load::{edit_scene_file, load_scene, resolve, save_new_scene, scene_from_toml_str};
+
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use glam::DVec3;
 
+use crate::base::{angle_between, azimuth_elevation_deg};
 use crate::mask::{self, ObjectRegion, Polarity, PreprocessReport, Selection, ShadowMask};
+use crate::report::result::{InitialLight, Params, PoseInfo, ResultFile, Seconds, TruthLight, UMBRA_UNUSED_PARAMS};
 use crate::scene::camera::Camera;
 use crate::scene::Scene;
 use crate::search::candidates::shadow_points;
-use crate::search::{estimate_thesis, estimate_umbra, Estimate, Observer, SearchParams, UmbraOptions, UmbraView};
+use crate::search::{
+    estimate_thesis, estimate_umbra, Estimate, Method, Observer, SearchParams, UmbraOptions, UmbraView,
+};
 use crate::shadow::{CpuScorer, GpuScorer, Scorer, SoftScorer, DEFAULT_SUBROWS};
 use crate::warning::Warning;
 use crate::{Error, Result};
@@ -43,85 +51,6 @@ impl PolarityChoice {
 #[derive(Debug, Clone, Default)]
 pub struct PrepareOptions {
     pub polarity: PolarityChoice,
-}
-
-/// Where the pose came from, for the result file and the summary.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct PoseInfo {
-    /// "file" (R, t in the scene), "detected" (the marker in the frame) or "corners" (clicked).
-    pub source: &'static str,
-    pub family: Option<String>,
-    pub id: Option<u32>,
-    /// RMS reprojection error of the marker's corners, pixels; null for a pose from the file.
-    pub reprojection_error_px: Option<f64>,
-}
-
-impl PoseInfo {
-    pub fn of(scene: &Scene) -> PoseInfo {
-        match &scene.pose {
-            None => PoseInfo {
-                source: "file",
-                family: scene.marker.family.clone(),
-                id: scene.marker.id,
-                reprojection_error_px: None,
-            },
-            Some(p) => PoseInfo {
-                source: match p.source {
-                    crate::pose::PoseSource::Corners => "corners",
-                    crate::pose::PoseSource::Detected => "detected",
-                },
-                family: p.family.clone().or_else(|| scene.marker.family.clone()),
-                id: p.id.or(scene.marker.id),
-                reprojection_error_px: Some(p.reprojection_error_px),
-            },
-        }
-    }
-
-    /// One line for the summary.
-    pub fn describe(&self) -> String {
-        let marker = match (&self.family, self.id) {
-            (Some(f), Some(id)) => format!(", marker {f} id {id}"),
-            (Some(f), None) => format!(", marker {f}"),
-            _ => String::new(),
-        };
-        let error = self.reprojection_error_px.map(|e| format!(", reprojection error {e:.3} px")).unwrap_or_default();
-        let source = match self.source {
-            "file" => "from the scene file (camera.R, camera.t)",
-            "detected" => "detected in inputs.frame",
-            _ => "from the clicked corners (marker.corners)",
-        };
-        format!("{source}{marker}{error}")
-    }
-}
-
-/// Methods `--method` accepts.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Method {
-    /// The thesis's method exactly (docs/conventions.md): the baseline.
-    Thesis,
-    /// umbra's own method (docs/methods.md, "umbra's method"): global stage, continuous score and
-    /// optimizer, near-best region. The default.
-    #[default]
-    Umbra,
-}
-
-/// The names `--method` accepts, the default first.
-pub const METHOD_NAMES: &[&str] = &["umbra", "thesis"];
-
-impl Method {
-    pub fn parse(name: &str) -> Option<Method> {
-        match name {
-            "thesis" => Some(Method::Thesis),
-            "umbra" => Some(Method::Umbra),
-            _ => None,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Thesis => "thesis",
-            Method::Umbra => "umbra",
-        }
-    }
 }
 
 /// Which scorer scores the directions (`--scorer`).
@@ -285,7 +214,7 @@ fn prepare_gray(
     let gray = match &scene.distortion {
         Some(d) => {
             let outside = if scene.inputs.mask_black { 255 } else { 0 };
-            crate::pose::intrinsics::undistort_mask(&gray, &scene.camera, scene.inputs.mask_region, d, outside)
+            crate::scene::lens::undistort_mask(&gray, &scene.camera, scene.inputs.mask_region, d, outside)
         }
         None => gray,
     };
@@ -637,7 +566,7 @@ pub fn estimate_result(
     let scorer = prepared.use_scorer(request.scorer, total)?;
     let estimate = run(prepared, method, &params, cancel, &mut |_| {})?;
     let seconds = started.elapsed().as_secs_f64() + prepared.seconds_preprocess;
-    Ok(crate::report::result::ResultFile::new(prepared, method, &params, scorer, &estimate, seconds))
+    Ok(result_file(prepared, method, &params, scorer, &estimate, seconds))
 }
 
 /// The scene file's own R and t beside a pose solved from the marker.
@@ -659,7 +588,7 @@ pub struct PoseFile {
     pub umbra_version: &'static str,
     pub scene: String,
     #[serde(flatten)]
-    pub report: crate::pose::PoseReport,
+    pub report: crate::scene::pose_report::PoseReport,
     /// Present when the scene file gives R and t too.
     pub scene_pose: Option<SceneDifference>,
 }
@@ -685,7 +614,7 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
             let axis = DVec3::new(m.y_axis.z - m.z_axis.y, m.z_axis.x - m.x_axis.z, m.x_axis.y - m.y_axis.x);
             let trace = m.x_axis.x + m.y_axis.y + m.z_axis.z;
             let diff = SceneDifference {
-                r: crate::scene::camera::mat3_rows(scene.camera.r),
+                r: crate::base::mat3_rows(scene.camera.r),
                 t: scene.camera.t.to_array(),
                 rotation_error_deg: axis.length().atan2(trace - 1.0).to_degrees(),
                 translation_error_percent: (t - scene.camera.t).length() / scene.camera.t.length() * 100.0,
@@ -700,4 +629,62 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
         report,
         scene_pose: difference,
     })
+}
+
+/// The result file of an estimate; `seconds_total` is the whole command, loading included.
+pub fn result_file(
+    prepared: &Prepared,
+    method: Method,
+    params: &SearchParams,
+    scorer: &str,
+    estimate: &Estimate,
+    seconds_total: f64,
+) -> ResultFile {
+    let light = estimate.result.light;
+    let (azimuth_deg, elevation_deg) = azimuth_elevation_deg(light);
+    let truth = prepared.scene.truth.as_ref();
+    ResultFile {
+        schema: 1,
+        umbra_version: env!("CARGO_PKG_VERSION"),
+        scene: prepared.scene.path.display().to_string(),
+        mask: prepared.mask_path.display().to_string(),
+        method: method.name(),
+        light: light.to_array(),
+        light_camera: (prepared.camera.r * light).to_array(),
+        azimuth_deg,
+        elevation_deg,
+        iou: estimate.result.counts.iou(),
+        initial: InitialLight { light: estimate.initial.light.to_array(), iou: estimate.initial.counts.iou() },
+        truth: truth.map(|t| TruthLight { light: t.light.to_array(), kind: t.kind.as_str() }),
+        angle_to_truth_deg: truth.map(|t| angle_between(light, t.light).to_degrees()),
+        initial_angle_to_truth_deg: truth.map(|t| angle_between(estimate.initial.light, t.light).to_degrees()),
+        evaluations: estimate.evaluations,
+        seconds: Seconds {
+            total: seconds_total,
+            preprocess: prepared.seconds_preprocess,
+            candidates: estimate.seconds_candidates,
+            refine: estimate.seconds_refine,
+        },
+        params: Params {
+            alpha_deg: params.alpha_deg,
+            r: params.r,
+            s: params.s,
+            m: params.m,
+            n: params.n,
+            scorer: scorer.to_string(),
+            unused: match method {
+                Method::Thesis => Vec::new(),
+                Method::Umbra => UMBRA_UNUSED_PARAMS.to_vec(),
+            },
+        },
+        uncertainty: estimate.uncertainty.clone(),
+        views: None,
+        combine: None,
+        warnings: warnings_after(prepared, light, estimate.result.counts.iou()),
+        pose: prepared.pose.clone(),
+        mask_preprocessing: match method {
+            Method::Thesis => prepared.selection_thesis.clone(),
+            Method::Umbra => prepared.selection_umbra.clone(),
+        },
+    }
 }

@@ -1,10 +1,12 @@
-//! Tests of scene-file parsing and validation.
+//! Tests of loading a scene file: parsing and validation (`scene`), the `[search]` checks
+//! (`search`) and the pose (`pose`), each failure named by file and field.
 
 use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec3};
 
-use super::*;
+use crate::error::{Error, Result};
+use crate::scene::*;
 
 /// The example scene of docs/conventions.md, with the commented-out lines left out.
 const EXAMPLE: &str = r#"
@@ -41,7 +43,7 @@ fn scene_path() -> PathBuf {
 }
 
 fn load(text: &str) -> Result<Scene> {
-    Scene::from_toml_str(text, &scene_path())
+    super::scene_from_toml_str(text, &scene_path())
 }
 
 /// Replaces the line of `EXAMPLE` that starts with `key` (the first one after `[section]`) by
@@ -92,10 +94,10 @@ fn the_design_example_loads() {
     let scene = load(EXAMPLE).expect("the example is valid");
     let cam = scene.camera;
     assert_eq!((cam.width, cam.height), (256, 256));
-    assert_eq!(camera::mat3_rows(cam.k), [[483.149, 0.0, 126.268], [0.0, 483.149, 128.863], [0.0, 0.0, 1.0]]);
+    assert_eq!(crate::base::mat3_rows(cam.k), [[483.149, 0.0, 126.268], [0.0, 483.149, 128.863], [0.0, 0.0, 1.0]]);
     assert!(max_abs(cam.r.transpose() * cam.r - DMat3::IDENTITY) < 1e-12);
     assert!((cam.r.determinant() - 1.0).abs() < 1e-12);
-    let given = camera::mat3_from_rows([
+    let given = crate::base::mat3_from_rows([
         [0.894427, 0.447214, 0.0],
         [0.249136, -0.498273, -0.830455],
         [-0.371391, 0.742781, -0.557086],
@@ -132,14 +134,14 @@ fn the_design_example_loads_from_a_file() {
     let dir = tempfile::tempdir().expect("temp dir");
     let path = dir.path().join("scene.toml");
     std::fs::write(&path, EXAMPLE).expect("write");
-    let scene = Scene::load(&path).expect("loads");
+    let scene = super::load_scene(&path).expect("loads");
     assert_eq!(scene.dir, dir.path());
     assert_eq!(scene.inputs.mask, dir.path().join("mask.png"));
 }
 
 #[test]
 fn a_missing_scene_file_is_a_read_error() {
-    let err = Scene::load(Path::new("/nonexistent/scene.toml")).unwrap_err();
+    let err = super::load_scene(Path::new("/nonexistent/scene.toml")).unwrap_err();
     assert!(matches!(err, Error::Read { .. }), "{err}");
     assert!(err.is_input_error());
 }
@@ -156,7 +158,7 @@ fn optional_sections_and_fields_may_be_left_out() {
 fn fov_puts_the_principal_point_at_the_image_center() {
     let text = edit("camera", "K", "fov_y_deg = 90").replace("[256, 256]", "[320, 240]");
     let cam = load(&text).expect("valid").camera;
-    let k = camera::mat3_rows(cam.k);
+    let k = crate::base::mat3_rows(cam.k);
     assert!((k[0][0] - 120.0).abs() < 1e-9 && (k[1][1] - 120.0).abs() < 1e-9);
     assert_eq!((k[0][2], k[1][2]), (160.0, 120.0));
     assert_eq!(k[2], [0.0, 0.0, 1.0]);
@@ -227,15 +229,15 @@ fn a_gltf_object_is_loaded_relative_to_the_scene_file() {
     let text = edit("object", "size", "path = \"models/box.gltf\"").replace("kind = \"box\"", "kind = \"gltf\"");
     let path = dir.path().join("scene.toml");
     std::fs::write(&path, &text).expect("write");
-    let scene = Scene::load(&path).expect("valid");
+    let scene = super::load_scene(&path).expect("valid");
     assert_eq!(scene.object.shape, Shape::Gltf { path: dir.path().join("models/box.gltf") });
     assert_eq!(scene.mesh.bounds(), mesh.bounds());
 
     std::fs::write(dir.path().join("models/box.gltf"), "{ not json").expect("write");
-    let err = Scene::load(&path).unwrap_err().to_string();
+    let err = super::load_scene(&path).unwrap_err().to_string();
     assert!(err.contains("object.path") && err.contains("box.gltf"), "{err}");
     std::fs::remove_file(dir.path().join("models/box.gltf")).expect("rm");
-    let err = Scene::load(&path).unwrap_err().to_string();
+    let err = super::load_scene(&path).unwrap_err().to_string();
     assert!(err.contains("object.path") && err.contains("cannot read"), "{err}");
 }
 
@@ -401,7 +403,7 @@ fn search_validation() {
     assert_input_error(&edit("search", "n", "n = 0"), "search.n");
     assert_input_error(&edit("search", "r", "r = -1"), "search.r");
     let method = assert_input_error(&edit("search", "alpha_deg", "method = \"magic\""), "search.method");
-    assert!(method.contains("known: thesis"), "{method}");
+    assert!(method.contains("known: umbra, thesis"), "{method}");
     let scene = load(&edit("search", "alpha_deg", "method = \"thesis\"\nalpha_deg = 5")).expect("valid");
     assert_eq!(scene.search.method.as_deref(), Some("thesis"));
     assert_eq!(scene.search.alpha_deg, Some(5.0));

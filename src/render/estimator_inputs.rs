@@ -209,7 +209,7 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
     let frame_path = scene.inputs.frame.as_ref().ok_or_else(|| {
         Error::input(&scene.path, "inputs.frame", "missing: the camera frame to render the object into")
     })?;
-    let frame = crate::mask::read_image(frame_path, "inputs.frame")?.to_rgb8();
+    let frame = crate::base::images::read_image(frame_path, "inputs.frame")?.to_rgb8();
     if frame.dimensions() != (scene.camera.width, scene.camera.height) {
         return Err(Error::input(
             &scene.path,
@@ -247,7 +247,7 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
     };
     let path_value = |p: &Path| toml::Value::String(absolute(p).display().to_string());
     let mut camera = section(&mut table, "camera")?;
-    camera.insert("R".into(), as_value(crate::scene::camera::mat3_rows(scene.camera.r)));
+    camera.insert("R".into(), as_value(crate::base::mat3_rows(scene.camera.r)));
     camera.insert("t".into(), vec_value(&scene.camera.t.to_array()));
     camera.insert(
         "image_size".into(),
@@ -283,8 +283,8 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
         Some(p) => format!(
             "# Pose: {} ({}), reprojection error {:.3} px.\n",
             match p.source {
-                crate::pose::PoseSource::Corners => "from [marker] corners".to_string(),
-                crate::pose::PoseSource::Detected => format!(
+                crate::scene::pose_report::PoseSource::Corners => "from [marker] corners".to_string(),
+                crate::scene::pose_report::PoseSource::Detected => format!(
                     "detected {} id {}",
                     p.family.as_deref().unwrap_or("?"),
                     p.id.map_or("?".to_string(), |i| i.to_string())

@@ -1,0 +1,86 @@
+//! Reading images from disk (masks, frames, photos), all behind one size limit and with errors that
+//! name the file and the scene field it came from.
+
+use std::path::Path;
+
+use image::{DynamicImage, ImageError, ImageReader};
+
+use crate::error::{Error, Result};
+
+/// The most pixels an image (mask or frame) or `camera.image_size` may have: 40 megapixels
+/// (e.g. 8000 × 5000; an 8K UHD frame, 7680 × 4320, is 33.2 megapixels). Larger images are
+/// refused from their header, before any pixel is decoded: preparing a mask costs about 40 bytes
+/// a pixel (gray image, M, the scorer's prefix sums, umbra's weights), so 40 megapixels already
+/// take about 1.6 GB.
+pub const MAX_IMAGE_PIXELS: u64 = 40_000_000;
+
+/// The size-limit message for a `width` × `height` image, or `None` within the limit.
+pub fn image_size_error(width: u64, height: u64) -> Option<String> {
+    let pixels = width.saturating_mul(height);
+    (pixels > MAX_IMAGE_PIXELS).then(|| {
+        format!(
+            "the image is {width} × {height} = {pixels} pixels, more than umbra's limit of {MAX_IMAGE_PIXELS} \
+             pixels (40 megapixels); downscale it (and K with it) or crop it"
+        )
+    })
+}
+
+/// Reads an image of any supported format (PNG, JPEG; guessed from the content, not the
+/// extension), refusing empty images and images over [`MAX_IMAGE_PIXELS`] from the header, before
+/// decoding. `field` is the scene field the path came from; errors name the file and that field.
+pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
+    let read_err = |source: std::io::Error| Error::input(path, field, format!("cannot read: {source}"));
+    let decode_err = |e: ImageError| match e {
+        ImageError::IoError(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::input(path, field, "truncated image file (unexpected end of file)")
+        }
+        ImageError::IoError(source) => read_err(source),
+        other => Error::input(path, field, format!("cannot decode the image: {other}")),
+    };
+    let open = || -> Result<ImageReader<std::io::BufReader<std::fs::File>>> {
+        let reader = ImageReader::open(path).map_err(read_err)?.with_guessed_format().map_err(read_err)?;
+        if reader.format().is_none() {
+            return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
+        }
+        Ok(reader)
+    };
+    // The header only: no limit applies yet (the decoder's own would refuse a huge size with a
+    // bare "Memory limit exceeded"); ours, below, says it plainly.
+    let mut header = open()?;
+    header.no_limits();
+    let format = header.format();
+    let (width, height) = header.into_dimensions().map_err(decode_err)?;
+    if width == 0 || height == 0 {
+        return Err(Error::input(path, field, format!("the image is empty ({width} × {height} pixels)")));
+    }
+    if let Some(message) = image_size_error(u64::from(width), u64::from(height)) {
+        return Err(Error::input(path, field, message));
+    }
+    let mut reader = open()?;
+    // The decoder's own allocation limit, raised to what the largest allowed image needs (16-bit
+    // RGBA); the pixel limit above is the one users meet.
+    let mut limits = image::Limits::default();
+    limits.max_alloc = Some(MAX_IMAGE_PIXELS * 8 + (64 << 20));
+    reader.limits(limits);
+    let image = reader.decode().map_err(decode_err)?;
+    // The JPEG decoder fills a cut file's missing rows with gray instead of failing: refuse a
+    // JPEG whose last scan has no end-of-image marker.
+    if format == Some(image::ImageFormat::Jpeg) {
+        let bytes = std::fs::read(path).map_err(read_err)?;
+        if jpeg_is_truncated(&bytes) {
+            return Err(Error::input(path, field, "truncated JPEG file (no end-of-image marker after its last scan)"));
+        }
+    }
+    Ok(image)
+}
+
+/// True when a JPEG has no EOI marker (FF D9) after its last start-of-scan (FF DA). Inside
+/// entropy-coded data FF is always followed by 00 or a restart marker, so an FF D9 there is the
+/// end of the image; an embedded thumbnail's own scan and EOI come before the main image's.
+fn jpeg_is_truncated(bytes: &[u8]) -> bool {
+    let last_scan = bytes.windows(2).rposition(|w| w == [0xff, 0xda]);
+    match last_scan {
+        None => true,
+        Some(at) => !bytes[at..].windows(2).any(|w| w == [0xff, 0xd9]),
+    }
+}
