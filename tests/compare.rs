@@ -251,7 +251,8 @@ fn comparison_flags_are_checked() {
     for (args, says) in [
         (vec!["--masks", "gt"], "needs --compare"),
         (vec!["--method", "thesis", "--confidence"], "option of umbra's method"),
-        (vec!["--method", "umbra,nope"], "compares exactly umbra and thesis"),
+        (vec!["--method", "umbra,nope"], "invalid value 'nope' for '--method"),
+        (vec!["--method", "umbra,umbra"], "compares exactly umbra and thesis"),
         (vec!["--compare", "--mask", "gt", "--masks", "gt"], "not both"),
         (vec!["--compare", "--tolerance-gap=-1"], "must be ≥ 0"),
     ] {

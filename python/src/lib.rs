@@ -17,6 +17,7 @@ use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
 use umbra::pipeline::{self, EstimateRequest, PolarityChoice, PrepareOptions, ScorerChoice};
+use umbra::search::{Method, METHOD_NAMES};
 
 create_exception!(_umbra, InputError, PyValueError, "Bad input: the message names the file and the field.");
 
@@ -118,6 +119,17 @@ fn estimate_json(
         })?,
     };
     let gray = mask_array.as_ref().map(gray_from_array).transpose()?;
+    let method = match method.as_deref() {
+        None => None,
+        Some(name) => Some(Method::parse(name).ok_or_else(|| {
+            InputError::new_err((
+                format!("method: unknown method {name:?} ({})", METHOD_NAMES.join(", ")),
+                "arguments",
+                "method",
+                "unknown method",
+            ))
+        })?),
+    };
     let request = EstimateRequest { method, preset, alpha_deg, r, s, m, n, scorer, polarity };
     run_cancellable(py, move |cancel| {
         let scene = umbra::pipeline::load_scene(&scene)?;

@@ -40,10 +40,10 @@ pub struct AblateArgs {
     #[arg(long)]
     pub mask: Option<String>,
     /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
-    #[arg(long, default_value = "thesis")]
-    pub method: String,
+    #[arg(long, value_enum, default_value = "thesis")]
+    pub method: Method,
     #[command(flatten)]
-    pub umbra: super::estimate::UmbraArgs,
+    pub search: super::search_flags::SearchFlags,
     /// Rings per cap of the α × (r, s) grid (the thesis: 129).
     #[arg(long, default_value_t = 129)]
     pub m: u32,
@@ -56,10 +56,6 @@ pub struct AblateArgs {
     /// Run only part K of N of the items (scene × configuration); combine with `umbra merge`.
     #[arg(long)]
     pub shard: Option<Shard>,
-    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
-    /// one and a scene's job has over 2 million directions, else the CPU).
-    #[arg(long, default_value = "auto")]
-    pub scorer: String,
     /// Recompute every item, even those already done.
     #[arg(long)]
     pub force: bool,
@@ -77,9 +73,7 @@ pub fn parse_resolutions(text: &str, flag: &str) -> Result<Vec<(u32, u32)>> {
 
 pub fn run(args: AblateArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
-    let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis, umbra)", args.method))
-    })?;
+    let method = args.method;
     let spec = AblateSpec {
         alphas: ablate::ALPHAS.to_vec(),
         rs: ablate::RS.to_vec(),
@@ -88,8 +82,9 @@ pub fn run(args: AblateArgs) -> Result<()> {
         resolutions: parse_resolutions(&args.resolutions, "--resolutions")?,
     };
     let mut plan = ablate::plan(&set, method, args.mask.as_deref(), spec);
-    super::eval::apply_umbra_options(&mut plan, &args.umbra)?;
-    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
+    super::eval::apply_umbra_options(&mut plan, &args.search.umbra)?;
+    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, args.search.scorer)?
+    else {
         return Ok(());
     };
     let s = ablate::write_reports(&args.out, &plan)?;

@@ -18,44 +18,7 @@ use umbra::search::Method;
 use umbra::search::{SearchEvent, SearchParams};
 use umbra::Error;
 
-/// umbra's own options, shared by estimate and the experiments (eval, ablate, tradeoff).
-#[derive(Debug, Clone, Default, Args)]
-pub struct UmbraArgs {
-    /// umbra's method: score against the estimator's gray confidence instead of the
-    /// thresholded mask.
-    #[arg(long)]
-    pub confidence: bool,
-    /// umbra's method: the uncertainty region holds directions scoring at least
-    /// best − (1e-4 + GAP · (1 − best)) (default 0.1).
-    #[arg(long = "tolerance-gap")]
-    pub tolerance_gap: Option<f64>,
-}
-
-impl UmbraArgs {
-    /// Whether any of umbra's options was given.
-    pub fn any(&self) -> bool {
-        self.confidence || self.tolerance_gap.is_some()
-    }
-
-    /// The tolerance gap, checked.
-    pub fn gap(&self) -> Result<Option<f64>> {
-        match self.tolerance_gap {
-            Some(gap) if !(gap.is_finite() && gap >= 0.0) => {
-                Err(Error::input("command line", "--tolerance-gap", format!("must be ≥ 0, got {gap}")).into())
-            }
-            other => Ok(other),
-        }
-    }
-
-    /// umbra's search options with these flags.
-    pub fn options(&self) -> Result<umbra::search::UmbraOptions> {
-        let mut o = umbra::search::UmbraOptions { confidence: self.confidence, ..Default::default() };
-        if let Some(gap) = self.gap()? {
-            o.tolerance_gap = gap;
-        }
-        Ok(o)
-    }
-}
+use super::search_flags::{ParamFlags, SearchFlags};
 
 #[derive(Debug, Args)]
 pub struct EstimateArgs {
@@ -63,11 +26,12 @@ pub struct EstimateArgs {
     /// views of one marker, object and light, the first the reference; docs/methods.md, "Several views and several masks").
     pub scene: PathBuf,
     /// The method: "umbra" (the default: global stage, continuous score and optimizer,
-    /// uncertainty) or "thesis" (the thesis's method exactly, the baseline).
-    #[arg(long)]
-    pub method: Option<String>,
+    /// uncertainty) or "thesis" (the thesis's method exactly, the baseline); default: the
+    /// scene's [search] method, else umbra.
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
     #[command(flatten)]
-    pub umbra: UmbraArgs,
+    pub search: SearchFlags,
     /// umbra's method: further views of the same marker and light (scene files, each with its
     /// own pose and mask) for one joint estimate (docs/methods.md, "Several views and several masks").
     #[arg(long = "view")]
@@ -80,34 +44,13 @@ pub struct EstimateArgs {
     /// A mask named in [inputs.masks], or a mask file.
     #[arg(long)]
     pub mask: Option<String>,
-    /// Parameter preset: fast, default or precise (see `umbra tradeoff`); the flags below
-    /// override its values, and it overrides the scene's [search].
-    #[arg(long, value_parser = umbra::search::presets::PRESET_NAMES)]
-    pub preset: Option<String>,
-    /// Cap opening α in degrees (default 30).
-    #[arg(long = "alpha-deg")]
-    pub alpha_deg: Option<f64>,
-    /// Cap samplings (default 3).
-    #[arg(long)]
-    pub r: Option<u32>,
-    /// Subdivision levels of the sector descent (default 3).
-    #[arg(long)]
-    pub s: Option<u32>,
-    /// Rings per cap (default 129).
-    #[arg(long)]
-    pub m: Option<u32>,
-    /// Columns per cap (default 513).
-    #[arg(long)]
-    pub n: Option<u32>,
-    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
-    /// one and the job has over 2 million directions, else the CPU).
-    #[arg(long, default_value = "auto")]
-    pub scorer: String,
+    #[command(flatten)]
+    pub params: ParamFlags,
     /// Which pixel value marks shadow in the mask: white, black, or auto (the polarity whose
     /// shadow class touches the object and covers less of the image). Overrides the scene's
     /// `[inputs] mask_polarity`.
-    #[arg(long = "mask-polarity", value_parser = ["white", "black", "auto"])]
-    pub mask_polarity: Option<String>,
+    #[arg(long = "mask-polarity", value_enum)]
+    pub mask_polarity: Option<pipeline::PolarityChoice>,
     /// Exit with status 3 when the estimate raised any warning (the result is still written).
     #[arg(long)]
     pub strict: bool,
@@ -133,24 +76,10 @@ pub struct EstimateArgs {
     pub gltf: Option<PathBuf>,
 }
 
-/// The search flags as the library's request (method, scorer and polarity are parsed apart,
-/// with their own flag names in errors).
-fn search_request(args: &EstimateArgs) -> pipeline::EstimateRequest {
-    pipeline::EstimateRequest {
-        preset: args.preset.clone(),
-        alpha_deg: args.alpha_deg,
-        r: args.r,
-        s: args.s,
-        m: args.m,
-        n: args.n,
-        ..Default::default()
-    }
-}
-
 /// Search parameters: the defaults, then the scene's [search], then `--preset` (a command-line
 /// choice beats the file), then the other flags.
 pub fn resolve_params(scene: &Scene, args: &EstimateArgs) -> Result<SearchParams> {
-    Ok(search_request(args).layered(scene)?)
+    Ok(args.params.request().layered(scene)?)
 }
 
 fn fmt_vec(v: glam::DVec3) -> String {
@@ -189,12 +118,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
     if let Some(p) = &args.gltf {
         super::check_output_path(p, "--gltf", Some("gltf"))?;
     }
-    let polarity = match args.mask_polarity.as_deref() {
-        None => pipeline::PolarityChoice::Scene,
-        Some(name) => pipeline::PolarityChoice::parse(name).ok_or_else(|| {
-            Error::input("command line", "--mask-polarity", format!("unknown polarity {name:?} (white, black, auto)"))
-        })?,
-    };
+    let polarity = args.mask_polarity.unwrap_or_default();
     let prepare_options = pipeline::PrepareOptions { polarity };
     // The summary goes to stderr when stdout carries the result, and nowhere with --quiet.
     let say = |line: String| match (args.quiet, json_to_stdout) {
@@ -211,18 +135,12 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         (args.scene.clone(), args.views.clone(), PathBuf::from("command line"))
     };
     let scene = umbra::pipeline::load_scene(&scene_path)?;
-    let method_name =
-        args.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
-    let method = Method::parse(&method_name).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {method_name:?} (known: umbra, thesis)"))
-    })?;
-    let scorer_choice = pipeline::ScorerChoice::parse(&args.scorer).ok_or_else(|| {
-        Error::input("command line", "--scorer", format!("unknown scorer {:?} (known: cpu, gpu, auto)", args.scorer))
-    })?;
+    let method = pipeline::EstimateRequest { method: args.method, ..Default::default() }.method(&scene)?;
+    let scorer_choice = args.search.scorer;
     let params = resolve_params(&scene, &args)?;
     params.validate()?;
     if method == Method::Umbra {
-        super::refuse_thesis_only(&super::thesis_only_flags(&search_request(&args)), "--method thesis")?;
+        super::refuse_thesis_only(&args.params.thesis_only(), "--method thesis")?;
     }
     let joint = !view_paths.is_empty() || !args.ensemble.is_empty();
     if joint && method != Method::Umbra {
@@ -241,7 +159,7 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         let all: Vec<Scene> = std::iter::once(scene.clone()).chain(view_scenes.iter().cloned()).collect();
         umbra::scene::views::check_consistent(&views_origin, &all)?;
     }
-    let mut umbra_options = args.umbra.options()?;
+    let mut umbra_options = args.search.umbra.options()?;
     // The ensemble's masks of this view, then the other views (each with its own mask).
     let ensemble: Vec<String> = if args.ensemble.iter().any(|e| e == "all") {
         // Each distinct mask file once (a scene often names its mask again as `gt`).

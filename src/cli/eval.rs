@@ -9,12 +9,11 @@ use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use umbra::experiments::compare::{self, ComparePlan};
 use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
-use umbra::search::presets::{self, PRESET_NAMES};
+use umbra::pipeline::ScorerChoice;
 use umbra::search::Method;
-use umbra::search::SearchParams;
 use umbra::Error;
 
-use super::estimate::UmbraArgs;
+use super::search_flags::{ParamFlags, SearchFlags, UmbraArgs};
 
 /// Search options of an experiment. Every scene runs with the same parameters: the defaults,
 /// then `--preset`, then the flags (a scene's `[search]` section is for `umbra estimate`).
@@ -22,84 +21,35 @@ use super::estimate::UmbraArgs;
 pub struct SearchOptions {
     /// The method: "umbra" (umbra's own, the default) or "thesis" (the thesis's method
     /// exactly, the baseline); "umbra,thesis" is `--compare`.
-    #[arg(long, default_value = "umbra")]
-    pub method: String,
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "umbra")]
+    pub method: Vec<Method>,
     #[command(flatten)]
-    pub umbra: UmbraArgs,
-    /// Parameter preset (see `umbra tradeoff`); the flags below override its values.
-    #[arg(long, value_parser = PRESET_NAMES)]
-    pub preset: Option<String>,
-    /// Cap opening α in degrees (default 30).
-    #[arg(long = "alpha-deg")]
-    pub alpha_deg: Option<f64>,
-    /// Cap samplings (default 3).
-    #[arg(long)]
-    pub r: Option<u32>,
-    /// Subdivision levels of the sector descent (default 3).
-    #[arg(long)]
-    pub s: Option<u32>,
-    /// Rings per cap (default 129).
-    #[arg(long)]
-    pub m: Option<u32>,
-    /// Columns per cap (default 513).
-    #[arg(long)]
-    pub n: Option<u32>,
-    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
-    /// one and a scene's job has over 2 million directions, else the CPU).
-    #[arg(long, default_value = "auto")]
-    pub scorer: String,
+    pub flags: SearchFlags,
+    #[command(flatten)]
+    pub params: ParamFlags,
 }
 
 impl SearchOptions {
-    /// The thesis-only search flags given (α, r, s, m, n, --preset).
-    pub fn thesis_only_flags(&self) -> Vec<String> {
-        super::thesis_only_flags(&umbra::pipeline::EstimateRequest {
-            preset: self.preset.clone(),
-            alpha_deg: self.alpha_deg,
-            r: self.r,
-            s: self.s,
-            m: self.m,
-            n: self.n,
-            ..Default::default()
-        })
-    }
-
     /// Whether `--method` names both methods ("umbra,thesis" or "thesis,umbra").
     pub fn both_methods(&self) -> Result<bool> {
-        if !self.method.contains(',') {
-            return Ok(false);
-        }
-        let mut names: Vec<&str> = self.method.split(',').map(str::trim).collect();
-        names.sort_unstable();
-        if names == ["thesis", "umbra"] {
-            Ok(true)
-        } else {
-            Err(Error::input(
+        match self.method.as_slice() {
+            [_] => Ok(false),
+            [a, b] if a != b => Ok(true),
+            _ => Err(Error::input(
                 "command line",
                 "--method",
-                format!("{:?}: a list of methods compares exactly umbra and thesis (\"umbra,thesis\")", self.method),
+                "a list of methods compares exactly umbra and thesis (\"umbra,thesis\")",
             )
-            .into())
+            .into()),
         }
     }
 
+    /// The one method of a run that compares none.
     pub fn method(&self) -> Result<Method> {
-        Ok(Method::parse(&self.method).ok_or_else(|| {
-            Error::input("command line", "--method", format!("unknown method {:?} (known: umbra, thesis)", self.method))
-        })?)
-    }
-
-    pub fn params(&self) -> Result<SearchParams> {
-        let base = self.preset.as_deref().and_then(presets::by_name).map_or_else(SearchParams::default, |p| p.params);
-        let p = SearchParams {
-            alpha_deg: self.alpha_deg.unwrap_or(base.alpha_deg),
-            r: self.r.unwrap_or(base.r),
-            s: self.s.unwrap_or(base.s),
-            m: self.m.unwrap_or(base.m),
-            n: self.n.unwrap_or(base.n),
-        };
-        p.validate()?;
-        Ok(p)
+        match self.method.as_slice() {
+            [one] => Ok(*one),
+            _ => Err(Error::input("command line", "--method", "give one method (or --compare)").into()),
+        }
     }
 }
 
@@ -163,14 +113,14 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     if args.search.method()? == Method::Umbra {
         super::refuse_thesis_only(
-            &args.search.thesis_only_flags(),
+            &args.search.params.thesis_only(),
             "--method thesis, or --compare, which passes it to the thesis's runs",
         )?;
     }
     let mut plan =
-        eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params()?, !args.no_pictures);
-    apply_umbra_options(&mut plan, &args.search.umbra)?;
-    let Some(counts) = run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.search.scorer)? else {
+        eval::plan(&set, args.search.method()?, args.mask.as_deref(), args.search.params.params()?, !args.no_pictures);
+    apply_umbra_options(&mut plan, &args.search.flags.umbra)?;
+    let Some(counts) = run_plan(&mut plan, &set, &args.out, args.force, args.shard, args.search.flags.scorer)? else {
         return Ok(());
     };
     let s = eval::write_reports(&args.out, &plan)?;
@@ -231,8 +181,8 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
     } else {
         vec![args.mask.clone()]
     };
-    let params = args.search.params()?;
-    args.search.umbra.gap()?;
+    let params = args.search.params.params()?;
+    args.search.flags.umbra.gap()?;
     let cplan = ComparePlan::new(set, &masks);
     std::fs::create_dir_all(&args.out).map_err(|error| Error::Write { path: args.out.clone(), error })?;
     experiments::write_json(&args.out.join(compare::PLAN_FILE), &cplan)?;
@@ -242,7 +192,7 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
             .ok_or_else(|| Error::input("compare plan", "method", format!("unknown method {:?}", run.method)))?;
         let mut plan = eval::plan(set, method, run.mask.as_deref(), params, !args.no_pictures);
         if method == Method::Umbra {
-            apply_umbra_options(&mut plan, &args.search.umbra)?;
+            apply_umbra_options(&mut plan, &args.search.flags.umbra)?;
         }
         runs.push((run.clone(), plan, args.out.join(&run.dir)));
     }
@@ -255,7 +205,7 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
                 compare::mask_label(run.mask.as_deref()),
                 dir.display()
             );
-            run_plan(plan, set, dir, args.force, args.shard, &args.search.scorer)?;
+            run_plan(plan, set, dir, args.force, args.shard, args.search.flags.scorer)?;
         }
         println!(
             "compare      shard done in {}; when every shard is done, merge the comparison's folders: umbra merge --out DIR {} …",
@@ -264,7 +214,7 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
         );
         return Ok(());
     } else {
-        run_interleaved(&mut runs, set, args.force, &args.search.scorer)?
+        run_interleaved(&mut runs, set, args.force, args.search.flags.scorer)?
     };
     let s = compare::write_reports(&args.out, &cplan)?;
     println!(
@@ -296,14 +246,14 @@ fn run_interleaved(
     runs: &mut [(compare::CompareRun, Plan, PathBuf)],
     set: &SceneSet,
     force: bool,
-    scorer: &str,
+    scorer: ScorerChoice,
 ) -> Result<usize> {
     let n = set.scenes.len() as u32;
     for (_, plan, _) in runs.iter_mut() {
         for c in &plan.configs {
             c.params.validate()?;
         }
-        plan.scorer = scorer.to_string();
+        plan.scorer = scorer.name().to_string();
         plan.scorer_choice()?;
     }
     let cancel = super::cancel_flag();
@@ -389,13 +339,13 @@ pub fn run_plan(
     out: &Path,
     force: bool,
     shard: Option<Shard>,
-    scorer: &str,
+    scorer: ScorerChoice,
 ) -> Result<Option<RunCounts>> {
     for c in &plan.configs {
         c.params.validate()?;
     }
     plan.shard = shard;
-    plan.scorer = scorer.to_string();
+    plan.scorer = scorer.name().to_string();
     plan.scorer_choice()?;
     let counts = run_with_progress(plan, set, out, force)?;
     if plan.shard.is_some() {

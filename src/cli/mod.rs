@@ -9,6 +9,7 @@ pub mod eval;
 pub mod merge;
 pub mod pose;
 pub mod prepare;
+pub mod search_flags;
 pub mod synth;
 pub mod tradeoff;
 
@@ -61,11 +62,6 @@ pub fn cancel_flag() -> &'static std::sync::atomic::AtomicBool {
         let _ = ctrlc::set_handler(|| CANCEL.store(true, std::sync::atomic::Ordering::Relaxed));
     });
     &CANCEL
-}
-
-/// The thesis-only search flags given, as the command line spells them (`--alpha-deg`, …).
-pub fn thesis_only_flags(request: &umbra::pipeline::EstimateRequest) -> Vec<String> {
-    request.thesis_only_given().iter().map(|name| format!("--{}", name.replace('_', "-"))).collect()
 }
 
 /// Refuses thesis-only flags in a run of umbra's method alone; `hint` says where they do apply.

@@ -22,10 +22,10 @@ pub struct TradeoffArgs {
     #[arg(long)]
     pub mask: Option<String>,
     /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
-    #[arg(long, default_value = "thesis")]
-    pub method: String,
+    #[arg(long, value_enum, default_value = "thesis")]
+    pub method: Method,
     #[command(flatten)]
-    pub umbra: super::estimate::UmbraArgs,
+    pub search: super::search_flags::SearchFlags,
     /// Cap resolutions m × n, comma-separated [default: 17x65,33x129,65x257,129x513]; the
     /// presets' configurations always run too.
     #[arg(long = "mn")]
@@ -42,10 +42,6 @@ pub struct TradeoffArgs {
     /// Run only part K of N of the items (scene × configuration); combine with `umbra merge`.
     #[arg(long)]
     pub shard: Option<Shard>,
-    /// The scorer: cpu, gpu (any adapter, software too) or auto (a hardware GPU when there is
-    /// one and a scene's job has over 2 million directions, else the CPU).
-    #[arg(long, default_value = "auto")]
-    pub scorer: String,
     /// Recompute every item, even those already done.
     #[arg(long)]
     pub force: bool,
@@ -53,9 +49,7 @@ pub struct TradeoffArgs {
 
 pub fn run(args: TradeoffArgs) -> Result<()> {
     let set = SceneSet::load(&args.set)?;
-    let method = Method::parse(&args.method).ok_or_else(|| {
-        Error::input("command line", "--method", format!("unknown method {:?} (known: thesis, umbra)", args.method))
-    })?;
+    let method = args.method;
     let d = tradeoff::default_spec();
     let spec = TradeoffSpec {
         resolutions: match &args.resolutions {
@@ -70,8 +64,9 @@ pub fn run(args: TradeoffArgs) -> Result<()> {
         return Err(Error::input("command line", "--mn", "every axis of the sweep needs at least one value").into());
     }
     let mut plan = tradeoff::plan(&set, method, args.mask.as_deref(), spec);
-    super::eval::apply_umbra_options(&mut plan, &args.umbra)?;
-    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, &args.scorer)? else {
+    super::eval::apply_umbra_options(&mut plan, &args.search.umbra)?;
+    let Some(counts) = super::eval::run_plan(&mut plan, &set, &args.out, args.force, args.shard, args.search.scorer)?
+    else {
         return Ok(());
     };
     let s = tradeoff::write_reports(&args.out, &plan)?;

@@ -26,9 +26,11 @@ use crate::{Error, Result};
 
 /// Which pixel value marks shadow, as `--mask-polarity` and `[inputs] mask_polarity` say.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum PolarityChoice {
     /// The scene's `mask_polarity` (white by default).
     #[default]
+    #[cfg_attr(feature = "cli", value(skip))]
     Scene,
     White,
     Black,
@@ -55,6 +57,7 @@ pub struct PrepareOptions {
 
 /// Which scorer scores the directions (`--scorer`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ScorerChoice {
     Cpu,
     Gpu,
@@ -70,6 +73,15 @@ impl ScorerChoice {
             "gpu" => Some(ScorerChoice::Gpu),
             "auto" => Some(ScorerChoice::Auto),
             _ => None,
+        }
+    }
+
+    /// The name `--scorer` and plan files use.
+    pub fn name(self) -> &'static str {
+        match self {
+            ScorerChoice::Cpu => "cpu",
+            ScorerChoice::Gpu => "gpu",
+            ScorerChoice::Auto => "auto",
         }
     }
 }
@@ -476,7 +488,7 @@ impl Prepared {
 /// parameters (the thesis's method only), the scorer and the mask's polarity.
 #[derive(Debug, Clone, Default)]
 pub struct EstimateRequest {
-    pub method: Option<String>,
+    pub method: Option<Method>,
     pub preset: Option<String>,
     pub alpha_deg: Option<f64>,
     pub r: Option<u32>,
@@ -490,11 +502,19 @@ pub struct EstimateRequest {
 impl EstimateRequest {
     /// The method, from the request, then the scene's `[search]`, then the default.
     pub fn method(&self, scene: &Scene) -> Result<Method> {
-        let name =
-            self.method.clone().or(scene.search.method.clone()).unwrap_or_else(|| Method::default().name().into());
-        Method::parse(&name).ok_or_else(|| {
-            Error::input("command line", "method", format!("unknown method {name:?} (known: umbra, thesis)"))
-        })
+        if let Some(method) = self.method {
+            return Ok(method);
+        }
+        match &scene.search.method {
+            None => Ok(Method::default()),
+            Some(name) => Method::parse(name).ok_or_else(|| {
+                Error::input(
+                    &scene.path,
+                    "search.method",
+                    format!("unknown method {name:?} (known: {})", crate::search::METHOD_NAMES.join(", ")),
+                )
+            }),
+        }
     }
 
     /// The thesis-only parameters given (`preset`, `alpha_deg`, `r`, `s`, `m`, `n`, in that

@@ -93,8 +93,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             && c.y <= f64::from(p.height) - EDGE_MARGIN_PX
     };
 
-    if let Some(corners) = &p.marker.corners {
-        let corners: [[f64; 2]; 4] = [corners[0], corners[1], corners[2], corners[3]];
+    if let Some(corners) = p.marker.corners {
         if let Some((i, c)) = corners.iter().enumerate().find(|(_, c)| !in_frame(&DVec2::from_array(**c))) {
             return Err(Error::input(
                 file,

@@ -117,6 +117,28 @@ pub enum NewObject {
     Gltf { path: PathBuf },
 }
 
+/// A pose typed as text (the "New scene" form): twelve numbers, R row by row then t, separated by
+/// spaces, commas or brackets; empty text is no pose (the marker is then detected).
+pub fn parse_pose_text(text: &str) -> std::result::Result<Option<([[f64; 3]; 3], [f64; 3])>, String> {
+    let numbers: Vec<f64> = text
+        .split(|c: char| c.is_whitespace() || c == ',' || c == '[' || c == ']')
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse::<f64>().map_err(|_| format!("pose: {s:?} is not a number")))
+        .collect::<std::result::Result<_, _>>()?;
+    match numbers.len() {
+        0 => Ok(None),
+        12 => Ok(Some((
+            [
+                [numbers[0], numbers[1], numbers[2]],
+                [numbers[3], numbers[4], numbers[5]],
+                [numbers[6], numbers[7], numbers[8]],
+            ],
+            [numbers[9], numbers[10], numbers[11]],
+        ))),
+        k => Err(format!("pose: give 12 numbers (R row by row, then t), got {k}")),
+    }
+}
+
 /// A path as written in a scene file in `dir`: relative when it lies below `dir`.
 fn relative_to(path: &Path, dir: &Path) -> String {
     let absolute = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
@@ -213,6 +235,16 @@ mod tests {
     }
 
     #[test]
+    fn a_typed_pose_reads_as_r_then_t() {
+        let (r, t) = parse_pose_text("[[1, 0, 0], [0, -1, 0], [0, 0, -1]]  0.1, 0.2, 5").unwrap().unwrap();
+        assert_eq!(r, [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]);
+        assert_eq!(t, [0.1, 0.2, 5.0]);
+        assert_eq!(parse_pose_text("  ").unwrap(), None);
+        assert!(parse_pose_text("1 2 3").unwrap_err().contains("12 numbers"));
+        assert!(parse_pose_text("1 2 x").unwrap_err().contains("\"x\""));
+    }
+
+    #[test]
     fn truth_below_the_plane_is_refused() {
         let err = with_truth(DEMO, Path::new("s.toml"), DVec3::new(0.0, 0.0, -1.0), TruthKind::Egt).unwrap_err();
         assert!(err.to_string().contains("truth.light"), "{err}");
@@ -224,7 +256,7 @@ mod tests {
         let corners = [[10.5, 20.25], [100.0, 20.0], [100.0, 90.0], [10.0, 90.0]];
         let text = with_marker_corners(DEMO, &path, &corners).unwrap();
         let scene = crate::scene::ParsedScene::from_toml_str(&text, &path).unwrap();
-        assert_eq!(scene.marker.corners.unwrap(), corners.to_vec());
+        assert_eq!(scene.marker.corners.unwrap(), corners);
     }
 
     #[test]

@@ -23,7 +23,7 @@ pub struct SceneTable {
     pub object: Option<ObjectTable>,
     pub inputs: Option<InputsTable>,
     pub truth: Option<TruthTable>,
-    pub search: Option<SearchTable>,
+    pub search: Option<SearchSection>,
 }
 
 /// `[camera]`: intrinsics (K, fov_y_deg or a calibration file) and the pose R, t.
@@ -120,9 +120,9 @@ pub struct TruthTable {
 }
 
 /// `[search]`: parameters of the search; what is missing takes the defaults (docs/formats.md).
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct SearchTable {
+pub struct SearchSection {
     pub method: Option<String>,
     pub alpha_deg: Option<f64>,
     pub r: Option<u32>,
@@ -160,7 +160,7 @@ fn locate_error(table: &toml::Table, file: &Path) -> Option<Error> {
             "object" => probe::<ObjectTable>(section, value),
             "inputs" => probe::<InputsTable>(section, value),
             "truth" => probe::<TruthTable>(section, value),
-            "search" => probe::<SearchTable>(section, value),
+            "search" => probe::<SearchSection>(section, value),
             _ => Some((
                 section.clone(),
                 format!("unknown section{} (known: {})", did_you_mean(section, SECTIONS), SECTIONS.join(", ")),

@@ -53,8 +53,9 @@ pub struct Marker {
     pub size: f64,
     pub family: Option<String>,
     pub id: Option<u32>,
-    /// Four clicked corners, pixel coordinates in umbra's convention.
-    pub corners: Option<Vec<[f64; 2]>>,
+    /// Four clicked corners, pixel coordinates in umbra's convention, in marker-frame order
+    /// (−, −), (+, −), (+, +), (−, +).
+    pub corners: Option<[[f64; 2]; 4]>,
 }
 
 /// `[inputs]`, paths resolved relative to the scene file's folder.
@@ -99,16 +100,9 @@ pub struct Truth {
     pub kind: TruthKind,
 }
 
-/// `[search]` as the file gives it; `None` takes the default of the search stage.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SearchSection {
-    pub method: Option<String>,
-    pub alpha_deg: Option<f64>,
-    pub r: Option<u32>,
-    pub s: Option<u32>,
-    pub m: Option<u32>,
-    pub n: Option<u32>,
-}
+/// `[search]` as the file gives it (one type with the file's table: the values are checked by
+/// the search stage, `crate::search::check_section`); `None` takes the search stage's default.
+pub use file::SearchSection;
 
 /// A scene file parsed and validated, its camera pose not yet resolved: what this module does
 /// alone, with no computer vision. The pose stage turns it into a [`Scene`]
@@ -160,7 +154,7 @@ impl ParsedScene {
             check_pose(&camera::Camera { k: spec.k, width: spec.width, height: spec.height, r, t }, path, "camera.t")?;
         }
         let truth = table.truth.as_ref().map(|t| validate_truth(t, path)).transpose()?;
-        let search = table.search.as_ref().map(search_section).unwrap_or_default();
+        let search = table.search.clone().unwrap_or_default();
         let mesh = object.build_mesh(path)?;
         Ok(ParsedScene {
             path: path.to_path_buf(),
@@ -383,15 +377,20 @@ fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
     if !(size.is_finite() && size > 0.0) {
         return Err(err("size", format!("must be a positive finite number, not {size}")));
     }
-    if let Some(corners) = &t.corners {
-        if corners.len() != 4 {
-            return Err(err("corners", format!("must be four [x, y] points, not {}", corners.len())));
+    let corners = match &t.corners {
+        None => None,
+        Some(list) => {
+            let four: [[f64; 2]; 4] = list
+                .as_slice()
+                .try_into()
+                .map_err(|_| err("corners", format!("must be four [x, y] points, not {}", list.len())))?;
+            if four.iter().flatten().any(|v| !v.is_finite()) {
+                return Err(err("corners", "coordinates must be finite".into()));
+            }
+            Some(four)
         }
-        if corners.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(err("corners", "coordinates must be finite".into()));
-        }
-    }
-    Ok(Marker { size, family: t.family.clone(), id: t.id, corners: t.corners.clone() })
+    };
+    Ok(Marker { size, family: t.family.clone(), id: t.id, corners })
 }
 
 fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inputs> {
@@ -449,8 +448,4 @@ fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {
         None => return Err(err("kind", "missing (\"gt\" or \"egt\")".into())),
     };
     Ok(Truth { light, kind })
-}
-
-fn search_section(t: &file::SearchTable) -> SearchSection {
-    SearchSection { method: t.method.clone(), alpha_deg: t.alpha_deg, r: t.r, s: t.s, m: t.m, n: t.n }
 }

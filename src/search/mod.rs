@@ -19,15 +19,16 @@ use serde::{Deserialize, Serialize};
 use crate::scene::SearchSection;
 use crate::shadow::Counts;
 
-/// Methods `--method` accepts.
+/// Methods `--method` accepts, the default first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
-    /// The thesis's method exactly (docs/conventions.md): the baseline.
-    Thesis,
     /// umbra's own method (docs/methods.md, "umbra's method"): global stage, continuous score and
     /// optimizer, near-best region. The default.
     #[default]
     Umbra,
+    /// The thesis's method exactly (docs/conventions.md): the baseline.
+    Thesis,
 }
 
 /// The names `--method` accepts, the default first.

@@ -515,4 +515,3 @@ fn mesh_edges(mesh: &Mesh) -> Option<Vec<MeshEdge>> {
     edges.sort_unstable_by_key(|e| (e.a, e.b)); // deterministic order
     Some(edges)
 }
-

@@ -51,6 +51,16 @@ pub enum GpuError {
     Failed(String),
 }
 
+/// What the shader writes per direction (`counts: array<vec2<u32>>` in visible_shadow.wgsl).
+#[repr(C)]
+#[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
+struct ShaderCounts {
+    /// Visible-shadow pixels inside M (TP).
+    shadow_in_mask: u32,
+    /// Visible-shadow pixels in all (TP + FP).
+    visible_shadow: u32,
+}
+
 struct Buffers {
     lights: wgpu::Buffer,
     counts: wgpu::Buffer,
@@ -286,12 +296,12 @@ impl GpuScorer {
         rx.recv().map_err(|e| GpuError::Failed(e.to_string()))?.map_err(|e| GpuError::Failed(e.to_string()))?;
         let out = {
             let view = slice.get_mapped_range().map_err(|e| GpuError::Failed(e.to_string()))?;
-            let raw: &[[u32; 2]] = bytemuck::cast_slice(&view);
+            let raw: &[ShaderCounts] = bytemuck::cast_slice(&view);
             raw.iter()
-                .map(|&[tp, visible]| Counts {
-                    tp,
-                    fp: visible.saturating_sub(tp),
-                    fn_: self.mask_pixels.saturating_sub(tp),
+                .map(|c| Counts {
+                    tp: c.shadow_in_mask,
+                    fp: c.visible_shadow.saturating_sub(c.shadow_in_mask),
+                    fn_: self.mask_pixels.saturating_sub(c.shadow_in_mask),
                 })
                 .collect()
         };
