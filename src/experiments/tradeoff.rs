@@ -150,90 +150,198 @@ fn describe(p: &SearchParams) -> String {
 /// Writes `tradeoff.csv`, `tradeoff.png`, `tradeoff.md` and `tradeoff.json` from the rows.
 pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
     let rows = load_complete_rows(out, plan)?;
-    let mut points: Vec<Point> = plan
-        .configs
-        .iter()
-        .map(|c| aggregate(&c.key, c.params, &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>()))
-        .collect();
-    let use_angle = points.iter().any(|p| p.mean_angle_deg.is_some());
-    // The fronts rank by the refinement's time: loading, preprocessing and candidates cost every
-    // configuration of a scene the same (so the fronts are those of the whole time per scene),
-    // and shards measure that fixed part in different processes, where it would only add noise.
-    let fa = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_angle_deg)).collect::<Vec<_>>());
-    let fi = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v))).collect::<Vec<_>>());
-    for (p, (a, i)) in points.iter_mut().zip(fa.into_iter().zip(fi)) {
+    let tradeoff = Tradeoff::of(plan, &rows);
+    write_atomic(&out.join("tradeoff.csv"), &csv(&tradeoff))?;
+    write_atomic(&out.join("tradeoff.png"), &chart(plan, &tradeoff)?)?;
+    write_atomic(&out.join("tradeoff.md"), markdown(plan, &tradeoff).as_bytes())?;
+    let summary = summary(plan, &tradeoff);
+    write_json(&out.join("tradeoff.json"), &summary)?;
+    Ok(summary)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The model: every figure the reports show, computed once from the rows. The writers below
+// only format it.
+
+/// The tradeoff's figures: every configuration's point with its fronts marked, the front the
+/// suggestions use, and the presets.
+struct Tradeoff {
+    /// One per configuration, in the plan's order.
+    points: Vec<Point>,
+    /// What the front and the suggestions weigh against time.
+    measure: Measure,
+    /// The points on `measure`'s front, as indices into `points`, fastest first.
+    front: Vec<usize>,
+    /// Fast, default and precise: what this run suggests, and the shipped preset's point.
+    presets: Vec<PresetPlace>,
+    /// The time per scene no configuration changes (loading, preprocessing, candidates).
+    fixed_seconds: Option<f64>,
+}
+
+/// What the front and the suggestions weigh against time: the mean angle to the truth when the
+/// scenes have truths, else the mean IoU.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Measure {
+    Angle,
+    Iou,
+}
+
+impl Measure {
+    /// A point's error, lower is better: its mean angle, or 1 − its mean IoU.
+    fn error(self, p: &Point) -> Option<f64> {
+        match self {
+            Measure::Angle => p.mean_angle_deg,
+            Measure::Iou => p.mean_iou.map(|v| 1.0 - v),
+        }
+    }
+
+    fn on_front(self, p: &Point) -> bool {
+        match self {
+            Measure::Angle => p.front_angle,
+            Measure::Iou => p.front_iou,
+        }
+    }
+}
+
+/// One preset of the report: this run's suggestion, and the point of the parameters umbra
+/// ships (None where the plan did not run them).
+struct PresetPlace {
+    suggestion: Suggestion,
+    shipped: Option<usize>,
+}
+
+impl Tradeoff {
+    fn of(plan: &Plan, rows: &[Row]) -> Tradeoff {
+        let mut points: Vec<Point> = plan
+            .configs
+            .iter()
+            .map(|c| aggregate(&c.key, c.params, &rows.iter().filter(|r| r.config == c.key).collect::<Vec<_>>()))
+            .collect();
+        mark_fronts(&mut points);
+        let measure = if points.iter().any(|p| p.mean_angle_deg.is_some()) { Measure::Angle } else { Measure::Iou };
+        let mut front: Vec<usize> = (0..points.len()).filter(|&i| measure.on_front(&points[i])).collect();
+        let refine_seconds = |i: usize| points[i].mean_refine_seconds.unwrap_or(0.0);
+        front.sort_by(|&a, &b| refine_seconds(a).total_cmp(&refine_seconds(b)));
+        let presets = suggestions(&points, measure)
+            .into_iter()
+            .map(|suggestion| {
+                let shipped = presets::by_name(&suggestion.preset)
+                    .and_then(|preset| points.iter().position(|p| p.params == preset.params));
+                PresetPlace { suggestion, shipped }
+            })
+            .collect();
+        let fixed_seconds = Stats::of(
+            &points.iter().filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?)).collect::<Vec<_>>(),
+        )
+        .mean;
+        Tradeoff { points, measure, front, presets, fixed_seconds }
+    }
+}
+
+/// Sets each point's `front_angle` and `front_iou`. The fronts rank by the refinement's time:
+/// loading, preprocessing and candidates cost every configuration of a scene the same (so the
+/// fronts are those of the whole time per scene), and shards measure that fixed part in
+/// different processes, where it would only add noise.
+fn mark_fronts(points: &mut [Point]) {
+    let angle = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_angle_deg)).collect::<Vec<_>>());
+    let iou = pareto_front(&points.iter().map(|p| (p.mean_refine_seconds, p.mean_iou.map(|v| -v))).collect::<Vec<_>>());
+    for (p, (a, i)) in points.iter_mut().zip(angle.into_iter().zip(iou)) {
         p.front_angle = a;
         p.front_iou = i;
     }
+}
 
-    // Suggestions: default = the thesis's; precise = the most accurate point; fast = the
-    // fastest point on the front within 0.1° (or 0.01 IoU) plus 50 % of the default's error.
-    let value = |p: &Point| {
-        if use_angle {
-            p.mean_angle_deg
-        } else {
-            p.mean_iou.map(|v| 1.0 - v)
-        }
-    };
-    let on_front = |p: &Point| if use_angle { p.front_angle } else { p.front_iou };
+/// What this run suggests per preset: default = the thesis's; precise = the most accurate
+/// point on the front; fast = the fastest point on the front within 0.1° (or 0.01 IoU) plus
+/// 50 % of the default's error.
+fn suggestions(points: &[Point], measure: Measure) -> Vec<Suggestion> {
+    let use_angle = measure == Measure::Angle;
+    let error = |p: &Point| measure.error(p);
+    let on_front = |p: &&Point| measure.on_front(p);
     let default = points.iter().find(|p| p.params == SearchParams::default());
     let precise = points
         .iter()
-        .filter(|p| on_front(p))
-        .min_by(|a, b| value(a).unwrap_or(f64::INFINITY).total_cmp(&value(b).unwrap_or(f64::INFINITY)));
-    let fast = default.and_then(value).and_then(|dv| {
+        .filter(on_front)
+        .min_by(|a, b| error(a).unwrap_or(f64::INFINITY).total_cmp(&error(b).unwrap_or(f64::INFINITY)));
+    let fast = default.and_then(error).and_then(|dv| {
         let limit = dv * 1.5 + if use_angle { 0.1 } else { 0.01 };
-        points.iter().filter(|p| on_front(p) && value(p).is_some_and(|v| v <= limit)).min_by(|a, b| {
+        points.iter().filter(on_front).filter(|p| error(p).is_some_and(|v| v <= limit)).min_by(|a, b| {
             a.mean_refine_seconds.unwrap_or(f64::INFINITY).total_cmp(&b.mean_refine_seconds.unwrap_or(f64::INFINITY))
         })
     });
-    let err_word = if use_angle { "mean angle" } else { "1 − mean IoU" };
-    let suggestions = vec![
+    let shipped = |name: &str| presets::by_name(name).map(|p| describe(&p.params)).unwrap_or_default();
+    let error_word = if use_angle { "mean angle" } else { "1 − mean IoU" };
+    vec![
         Suggestion {
             preset: "fast".into(),
             rule: format!(
-                "the fastest point on the front whose {err_word} is at most 1.5 × the default's + {}",
+                "the fastest point on the front whose {error_word} is at most 1.5 × the default's + {}",
                 if use_angle { "0.1°" } else { "0.01" }
             ),
             suggested: fast.map(|p| describe(&p.params)),
-            shipped: presets::by_name("fast").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: shipped("fast"),
         },
         Suggestion {
             preset: "default".into(),
             rule: "the thesis's parameters (section 5.2.1)".into(),
             suggested: Some(describe(&SearchParams::default())),
-            shipped: presets::by_name("default").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: shipped("default"),
         },
         Suggestion {
             preset: "precise".into(),
-            rule: format!("the point on the front with the lowest {err_word}"),
+            rule: format!("the point on the front with the lowest {error_word}"),
             suggested: precise.map(|p| describe(&p.params)),
-            shipped: presets::by_name("precise").map(|p| describe(&p.params)).unwrap_or_default(),
+            shipped: shipped("precise"),
         },
-    ];
+    ]
+}
 
-    // CSV.
-    let mut csv = Csv::new(&[
-        "key",
-        "m",
-        "n",
-        "alpha_deg",
-        "r",
-        "s",
-        "scenes",
-        "failed",
-        "seconds_per_scene",
-        "refine_seconds_per_scene",
-        "evaluations_per_scene",
-        "mean_angle_deg",
-        "median_angle_deg",
-        "max_angle_deg",
-        "mean_iou",
-        "pareto_angle",
-        "pareto_iou",
-        "preset",
-    ]);
-    for p in &points {
+/// `tradeoff.json`: every point and the suggestions.
+fn summary(plan: &Plan, tradeoff: &Tradeoff) -> TradeoffSummary {
+    TradeoffSummary {
+        schema: super::SCHEMA,
+        kind: "tradeoff".into(),
+        set: plan.set.clone(),
+        method: plan.method.clone(),
+        mask: plan.mask.clone(),
+        scenes: plan.scenes.len(),
+        measure: match tradeoff.measure {
+            Measure::Angle => "angle".into(),
+            Measure::Iou => "iou".into(),
+        },
+        points: tradeoff.points.clone(),
+        suggestions: tradeoff.presets.iter().map(|p| p.suggestion.clone()).collect(),
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// CSV
+
+/// `tradeoff.csv`: one row per configuration, in the plan's order.
+const CSV_COLUMNS: [&str; 18] = [
+    "key",
+    "m",
+    "n",
+    "alpha_deg",
+    "r",
+    "s",
+    "scenes",
+    "failed",
+    "seconds_per_scene",
+    "refine_seconds_per_scene",
+    "evaluations_per_scene",
+    "mean_angle_deg",
+    "median_angle_deg",
+    "max_angle_deg",
+    "mean_iou",
+    "pareto_angle",
+    "pareto_iou",
+    "preset",
+];
+
+fn csv(tradeoff: &Tradeoff) -> Vec<u8> {
+    let mut csv = Csv::new(&CSV_COLUMNS);
+    for p in &tradeoff.points {
         csv.row(vec![
             p.key.clone(),
             p.params.m.to_string(),
@@ -255,13 +363,20 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             p.preset.clone().unwrap_or_default(),
         ]);
     }
-    write_atomic(&out.join("tradeoff.csv"), &csv.into_bytes())?;
+    csv.into_bytes()
+}
 
-    // Chart.
-    let mut groups: Vec<(u32, u32)> = points.iter().map(|p| (p.params.m, p.params.n)).collect();
-    groups.sort();
-    groups.dedup();
-    let group = |p: &Point| groups.iter().position(|g| *g == (p.params.m, p.params.n)).unwrap_or(0);
+// ---------------------------------------------------------------------------------------------
+// Chart
+
+/// `tradeoff.png`: the mean angle (when the scenes have truths) and the mean IoU against the
+/// refinement's time, one color per resolution, the fronts and presets marked.
+fn chart(plan: &Plan, tradeoff: &Tradeoff) -> Result<Vec<u8>> {
+    let points = &tradeoff.points;
+    let mut resolutions: Vec<(u32, u32)> = points.iter().map(|p| (p.params.m, p.params.n)).collect();
+    resolutions.sort();
+    resolutions.dedup();
+    let group = |p: &Point| resolutions.iter().position(|g| *g == (p.params.m, p.params.n)).unwrap_or(0);
     let chart_points = |y: fn(&Point) -> Option<f64>, front: fn(&Point) -> bool| -> Vec<ChartPoint> {
         points
             .iter()
@@ -277,7 +392,7 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
             .collect()
     };
     let mut panels = Vec::new();
-    if use_angle {
+    if tradeoff.measure == Measure::Angle {
         panels.push(ChartPanel {
             title: "mean angle to the truth against time".into(),
             y_label: "mean angle error (°, log scale)".into(),
@@ -291,24 +406,45 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
         y_log: false,
         points: chart_points(|p| p.mean_iou, |p| p.front_iou),
     });
-    // The part of the time no configuration changes: loading, preprocessing, candidates.
-    let fixed =
-        Stats::of(&points.iter().filter_map(|p| Some(p.mean_seconds? - p.mean_refine_seconds?)).collect::<Vec<_>>())
-            .mean;
     let title = format!(
         "umbra tradeoff: {} configurations on {} scenes ({}); every time per scene adds {} of loading and candidates",
         points.len(),
         plan.scenes.len(),
         plan.set,
-        seconds(fixed)
+        seconds(tradeoff.fixed_seconds)
     );
-    let legend: Vec<String> = groups.iter().map(|(m, n)| format!("{m} × {n}")).collect();
+    let legend: Vec<String> = resolutions.iter().map(|(m, n)| format!("{m} × {n}")).collect();
     let img = tradeoff_chart(&title, "refinement time per scene (s, log scale)", &panels, &legend)?;
-    write_atomic(&out.join("tradeoff.png"), &png_bytes(&img)?)?;
+    png_bytes(&img)
+}
 
-    // Markdown.
-    let mut md = String::new();
-    md += &format!("# umbra tradeoff: {}\n\n", plan.set);
+// ---------------------------------------------------------------------------------------------
+// Markdown
+
+/// `tradeoff.md`: the introduction and chart, the presets, the Pareto front and every
+/// configuration.
+fn markdown(plan: &Plan, tradeoff: &Tradeoff) -> String {
+    let mut md = intro(plan, tradeoff);
+    md += "## Presets\n\n";
+    md += &presets_table(tradeoff).render();
+    md += "\n";
+    md += "## Pareto front\n\n";
+    md += &format!(
+        "The configurations no other configuration beats in both time and {}, fastest first.\n\n",
+        match tradeoff.measure {
+            Measure::Angle => "mean angle",
+            Measure::Iou => "mean IoU",
+        }
+    );
+    let front: Vec<&Point> = tradeoff.front.iter().map(|&i| &tradeoff.points[i]).collect();
+    md += &points_table(&front).render();
+    md += "\n## Every configuration\n\n";
+    md += &points_table(&tradeoff.points.iter().collect::<Vec<_>>()).render();
+    md
+}
+
+fn intro(plan: &Plan, tradeoff: &Tradeoff) -> String {
+    let mut md = format!("# umbra tradeoff: {}\n\n", plan.set);
     md += &format!(
         "Method `{}`, mask {}; {} scenes; {} configurations; umbra {}. Time per scene is the estimate's wall time \
          (loading, preprocessing, candidates, refinement), as one `umbra estimate` would spend it; the candidates are \
@@ -316,76 +452,56 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<TradeoffSummary> {
         plan.method,
         plan.mask.as_deref().map_or("each scene's `[inputs] mask`".to_string(), |m| format!("`{m}`")),
         plan.scenes.len(),
-        points.len(),
+        tradeoff.points.len(),
         plan.umbra_version
     );
     md += &format!(
         "![time against accuracy](tradeoff.png)\n\nThe chart and the fronts use the refinement's share of the time per scene: \
          loading, preprocessing and the candidates take {} per scene here, the same for every configuration, so adding \
          them moves every point alike and changes no front (the tables give both).\n\n",
-        seconds(fixed)
+        seconds(tradeoff.fixed_seconds)
     );
-    md +=
-        "The thesis (Table 6) renders one 129 × 513 cap in 5 min 37 s (≈ 5 ms a direction) and notes that time grows \
-           linearly with m × n and with r.\n\n";
-    md += "## Presets\n\n";
+    md += "The thesis (Table 6) renders one 129 × 513 cap in 5 min 37 s (≈ 5 ms a direction) and notes that time \
+           grows linearly with m × n and with r.\n\n";
+    md
+}
+
+/// Per preset: the shipped parameters' figures in this run, and what this run suggests.
+fn presets_table(tradeoff: &Tradeoff) -> Table {
+    let measure = tradeoff.measure;
     let mut t = Table::new(&[
         "Preset",
         "Shipped (src/search/presets.rs)",
         ">Time per scene",
         ">of which refine",
         ">Mean IoU",
-        &format!(">{}", if use_angle { "Mean angle" } else { "1 − mean IoU" }),
+        match measure {
+            Measure::Angle => ">Mean angle",
+            Measure::Iou => ">1 − mean IoU",
+        },
         "On the front",
         "This run suggests",
         "Rule",
     ]);
-    for s in &suggestions {
-        let shipped = presets::by_name(&s.preset).map(|p| p.params);
-        let p = shipped.and_then(|sp| points.iter().find(|p| p.params == sp));
+    for preset in &tradeoff.presets {
+        let s = &preset.suggestion;
+        let p = preset.shipped.map(|i| &tradeoff.points[i]);
         t.row(vec![
             format!("`{}`", s.preset),
             s.shipped.clone(),
             seconds(p.and_then(|p| p.mean_seconds)),
             seconds(p.and_then(|p| p.mean_refine_seconds)),
             num(p.and_then(|p| p.mean_iou), 4),
-            if use_angle {
-                deg(p.and_then(|p| p.mean_angle_deg), 3)
-            } else {
-                num(p.and_then(|p| p.mean_iou.map(|v| 1.0 - v)), 4)
+            match measure {
+                Measure::Angle => deg(p.and_then(|p| p.mean_angle_deg), 3),
+                Measure::Iou => num(p.and_then(|p| measure.error(p)), 4),
             },
-            p.map_or("–".into(), |p| if on_front(p) { "yes".into() } else { "no".into() }),
+            p.map_or("–".into(), |p| if measure.on_front(p) { "yes".into() } else { "no".into() }),
             s.suggested.clone().unwrap_or_else(|| "–".into()),
             s.rule.clone(),
         ]);
     }
-    md += &t.render();
-    md += "\n";
-    md += "## Pareto front\n\n";
-    md += &format!(
-        "The configurations no other configuration beats in both time and {}, fastest first.\n\n",
-        if use_angle { "mean angle" } else { "mean IoU" }
-    );
-    let mut front: Vec<&Point> = points.iter().filter(|p| on_front(p)).collect();
-    front.sort_by(|a, b| a.mean_refine_seconds.unwrap_or(0.0).total_cmp(&b.mean_refine_seconds.unwrap_or(0.0)));
-    md += &points_table(&front).render();
-    md += "\n## Every configuration\n\n";
-    md += &points_table(&points.iter().collect::<Vec<_>>()).render();
-    write_atomic(&out.join("tradeoff.md"), md.as_bytes())?;
-
-    let summary = TradeoffSummary {
-        schema: super::SCHEMA,
-        kind: "tradeoff".into(),
-        set: plan.set.clone(),
-        method: plan.method.clone(),
-        mask: plan.mask.clone(),
-        scenes: plan.scenes.len(),
-        measure: if use_angle { "angle".into() } else { "iou".into() },
-        points,
-        suggestions,
-    };
-    write_json(&out.join("tradeoff.json"), &summary)?;
-    Ok(summary)
+    t
 }
 
 fn points_table(points: &[&Point]) -> Table {
