@@ -2,11 +2,17 @@
 //! placement and winding.
 
 use std::collections::HashMap;
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
 
 use glam::{DVec2, DVec3};
 use serde_json::json;
 
+use super::gltf::{base64, marker_to_gltf};
+use super::primitives::band;
 use super::*;
+use crate::error::Error;
+use crate::scene::mesh::Mesh;
 
 fn spec(shape: Shape, position: [f64; 2], yaw_deg: f64) -> ObjectSpec {
     ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg }
@@ -440,7 +446,8 @@ fn light_gltf_points_minus_z_along_minus_v_and_loads() {
         let v = v.normalize();
         let text = gltf_document(&mesh, Some(v)).expect("document");
         // A glTF reader accepts it.
-        gltf::Gltf::from_slice(text.as_bytes()).expect("valid glTF");
+        // `::gltf` is the crate (`gltf` alone is the sibling room, through `super::*`).
+        ::gltf::Gltf::from_slice(text.as_bytes()).expect("valid glTF");
         let json: serde_json::Value = serde_json::from_str(&text).unwrap();
         assert_eq!(json["extensionsUsed"][0], "KHR_lights_punctual");
         assert_eq!(json["extensions"]["KHR_lights_punctual"]["lights"][0]["type"], "directional");

@@ -1,239 +1,14 @@
-//! The object standing on the marker: its specification as the scene file gives it, and the
-//! triangle mesh placed in the marker frame (z up, standing on the plane z = 0).
-//!
-//! Primitives are built standing on the plane around the origin; glTF meshes are converted from
-//! glTF's Y-up axes, welded and set on the plane. Then every kind is turned by `yaw_deg` about
-//! +z and moved to `position`. All meshes have outward, counter-clockwise winding, so the
-//! signed volume is positive and face normals point out (the scorer and the app rely on it).
+//! glTF files (.gltf or .glb): reading their triangles into the marker frame (converted from
+//! glTF's Y-up axes, node transforms applied, welded), and writing a mesh, optionally with a
+//! light, as a self-contained .gltf file.
 
 use std::collections::{HashMap, HashSet};
-use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use glam::{DMat3, DMat4, DVec2, DVec3};
+use glam::{DMat3, DMat4, DVec3};
 
-use super::file::{ObjectKindField, ObjectTable};
-use super::mesh::Mesh;
 use crate::error::{Error, Result};
-
-/// Segments around a cylinder.
-pub const CYLINDER_SEGMENTS: u32 = 48;
-/// Segments around a sphere (meridians).
-pub const SPHERE_SEGMENTS: u32 = 24;
-/// Latitude bands of a sphere, pole to pole.
-pub const SPHERE_RINGS: u32 = 12;
-
-/// The shape of the object, with the measurements its kind needs.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Shape {
-    /// Extents along x, y, z.
-    Box {
-        size: DVec3,
-    },
-    Cylinder {
-        radius: f64,
-        height: f64,
-    },
-    Sphere {
-        radius: f64,
-    },
-    /// A glTF file (.gltf or .glb), resolved relative to the scene file's folder.
-    Gltf {
-        path: PathBuf,
-    },
-}
-
-/// What `[object]` says, validated.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ObjectSpec {
-    pub shape: Shape,
-    /// Base center on the plane (default: the marker center).
-    pub position: DVec2,
-    /// Turn about +z, degrees, counter-clockwise seen from above.
-    pub yaw_deg: f64,
-}
-
-impl ObjectSpec {
-    /// Validates `[object]` of scene file `file`; relative paths are taken from `dir`.
-    pub fn from_table(table: &ObjectTable, file: &Path, dir: &Path) -> Result<ObjectSpec> {
-        let err = |field: &str, message: String| Error::input(file, format!("object.{field}"), message);
-        let positive = |field: &str, value: Option<f64>| -> Result<f64> {
-            match value {
-                None => Err(err(field, format!("missing (a {} object needs it)", kind_name(table.kind)))),
-                Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-                Some(v) => Err(err(field, format!("must be a positive finite number, not {v}"))),
-            }
-        };
-        let kind = table.kind.ok_or_else(|| err("kind", "missing (box, cylinder, sphere or gltf)".to_string()))?;
-
-        // Fields another kind uses are refused, so that a scene edited from one kind to another
-        // does not keep a measurement that silently means nothing.
-        let used: &[&str] = match kind {
-            ObjectKindField::Box => &["size"],
-            ObjectKindField::Cylinder => &["radius", "height"],
-            ObjectKindField::Sphere => &["radius"],
-            ObjectKindField::Gltf => &["path"],
-        };
-        let given = [
-            ("size", table.size.is_some()),
-            ("radius", table.radius.is_some()),
-            ("height", table.height.is_some()),
-            ("path", table.path.is_some()),
-        ];
-        if let Some((field, _)) = given.iter().find(|(f, is_given)| *is_given && !used.contains(f)) {
-            return Err(err(field, format!("not used by a {} object", kind_name(Some(kind)))));
-        }
-
-        let shape = match kind {
-            ObjectKindField::Box => {
-                let size = table.size.ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
-                if let Some(bad) = size.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
-                    return Err(err("size", format!("extents must be positive finite numbers, not {bad}")));
-                }
-                Shape::Box { size: DVec3::from_array(size) }
-            }
-            ObjectKindField::Cylinder => {
-                Shape::Cylinder { radius: positive("radius", table.radius)?, height: positive("height", table.height)? }
-            }
-            ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius)? },
-            ObjectKindField::Gltf => {
-                let path =
-                    table.path.as_deref().ok_or_else(|| err("path", "missing (a gltf object needs it)".to_string()))?;
-                if path.trim().is_empty() {
-                    return Err(err("path", "is empty".to_string()));
-                }
-                Shape::Gltf { path: dir.join(path) }
-            }
-        };
-
-        let position = table.position.unwrap_or([0.0, 0.0]);
-        if position.iter().any(|v| !v.is_finite()) {
-            return Err(err("position", "must be two finite numbers".to_string()));
-        }
-        let yaw_deg = table.yaw_deg.unwrap_or(0.0);
-        if !yaw_deg.is_finite() {
-            return Err(err("yaw_deg", "must be a finite number".to_string()));
-        }
-        Ok(ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg })
-    }
-
-    /// The mesh of the object placed in the marker frame. `file` (the scene file) is named in
-    /// errors about the glTF file.
-    pub fn build_mesh(&self, file: &Path) -> Result<Mesh> {
-        let standing = match &self.shape {
-            Shape::Box { size } => box_mesh(*size),
-            Shape::Cylinder { radius, height } => cylinder_mesh(*radius, *height),
-            Shape::Sphere { radius } => sphere_mesh(*radius),
-            Shape::Gltf { path } => {
-                let mesh = load_gltf(path)
-                    .map_err(|message| Error::input(file, "object.path", format!("{}: {message}", path.display())))?;
-                set_on_plane(mesh)
-            }
-        };
-        Ok(turn_and_move(standing, self.yaw_deg, self.position))
-    }
-}
-
-fn kind_name(kind: Option<ObjectKindField>) -> &'static str {
-    match kind {
-        Some(ObjectKindField::Box) => "box",
-        Some(ObjectKindField::Cylinder) => "cylinder",
-        Some(ObjectKindField::Sphere) => "sphere",
-        Some(ObjectKindField::Gltf) => "gltf",
-        None => "this",
-    }
-}
-
-/// A box with extents `size`, standing on z = 0, centered on the z axis: 8 vertices and
-/// 12 triangles (two per face), so its object points are the thesis's 38.
-pub fn box_mesh(size: DVec3) -> Mesh {
-    let h = size * 0.5;
-    // Vertex i has x bit 0, y bit 1, z bit 2.
-    let vertices = (0..8u32)
-        .map(|i| {
-            DVec3::new(
-                if i & 1 == 0 { -h.x } else { h.x },
-                if i & 2 == 0 { -h.y } else { h.y },
-                if i & 4 == 0 { 0.0 } else { size.z },
-            )
-        })
-        .collect();
-    // Each face's corners counter-clockwise seen from outside.
-    let faces = [
-        [0, 2, 3, 1], // bottom, -z
-        [4, 5, 7, 6], // top, +z
-        [0, 1, 5, 4], // -y
-        [2, 6, 7, 3], // +y
-        [0, 4, 6, 2], // -x
-        [1, 3, 7, 5], // +x
-    ];
-    let triangles = faces.iter().flat_map(|&[a, b, c, d]| [[a, b, c], [a, c, d]]).collect();
-    Mesh { vertices, triangles }
-}
-
-/// Triangles of the side band between two rims of `segments` vertices starting at `lower` and
-/// `upper`, both counter-clockwise seen from above.
-fn band(lower: u32, upper: u32, segments: u32, triangles: &mut Vec<[u32; 3]>) {
-    for j in 0..segments {
-        let k = (j + 1) % segments;
-        let (a, b, c, d) = (lower + j, lower + k, upper + k, upper + j);
-        triangles.push([a, b, c]);
-        triangles.push([a, c, d]);
-    }
-}
-
-/// The rim of `segments` vertices of radius `radius` at height `z`, counter-clockwise from +x.
-fn rim(radius: f64, z: f64, segments: u32) -> impl Iterator<Item = DVec3> {
-    (0..segments).map(move |j| {
-        let theta = 2.0 * PI * j as f64 / segments as f64;
-        DVec3::new(radius * theta.cos(), radius * theta.sin(), z)
-    })
-}
-
-/// A cylinder of `radius` and `height` standing on z = 0 around the z axis, 48 segments. The
-/// caps are triangle fans from the first rim vertex (no center vertex: the object points stay
-/// those of the surface the thesis uses).
-pub fn cylinder_mesh(radius: f64, height: f64) -> Mesh {
-    let n = CYLINDER_SEGMENTS;
-    let vertices: Vec<DVec3> = rim(radius, 0.0, n).chain(rim(radius, height, n)).collect();
-    let mut triangles = Vec::new();
-    band(0, n, n, &mut triangles);
-    for j in 1..n - 1 {
-        triangles.push([0, j + 1, j]); // bottom, facing -z
-        triangles.push([n, n + j, n + j + 1]); // top, facing +z
-    }
-    Mesh { vertices, triangles }
-}
-
-/// A UV sphere of `radius` resting on z = 0 (center at z = radius): 24 segments × 12 rings,
-/// the poles single vertices.
-pub fn sphere_mesh(radius: f64) -> Mesh {
-    let (n, rings) = (SPHERE_SEGMENTS, SPHERE_RINGS);
-    let mut vertices = vec![DVec3::ZERO]; // the lowest point, on the plane
-    for i in 1..rings {
-        // Polar angle from the bottom pole.
-        let phi = PI * i as f64 / rings as f64;
-        vertices.extend(rim(radius * phi.sin(), radius * (1.0 - phi.cos()), n));
-    }
-    let top = vertices.len() as u32;
-    vertices.push(DVec3::new(0.0, 0.0, 2.0 * radius));
-
-    let ring = |i: u32| 1 + (i - 1) * n; // first vertex of ring i = 1..rings-1
-    let mut triangles = Vec::new();
-    for j in 0..n {
-        let k = (j + 1) % n;
-        triangles.push([0, ring(1) + k, ring(1) + j]);
-    }
-    for i in 1..rings - 1 {
-        band(ring(i), ring(i + 1), n, &mut triangles);
-    }
-    let last = ring(rings - 1);
-    for j in 0..n {
-        let k = (j + 1) % n;
-        triangles.push([top, last + j, last + k]);
-    }
-    Mesh { vertices, triangles }
-}
+use crate::scene::mesh::Mesh;
 
 /// glTF (x, y, z) → marker frame (x, −z, y): glTF is Y-up, the marker frame is Z-up. A proper
 /// rotation, so windings keep their sense.
@@ -242,7 +17,7 @@ fn gltf_to_marker(p: DVec3) -> DVec3 {
 }
 
 /// Marker frame (x, y, z) → glTF (x, z, −y), the inverse of `gltf_to_marker`.
-fn marker_to_gltf(p: DVec3) -> DVec3 {
+pub(super) fn marker_to_gltf(p: DVec3) -> DVec3 {
     DVec3::new(p.x, p.z, -p.y)
 }
 
@@ -444,28 +219,6 @@ pub fn weld(mesh: Mesh) -> Mesh {
     Mesh { vertices, triangles }
 }
 
-/// Moves a mesh so that its lowest point is on the plane and its bounding box is centered
-/// over the origin.
-pub fn set_on_plane(mut mesh: Mesh) -> Mesh {
-    if let Some((lo, hi)) = mesh.bounds() {
-        let shift = DVec3::new(-(lo.x + hi.x) * 0.5, -(lo.y + hi.y) * 0.5, -lo.z);
-        for v in &mut mesh.vertices {
-            *v += shift;
-        }
-    }
-    mesh
-}
-
-/// Turns a mesh standing around the origin by `yaw_deg` about +z, then moves it to `position`.
-pub fn turn_and_move(mut mesh: Mesh, yaw_deg: f64, position: DVec2) -> Mesh {
-    let turn = DMat3::from_rotation_z(yaw_deg.to_radians());
-    let shift = position.extend(0.0);
-    for v in &mut mesh.vertices {
-        *v = turn * *v + shift;
-    }
-    mesh
-}
-
 /// Writes `mesh` (marker frame) as a self-contained .gltf file: JSON with the buffer embedded
 /// as a base64 data URI, positions converted to glTF's Y-up axes (marker (x, y, z) → glTF
 /// (x, z, −y)) and stored as f32, indices as u32. Used to make assets and test fixtures; the
@@ -566,6 +319,3 @@ pub(crate) fn base64(data: &[u8]) -> String {
     }
     out
 }
-
-#[cfg(test)]
-mod tests;
