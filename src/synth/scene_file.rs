@@ -1,9 +1,13 @@
-//! The scene file of a synthetic scene (`scene.toml`, docs/formats.md's format): its text, with
-//! comments above `[camera]` that say how the scene was drawn and what each error model did.
+//! The scene file of a synthetic scene (`scene.toml`, docs/formats.md's format), built as a
+//! TOML document with toml_edit, so every string (names, paths) is quoted and escaped as TOML
+//! requires. Comments above `[camera]` say how the scene was drawn and what each error model
+//! did, and one after `mask_region` (with `--crop256`) says what it is. Layout, key order and
+//! the text of numbers are those the scene files have always had.
+
+use toml_edit::{value, Array, DocumentMut, Item, Key, Table, Value};
 
 use super::draw::{Candidate, Draw};
 use super::errors::ErrorModel;
-use super::marker;
 use super::options::{ObjectKind, SynthOptions, CROP_SIZE, MARKER_SIZE};
 use crate::base::{azimuth_elevation_deg, mat3_rows};
 
@@ -16,45 +20,104 @@ pub(super) fn mask_file(name: &str) -> String {
     }
 }
 
-/// The scene file's text.
+/// The scene file's text: `[camera]` (with its pose, so no marker detection is needed),
+/// `[marker]`, `[object]`, `[inputs]` with `[inputs.masks]` (the ground truth and every error
+/// model's mask), and `[truth]` (the light).
 pub(super) fn scene_toml(
     draw: &Draw,
     cand: &Candidate,
     options: &SynthOptions,
     models: &[(ErrorModel, f64)],
 ) -> String {
-    let k = mat3_rows(cand.camera.k);
-    let r = mat3_rows(cand.camera.r);
-    let (az, el) = azimuth_elevation_deg(cand.light);
+    let mut camera = Table::new();
+    camera.decor_mut().set_prefix(header_comment(draw, cand, options, models));
+    let image_size = [cand.camera.width, cand.camera.height].map(i64::from);
+    camera.insert("image_size", value(Array::from_iter(image_size)));
+    camera.insert("K", value(rows(mat3_rows(cand.camera.k))));
+    camera.insert("R", value(rows(mat3_rows(cand.camera.r))));
+    camera.insert("t", value(floats(cand.camera.t.to_array())));
+
+    let mut marker = Table::new();
+    marker.insert("size", value(float(MARKER_SIZE)));
+    marker.insert("family", value(super::marker::FAMILY));
+    marker.insert("id", value(i64::from(draw.tag.id)));
+
     let o = &draw.object;
-    let mut object = format!(
-        "kind = \"{}\"\n",
-        match o.kind {
-            ObjectKind::Cube | ObjectKind::Box => "box",
-            ObjectKind::Cylinder => "cylinder",
-            ObjectKind::Sphere => "sphere",
-            ObjectKind::Gltf => "gltf",
-        }
-    );
+    let mut object = Table::new();
+    let kind = match o.kind {
+        ObjectKind::Cube | ObjectKind::Box => "box",
+        ObjectKind::Cylinder => "cylinder",
+        ObjectKind::Sphere => "sphere",
+        ObjectKind::Gltf => "gltf",
+    };
+    object.insert("kind", value(kind));
     if let Some(s) = o.size {
-        object += &format!("size = {}\n", vec3(s));
+        object.insert("size", value(floats(s)));
     }
     if let Some(v) = o.radius {
-        object += &format!("radius = {}\n", num(v));
+        object.insert("radius", value(float(v)));
     }
     if let Some(v) = o.height {
-        object += &format!("height = {}\n", num(v));
+        object.insert("height", value(float(v)));
     }
     if let Some(p) = &o.path {
-        object += &format!("path = \"{p}\"\n");
+        object.insert("path", value(p.as_str()));
     }
-    object += &format!("yaw_deg = {}\n", num(o.yaw_deg));
+    object.insert("yaw_deg", value(float(o.yaw_deg)));
 
-    let mut mask_lines = String::from("gt = \"mask.png\"\n");
-    let mut model_notes = String::new();
-    for (model, t) in models {
+    let mut inputs = Table::new();
+    inputs.insert("mask", value("mask.png"));
+    if options.crop256 {
+        let mut region = floats(cand.region);
+        region
+            .decor_mut()
+            .set_suffix(format!("   # masks are {CROP_SIZE} × {CROP_SIZE} over this square of the frame"));
+        inputs.insert("mask_region", value(region));
+    }
+    inputs.insert("frame", value("frame.png"));
+    inputs.insert("frame_with_object", value("frame_with_object.png"));
+    let mut masks = Table::new();
+    masks.insert("gt", value("mask.png"));
+    for (model, _) in models {
         let name = model.name();
-        mask_lines += &format!("\"{name}\" = \"{}\"\n", mask_file(&name));
+        masks.insert_formatted(&quoted_key(&name), value(mask_file(&name)));
+    }
+    inputs.insert("masks", Item::Table(masks));
+
+    let mut truth = Table::new();
+    truth.insert("light", value(floats(cand.light.to_array())));
+    truth.insert("kind", value("gt"));
+
+    let mut doc = DocumentMut::new();
+    for (name, table) in
+        [("camera", camera), ("marker", marker), ("object", object), ("inputs", inputs), ("truth", truth)]
+    {
+        doc.insert(name, Item::Table(table));
+    }
+    doc.to_string()
+}
+
+/// The comment lines above `[camera]`, then the blank line before it: the scene's name and
+/// seed, how light and camera were drawn, the ground, and what each error model did.
+fn header_comment(draw: &Draw, cand: &Candidate, options: &SynthOptions, models: &[(ErrorModel, f64)]) -> String {
+    let (az, el) = azimuth_elevation_deg(cand.light);
+    let c = &cand.record;
+    let mut text = format!(
+        "# {name}: a synthetic scene written by `umbra synth` (seed {seed}); regenerate, don't edit.
+# Light: azimuth {az:.2}°, elevation {el:.2}°. Camera: {dist:.3} from the marker, azimuth {caz:.1}°,
+# elevation {cel:.1}°, roll {roll:.1}°, vertical field of view {fov:.1}°. Ground: {ground}.
+# Masks other than gt imitate a shadow estimator's failures (src/synth/errors.rs):
+",
+        name = draw.name,
+        seed = options.seed,
+        dist = c.distance,
+        caz = c.azimuth_deg,
+        cel = c.elevation_deg,
+        roll = c.roll_deg,
+        fov = c.fov_y_deg,
+        ground = draw.ground.name(),
+    );
+    for (model, t) in models {
         let what = match model {
             ErrorModel::Rotated { delta_deg } => format!(
                 "turned {:.1}° {} about the base center",
@@ -68,85 +131,80 @@ pub(super) fn scene_toml(
             ErrorModel::Missing { .. } => "far end cut off".to_string(),
             ErrorModel::Exact => String::new(),
         };
-        model_notes += &format!("#   {name}: {what} (severity {t})\n");
+        text += &format!("#   {}: {what} (severity {t})\n", model.name());
     }
-    let region = if options.crop256 {
-        let [x, y, w, h] = cand.region;
-        format!(
-            "mask_region = [{}, {}, {}, {}]   # masks are {CROP_SIZE} × {CROP_SIZE} over this square of the frame\n",
-            num(x),
-            num(y),
-            num(w),
-            num(h)
-        )
-    } else {
-        String::new()
-    };
-    let c = &cand.record;
-    format!(
-        r#"# {name}: a synthetic scene written by `umbra synth` (seed {seed}); regenerate, don't edit.
-# Light: azimuth {az:.2}°, elevation {el:.2}°. Camera: {dist:.3} from the marker, azimuth {caz:.1}°,
-# elevation {cel:.1}°, roll {roll:.1}°, vertical field of view {fov:.1}°. Ground: {ground}.
-# Masks other than gt imitate a shadow estimator's failures (src/synth/errors.rs):
-{model_notes}
-[camera]
-image_size = [{w}, {h}]
-K = [{k0}, {k1}, {k2}]
-R = [{r0}, {r1}, {r2}]
-t = {t}
-
-[marker]
-size = {size}
-family = "{family}"
-id = {id}
-
-[object]
-{object}
-[inputs]
-mask = "mask.png"
-{region}frame = "frame.png"
-frame_with_object = "frame_with_object.png"
-
-[inputs.masks]
-{mask_lines}
-[truth]
-light = {light}
-kind = "gt"
-"#,
-        name = draw.name,
-        seed = options.seed,
-        dist = c.distance,
-        caz = c.azimuth_deg,
-        cel = c.elevation_deg,
-        roll = c.roll_deg,
-        fov = c.fov_y_deg,
-        ground = draw.ground.name(),
-        w = cand.camera.width,
-        h = cand.camera.height,
-        k0 = vec3(k[0]),
-        k1 = vec3(k[1]),
-        k2 = vec3(k[2]),
-        r0 = vec3(r[0]),
-        r1 = vec3(r[1]),
-        r2 = vec3(r[2]),
-        t = vec3(cand.camera.t.to_array()),
-        size = num(MARKER_SIZE),
-        family = marker::FAMILY,
-        id = draw.tag.id,
-        light = vec3(cand.light.to_array()),
-    )
+    text + "\n"
 }
 
-/// A TOML float that reads back as the same f64 (Rust's shortest round-trip form).
-fn num(v: f64) -> String {
-    let s = format!("{v:?}");
-    if s == "-0.0" {
-        "0.0".to_string()
-    } else {
-        s
-    }
+/// A TOML float that reads back as the same f64, in Rust's shortest round-trip form (`{:?}`:
+/// 1e-7, not toml_edit's 0.0000001), −0 written as 0.0. toml_edit keeps a value's text as
+/// given, so the float is handed to it as that text.
+fn float(v: f64) -> Value {
+    let text = format!("{v:?}");
+    let text = if text == "-0.0" { "0.0".to_string() } else { text };
+    text.parse().unwrap_or_else(|_| Value::from(v)) // only NaN and infinities fail, toml_edit spells them
 }
 
-fn vec3(v: [f64; 3]) -> String {
-    format!("[{}, {}, {}]", num(v[0]), num(v[1]), num(v[2]))
+/// An inline array of floats.
+fn floats<const N: usize>(values: [f64; N]) -> Value {
+    Array::from_iter(values.map(float)).into()
+}
+
+/// A 3 × 3 matrix as an array of its rows.
+fn rows(m: [[f64; 3]; 3]) -> Value {
+    Array::from_iter(m.map(floats)).into()
+}
+
+/// `name` as a quoted key (`"scaled_1.25" = …`), as the scene files have always written the error
+/// models' names even where a bare key would do: the name as a TOML string is a quoted key.
+fn quoted_key(name: &str) -> Key {
+    Value::from(name).to_string().parse().unwrap_or_else(|_| Key::new(name))
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    use super::super::draw::{draw_camera, framing_points, scene_rng};
+    use super::super::objects::{l_block_mesh, L_BLOCK_GLTF};
+    use super::*;
+    use crate::scene::Shape;
+
+    /// Floats are written as before toml_edit wrote the file, and the error models' names
+    /// stay quoted keys.
+    #[test]
+    fn floats_keep_the_shortest_round_trip_form() {
+        assert_eq!(
+            floats([1e-7, -0.0, 1.0, 1e16, 0.1 + 0.2]).to_string(),
+            "[1e-7, 0.0, 1.0, 1e16, 0.30000000000000004]"
+        );
+        assert_eq!(quoted_key("scaled_1.25").to_string(), r#""scaled_1.25""#);
+        assert_eq!(quoted_key("soft_3px").to_string(), r#""soft_3px""#);
+    }
+
+    /// A scene whose glTF path holds quotes (both kinds) and backslashes: the file must read
+    /// back with the path as written, and the object must load from it.
+    #[test]
+    fn a_path_with_quotes_and_backslashes_round_trips() {
+        let odd = r#"a "quoted" 'odd' \ folder\l_block.gltf"#;
+        let dir = tempfile::tempdir().expect("temporary folder");
+        std::fs::write(dir.path().join(odd), L_BLOCK_GLTF).expect("write the glTF");
+
+        let options = SynthOptions { crop256: true, objects: vec![ObjectKind::Gltf], ..SynthOptions::default() };
+        let root = scene_rng(options.seed, 0);
+        let mut draw = Draw::random(&options, 0, &root).expect("draw");
+        draw.object.path = Some(odd.to_string());
+        let light = DVec3::new(0.3, -0.2, 0.9).normalize();
+        let points = framing_points(&l_block_mesh(), light);
+        let mut cand = draw_camera(&points, light, &options, &mut root.fork("camera"));
+        cand.region = [80.0, 0.0, 480.0, 480.0];
+        let models = options.error_models(draw.clockwise);
+        let text = scene_toml(&draw, &cand, &options, &models);
+
+        let file = dir.path().join("scene.toml");
+        let scene = crate::pipeline::scene_from_toml_str(&text, &file).expect("the scene reads back");
+        assert_eq!(scene.object.shape, Shape::Gltf { path: dir.path().join(odd) });
+        assert_eq!(scene.inputs.masks.len(), models.len() + 1);
+        assert_eq!(scene.inputs.mask_region, Some(cand.region));
+    }
 }
