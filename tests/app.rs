@@ -580,7 +580,10 @@ fn a_new_scene_is_assembled_saved_and_opened() {
     assert_eq!(doc.path(), new_path.as_path());
     let made = umbra::pipeline::load_scene(&new_path).expect("the saved scene loads");
     assert!((made.camera.r - demo.camera.r).abs_diff_eq(glam::DMat3::ZERO, 1e-9));
-    assert_eq!(made.inputs.mask.canonicalize().unwrap(), dir.path().join("mask.png").canonicalize().unwrap());
+    assert_eq!(
+        made.inputs.mask.as_ref().unwrap().canonicalize().unwrap(),
+        dir.path().join("mask.png").canonicalize().unwrap()
+    );
     assert_eq!(made.mesh.vertices.len(), demo.mesh.vertices.len(), "a unit box by default");
 }
 

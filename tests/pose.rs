@@ -485,5 +485,5 @@ fn pose_and_prepare_commands() {
     assert!(scene.pose.is_none(), "R and t are written");
     assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
     assert!(scene.inputs.mask_region.is_some());
-    assert!(scene.inputs.mask.ends_with("shadow_mask.png"));
+    assert!(scene.inputs.mask.as_ref().unwrap().ends_with("shadow_mask.png"));
 }

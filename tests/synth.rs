@@ -367,7 +367,7 @@ fn synth_is_deterministic_and_every_scene_loads_with_its_exact_mask() {
         assert!((deg_az - record["light_azimuth_deg"].as_f64().unwrap_or(-1.0)).abs() < 1e-9);
         // [inputs] mask is the ground truth, listed as gt, and is exactly the visible shadow.
         let (name, path) = scene.mask_path(Some("gt")).expect("gt");
-        assert_eq!((name.as_str(), &path), ("gt", &scene.inputs.mask));
+        assert_eq!((name.as_str(), Some(&path)), ("gt", scene.inputs.mask.as_ref()));
         let (w, h, gt) = gray_mask(&path);
         assert_eq!((w, h), (400, 300));
         let exact =
@@ -422,7 +422,7 @@ fn crop256_writes_square_256_masks_of_the_same_scenes() {
             }
         }
         // The whole visible shadow of the full frame lies inside the region.
-        let (fw, _, fg) = gray_mask(&a.inputs.mask);
+        let (fw, _, fg) = gray_mask(a.inputs.mask.as_ref().unwrap());
         for (k, _) in fg.iter().enumerate().filter(|(_, g)| **g) {
             let (px, py) = ((k as u32 % fw) as f64 + 0.5, (k as u32 / fw) as f64 + 0.5);
             assert!(px > x && px < x + w && py > y && py < y + h, "shadow pixel ({px}, {py}) outside the crop");
@@ -593,7 +593,7 @@ fn the_frame_with_the_object_is_shadowed_where_the_gt_mask_says() {
         let plain = image::open(scene.inputs.frame.as_ref().expect("frame")).expect("frame").into_rgb8();
         let with = image::open(scene.inputs.frame_with_object.as_ref().expect("frame")).expect("frame").into_rgb8();
         let (w, h) = (plain.width() as usize, plain.height() as usize);
-        let (_, _, gt) = gray_mask(&scene.inputs.mask);
+        let (_, _, gt) = gray_mask(scene.inputs.mask.as_ref().unwrap());
         let object = errors::object_image(&scene.camera, &scene.mesh);
         let not_gt: Vec<bool> = gt.iter().map(|g| !g).collect();
         let near_edge = dilate(&not_gt, w, h, 1);

@@ -162,7 +162,7 @@ fn scene_json(py: Python<'_>, path: PathBuf) -> PyResult<String> {
                 "triangles": scene.mesh.triangles.len(),
                 "points": scene.mesh.object_points().len(),
             },
-            "mask": scene.inputs.mask.display().to_string(),
+            "mask": scene.inputs.mask.as_ref().map_or_else(|| umbra::scene::PHOTO_MASK.to_string(), |m| m.display().to_string()),
             "masks": scene.inputs.masks.iter().map(|(n, p)| (n.clone(), p.display().to_string())).collect::<std::collections::BTreeMap<_, _>>(),
             "truth": scene.truth.map(|t| serde_json::json!({"light": t.light.to_array(), "kind": t.kind.as_str()})),
             "pose": umbra::report::result::PoseInfo::of(&scene),

@@ -84,3 +84,78 @@ fn jpeg_is_truncated(bytes: &[u8]) -> bool {
         Some(at) => !bytes[at..].windows(2).any(|w| w == [0xff, 0xd9]),
     }
 }
+
+/// How a frame's pixel values relate to light (`[camera] transfer`): sRGB-encoded, as cameras and
+/// most image files write them, or linear.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transfer {
+    #[default]
+    Srgb,
+    Linear,
+}
+
+impl Transfer {
+    /// The light a stored value in [0, 1] stands for, in [0, 1].
+    pub fn to_linear(self, v: f32) -> f32 {
+        match self {
+            Transfer::Linear => v,
+            // IEC 61966-2-1.
+            Transfer::Srgb if v <= 0.04045 => v / 12.92,
+            Transfer::Srgb => ((v + 0.055) / 1.055).powf(2.4),
+        }
+    }
+}
+
+/// A frame in linear light: RGB per pixel, row-major, in [0, 1].
+#[derive(Debug, Clone)]
+pub struct LinearImage {
+    pub width: u32,
+    pub height: u32,
+    pub pixels: Vec<[f32; 3]>,
+}
+
+impl LinearImage {
+    /// Decodes an image's values with `transfer` (8- and 16-bit alike: the image crate scales both
+    /// to [0, 1] first; alpha is ignored).
+    pub fn from_image(image: &DynamicImage, transfer: Transfer) -> LinearImage {
+        let rgb = image.to_rgb32f();
+        // 8-bit images take a table: 256 values instead of a power per pixel and channel.
+        let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
+        let eight_bit = matches!(image.color().bytes_per_pixel() / image.color().channel_count(), 1);
+        let decode = |v: f32| {
+            if eight_bit {
+                table[(v * 255.0).round().clamp(0.0, 255.0) as usize]
+            } else {
+                transfer.to_linear(v)
+            }
+        };
+        let pixels = rgb.pixels().map(|p| [decode(p.0[0]), decode(p.0[1]), decode(p.0[2])]).collect();
+        LinearImage { width: rgb.width(), height: rgb.height(), pixels }
+    }
+
+    /// Reads an image file (see [`read_image`]) and decodes it with `transfer`.
+    pub fn read(path: &Path, field: &str, transfer: Transfer) -> Result<LinearImage> {
+        Ok(LinearImage::from_image(&read_image(path, field)?, transfer))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn srgb_decoding_matches_the_standard_and_bit_depths_agree() {
+        assert!((Transfer::Srgb.to_linear(0.5) - 0.214_041).abs() < 1e-5);
+        assert_eq!(Transfer::Linear.to_linear(0.5), 0.5);
+        let eight = DynamicImage::ImageRgb8(image::RgbImage::from_pixel(2, 1, image::Rgb([128, 64, 255])));
+        let sixteen =
+            DynamicImage::ImageRgb16(image::ImageBuffer::from_pixel(2, 1, image::Rgb([128 * 257u16, 64 * 257, 65535])));
+        let (a, b) =
+            (LinearImage::from_image(&eight, Transfer::Srgb), LinearImage::from_image(&sixteen, Transfer::Srgb));
+        for (x, y) in a.pixels[0].iter().zip(b.pixels[0]) {
+            assert!((x - y).abs() < 1e-5, "{x} vs {y}");
+        }
+        assert!((a.pixels[0][2] - 1.0).abs() < 1e-6);
+    }
+}

@@ -75,6 +75,7 @@ pub fn run(args: MakeDemoArgs) -> Result<()> {
 
 [camera]
 image_size = [{w}, {h}]
+transfer = "linear"                # umbra's renderer writes linear values
 K = [{}, {}, {}]
 R = [{}, {}, {}]
 t = {}

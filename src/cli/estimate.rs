@@ -166,7 +166,12 @@ pub fn run(args: EstimateArgs) -> Result<()> {
         let mut seen: Vec<PathBuf> = Vec::new();
         let canonical = |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
         let mut names = Vec::new();
-        for (name, path) in std::iter::once(("mask".to_string(), scene.inputs.mask.clone()))
+        // (The photo mask is no file of the scene: `--ensemble photo,…` names it.)
+        for (name, path) in scene
+            .inputs
+            .mask
+            .iter()
+            .map(|p| ("mask".to_string(), p.clone()))
             .chain(scene.inputs.masks.iter().map(|(n, p)| (n.clone(), p.clone())))
         {
             let c = canonical(&path);

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod demo;
 pub mod estimate;
 pub mod eval;
+pub mod mask;
 pub mod merge;
 pub mod pose;
 pub mod prepare;
@@ -47,6 +48,8 @@ pub enum Command {
     Merge(merge::MergeArgs),
     /// Solve the camera pose from the marker (detected in the frame, or clicked corners).
     Pose(pose::PoseArgs),
+    /// Extract the shadow mask from the scene's photos (frame_with_object against frame).
+    Mask(mask::MaskArgs),
     /// Render the shadow estimator's inputs (composite, object mask, 256 × 256 crop) and a scene for its output.
     Prepare(prepare::PrepareArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.

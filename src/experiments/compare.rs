@@ -159,7 +159,7 @@ pub fn all_masks(set: &SceneSet) -> Result<Vec<Option<String>>> {
     // The exact shadow first (the thesis's Table 4 case), then the estimated masks.
     let mut names = names;
     names.sort_by_key(|n| n != "gt");
-    let default_listed = scenes.iter().all(|s| s.inputs.masks.iter().any(|(_, p)| *p == s.inputs.mask));
+    let default_listed = scenes.iter().all(|s| s.inputs.masks.iter().any(|(_, p)| Some(p) == s.inputs.mask.as_ref()));
     let mut masks: Vec<Option<String>> = Vec::new();
     if !default_listed {
         masks.push(None);

@@ -10,6 +10,7 @@ mod fill;
 mod load;
 mod object_region;
 mod otsu;
+pub mod photo;
 #[cfg(test)]
 mod tests;
 
@@ -452,6 +453,10 @@ pub struct Selection {
     pub dropped: Vec<usize>,
     /// How the components were chosen, in words.
     pub rule: String,
+    /// For a mask extracted from the photos (`--mask photo`): the route and what it measured
+    /// (`route`, `gain`, `shift`, `umbra_ratio`, …), beside the keys above.
+    #[serde(flatten)]
+    pub photo: Option<photo::PhotoReport>,
 }
 
 impl Preprocessed {
@@ -463,6 +468,7 @@ impl Preprocessed {
             kept: vec![self.report.shadow_pixels],
             dropped,
             rule: format!("{}; then the brightest component (ties: the larger)", self.report.rule),
+            photo: None,
         }
     }
 
@@ -490,7 +496,7 @@ impl Preprocessed {
             self.report.rule,
             min_fraction * 100.0
         );
-        (out, Selection { kept, dropped, rule })
+        (out, Selection { kept, dropped, rule, photo: None })
     }
 }
 

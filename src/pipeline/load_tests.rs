@@ -113,7 +113,7 @@ fn the_design_example_loads() {
 
     assert_eq!(scene.path, scene_path());
     assert_eq!(scene.dir, Path::new("scenes/demo"));
-    assert_eq!(scene.inputs.mask, Path::new("scenes/demo/mask.png"));
+    assert_eq!(scene.inputs.mask.as_deref(), Some(Path::new("scenes/demo/mask.png")));
     assert!(scene.inputs.masks.is_empty());
     assert!(!scene.inputs.mask_black);
     assert_eq!(scene.inputs.mask_region, None);
@@ -136,7 +136,7 @@ fn the_design_example_loads_from_a_file() {
     std::fs::write(&path, EXAMPLE).expect("write");
     let scene = super::load_scene(&path).expect("loads");
     assert_eq!(scene.dir, dir.path());
-    assert_eq!(scene.inputs.mask, dir.path().join("mask.png"));
+    assert_eq!(scene.inputs.mask, Some(dir.path().join("mask.png")));
 }
 
 #[test]

@@ -11,11 +11,12 @@ use std::time::Instant;
 
 use glam::DVec3;
 
+use crate::base::images::LinearImage;
 use crate::base::{angle_between, azimuth_elevation_deg};
 use crate::mask::{self, ObjectRegion, Polarity, PreprocessReport, Selection, ShadowMask};
 use crate::report::result::{InitialLight, Params, PoseInfo, ResultFile, Seconds, TruthLight, UMBRA_UNUSED_PARAMS};
 use crate::scene::camera::Camera;
-use crate::scene::Scene;
+use crate::scene::{Scene, PHOTO_MASK};
 use crate::search::candidates::shadow_points;
 use crate::search::{
     estimate_thesis, estimate_umbra, Estimate, Method, Observer, SearchParams, UmbraOptions, UmbraView,
@@ -111,6 +112,9 @@ pub struct Prepared {
     /// umbra's method's continuous scorer: M plus the foreground's other sizeable components
     /// (`mask::with_sizeable_components`), pixels under the object don't-care.
     pub soft: SoftScorer,
+    /// The pixels umbra's method scores against (`soft`'s mask): M and the other sizeable
+    /// components.
+    pub umbra_mask: Vec<bool>,
     /// The estimator's gray confidence in [0, 1] (polarity-corrected), for
     /// `UmbraOptions::confidence`.
     pub confidence: Vec<f32>,
@@ -166,16 +170,95 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
 }
 
 /// `prepare` with options from the command line or the app.
-pub fn prepare_with(scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
+pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
     let started = Instant::now();
     let (mask_name, mask_path) = scene.mask_path(mask_choice)?;
+    if mask_name == PHOTO_MASK {
+        // The mask from the photos is in the frame's pixels, white where shadow.
+        let photo = photo_mask(&scene)?;
+        scene.inputs.mask_region = None;
+        let options = PrepareOptions { polarity: PolarityChoice::White };
+        let field = "inputs.frame_with_object".to_string();
+        let distorted = scene.distortion.is_some();
+        let mut prepared = prepare_gray(scene, mask_name, mask_path, field, photo.binary, &options, started)?;
+        // umbra's method scores against the fraction of shadow of the kept components and the
+        // penumbra around them, not the thresholded mask: a straight edge along a pixel row
+        // whose pixels are half in shadow is then half in, not all in or all out (in the
+        // frame's pixels: with lens distortion the thresholded mask serves).
+        if !distorted {
+            let (w, h) = (prepared.mask.width as usize, prepared.mask.height as usize);
+            let near = dilate(&prepared.umbra_mask, w, h, PHOTO_OBJECT_MARGIN_PX as usize);
+            let weights: Vec<f32> =
+                photo.soft.pixels().zip(&near).map(|(p, &n)| if n { f32::from(p.0[0]) / 255.0 } else { 0.0 }).collect();
+            prepared.soft = SoftScorer::new(&prepared.scorer, &prepared.scene.mesh, &weights, DEFAULT_SUBROWS);
+            prepared.confidence = mask::confidence(&photo.soft, Polarity::White);
+        }
+        prepared.selection_thesis.photo = Some(photo.report.clone());
+        prepared.selection_umbra.photo = Some(photo.report);
+        return Ok(prepared);
+    }
     let field = match scene.inputs.masks.iter().find(|(n, _)| *n == mask_name) {
         Some((n, _)) if mask_choice.is_some() => format!("inputs.masks.{n}"),
-        _ if mask_choice.is_some() && mask_path != scene.inputs.mask => "--mask".to_string(),
+        _ if mask_choice.is_some() && Some(&mask_path) != scene.inputs.mask.as_ref() => "--mask".to_string(),
         _ => "inputs.mask".to_string(),
     };
     let gray = mask::load_gray(&mask_path, &field)?;
     prepare_gray(scene, mask_name, mask_path, field, gray, options, started)
+}
+
+/// The band around the object's image that the photo masks do not measure but fill from the
+/// neighbours, pixels: the pose's uncertainty and the object's anti-aliased outline.
+pub const PHOTO_OBJECT_MARGIN_PX: u32 = 2;
+
+/// The shadow mask extracted from the scene's photos (`--mask photo`, `umbra mask`): the pair
+/// route, `frame_with_object` against `frame`, in linear light (`[camera] transfer`).
+pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
+    let field = "inputs.frame_with_object";
+    let Some(photo_path) = &scene.inputs.frame_with_object else {
+        return Err(Error::input(&scene.path, field, "--mask photo needs [inputs] frame_with_object"));
+    };
+    let Some(reference_path) = &scene.inputs.frame else {
+        return Err(Error::input(
+            &scene.path,
+            "inputs.frame",
+            "the mask from one photo alone (no [inputs] frame to compare with) is not available yet: give the frame \
+             without the object, or a mask file",
+        ));
+    };
+    let photo = LinearImage::read(photo_path, field, scene.transfer)?;
+    let reference = LinearImage::read(reference_path, "inputs.frame", scene.transfer)?;
+    let camera = &scene.camera;
+    if (photo.width, photo.height) != (camera.width, camera.height) {
+        return Err(Error::input(
+            photo_path,
+            field,
+            format!(
+                "the photo is {} × {} pixels but camera.image_size is {} × {}",
+                photo.width, photo.height, camera.width, camera.height
+            ),
+        ));
+    }
+    let empty = vec![false; camera.width as usize * camera.height as usize];
+    let object = CpuScorer::new(camera, &scene.mesh, &empty).object_image().to_vec();
+    let widened = dilate(&object, camera.width as usize, camera.height as usize, PHOTO_OBJECT_MARGIN_PX as usize);
+    let margin: Vec<bool> = widened.iter().zip(&object).map(|(&w, &o)| w && !o).collect();
+    mask::photo::extract_pair(&photo, &reference, &object, &margin)
+        .map_err(|message| Error::input(photo_path, field, format!("{message} (against {})", reference_path.display())))
+}
+
+/// `pixels` grown by `r` (chessboard distance), row-major `w` wide.
+fn dilate(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    let mut out = vec![false; pixels.len()];
+    for y in 0..h {
+        for x in 0..w {
+            if pixels[y * w + x] {
+                for ny in y.saturating_sub(r)..(y + r + 1).min(h) {
+                    out[ny * w + x.saturating_sub(r)..ny * w + (x + r + 1).min(w)].fill(true);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// `prepare_with` on a mask already in memory (a program's or a notebook's array): `mask_path`
@@ -292,6 +375,7 @@ fn prepare_gray(
         gpu: None,
         soft,
         confidence,
+        umbra_mask,
         seconds_preprocess: started.elapsed().as_secs_f64(),
         polarity,
         polarity_note,

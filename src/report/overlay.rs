@@ -69,6 +69,14 @@ pub fn overlay(shadow: &[bool], mask: &ShadowMask, mut background: RgbImage) -> 
     background
 }
 
+/// Encodes a gray image as PNG bytes.
+pub fn png_bytes_gray(img: &image::GrayImage) -> Result<Vec<u8>> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .map_err(|e| Error::Write { path: "mask.png".into(), error: std::io::Error::other(e) })?;
+    Ok(out.into_inner())
+}
+
 /// Encodes an RGB image as PNG bytes.
 pub fn png_bytes(img: &RgbImage) -> Result<Vec<u8>> {
     let mut out = std::io::Cursor::new(Vec::new());

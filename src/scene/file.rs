@@ -44,8 +44,18 @@ pub struct CameraTable {
     pub r: Option<[[f64; 3]; 3]>,
     /// Translation marker → camera.
     pub t: Option<[f64; 3]>,
-    /// Lens distortion [k1, k2, p1, p2, k3] (not supported yet).
+    /// Lens distortion [k1, k2, p1, p2, k3].
     pub distortion: Option<Vec<f64>>,
+    /// How the frames' values relate to light: "srgb" (the default) or "linear".
+    pub transfer: Option<TransferField>,
+}
+
+/// `[camera] transfer`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TransferField {
+    Srgb,
+    Linear,
 }
 
 /// `[marker]`: the fiducial the object stands on.

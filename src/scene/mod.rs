@@ -34,6 +34,8 @@ pub struct Scene {
     /// Lens distortion, when the scene declares it (`camera.distortion` or the calibration
     /// file); `camera.k` is then the pinhole part, and pixels are undistorted before use.
     pub distortion: Option<lens::Distortion>,
+    /// How the frames' values relate to light (`[camera] transfer`).
+    pub transfer: crate::base::images::Transfer,
     /// How the pose was solved, when the file gave no `R` and `t`.
     pub pose: Option<pose_report::PoseReport>,
     pub marker: Marker,
@@ -58,11 +60,16 @@ pub struct Marker {
     pub corners: Option<[[f64; 2]; 4]>,
 }
 
+/// The mask name that stands for the mask extracted from the photos (`--mask photo`); a scene's
+/// `[inputs.masks]` may not use it.
+pub const PHOTO_MASK: &str = "photo";
+
 /// `[inputs]`, paths resolved relative to the scene file's folder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Inputs {
-    /// The mask an estimate uses by default.
-    pub mask: PathBuf,
+    /// The mask an estimate uses by default; `None`: the scene has no mask file, and the mask is
+    /// extracted from the photos (`frame_with_object`, with `frame` as the reference).
+    pub mask: Option<PathBuf>,
     /// Other masks of the same view, ordered by name.
     pub masks: Vec<(String, PathBuf)>,
     /// Frame rectangle [x, y, w, h] the mask covers; `None`: the whole image.
@@ -119,6 +126,7 @@ pub struct ParsedScene {
     /// `[camera] R` and `t` when the file gives them (orthonormalized).
     pub given_pose: Option<(glam::DMat3, DVec3)>,
     pub distortion: Option<lens::Distortion>,
+    pub transfer: crate::base::images::Transfer,
     pub marker: Marker,
     pub object: ObjectSpec,
     pub mesh: mesh::Mesh,
@@ -164,6 +172,10 @@ impl ParsedScene {
             height: spec.height,
             given_pose: spec.pose,
             distortion: spec.distortion,
+            transfer: match table.camera.as_ref().and_then(|c| c.transfer) {
+                Some(file::TransferField::Linear) => crate::base::images::Transfer::Linear,
+                Some(file::TransferField::Srgb) | None => crate::base::images::Transfer::Srgb,
+            },
             marker,
             object,
             mesh,
@@ -190,6 +202,7 @@ impl ParsedScene {
             dir: self.dir,
             camera,
             distortion: self.distortion,
+            transfer: self.transfer,
             pose: record,
             marker: self.marker,
             object: self.object,
@@ -207,14 +220,24 @@ impl Scene {
     /// which must exist. Returns the name to show (and write in results) and the path.
     pub fn mask_path(&self, name_or_path: Option<&str>) -> Result<(String, PathBuf)> {
         let Some(wanted) = name_or_path else {
-            let name = self
-                .inputs
-                .masks
-                .iter()
-                .find(|(_, p)| *p == self.inputs.mask)
-                .map_or("mask".to_string(), |(n, _)| n.clone());
-            return Ok((name, self.inputs.mask.clone()));
+            let Some(mask) = &self.inputs.mask else {
+                return self.mask_path(Some(PHOTO_MASK));
+            };
+            let name = self.inputs.masks.iter().find(|(_, p)| p == mask).map_or("mask".to_string(), |(n, _)| n.clone());
+            return Ok((name, mask.clone()));
         };
+        if wanted == PHOTO_MASK {
+            // The photo mask is made from this frame (see `crate::pipeline`).
+            return match &self.inputs.frame_with_object {
+                Some(photo) => Ok((PHOTO_MASK.to_string(), photo.clone())),
+                None => Err(Error::input(
+                    &self.path,
+                    "inputs.frame_with_object",
+                    "--mask photo extracts the shadow from [inputs] frame_with_object (and frame), which the scene \
+                     does not give",
+                )),
+            };
+        }
         if let Some((name, path)) = self.inputs.masks.iter().find(|(n, _)| n == wanted) {
             return Ok((name.clone(), path.clone()));
         }
@@ -401,8 +424,20 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
         }
         Ok(dir.join(p))
     };
-    let mask =
-        resolve("mask", t.mask.as_deref().ok_or_else(|| err("mask", "missing (the shadow mask image)".into()))?)?;
+    let mask = match (t.mask.as_deref(), &t.frame_with_object) {
+        (Some(m), _) => Some(resolve("mask", m)?),
+        // Two photos and no mask file: the mask is extracted from the photos.
+        (None, Some(_)) => None,
+        (None, None) => {
+            return Err(err("mask", "missing (the shadow mask image, or frame_with_object to extract it from)".into()))
+        }
+    };
+    if t.masks.iter().flatten().any(|(name, _)| name == PHOTO_MASK) {
+        return Err(err(
+            &format!("masks.{PHOTO_MASK}"),
+            format!("\"{PHOTO_MASK}\" is reserved for the mask extracted from the photos (--mask {PHOTO_MASK})"),
+        ));
+    }
     let masks = t
         .masks
         .iter()

@@ -36,6 +36,8 @@ pub(super) fn scene_toml(
     camera.insert("K", value(rows(mat3_rows(cand.camera.k))));
     camera.insert("R", value(rows(mat3_rows(cand.camera.r))));
     camera.insert("t", value(floats(cand.camera.t.to_array())));
+    // umbra's renderer writes linear values (photo masks decode frames with this).
+    camera.insert("transfer", value("linear"));
 
     let mut marker = Table::new();
     marker.insert("size", value(float(MARKER_SIZE)));

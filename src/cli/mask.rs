@@ -1,0 +1,60 @@
+//! `umbra mask SCENE --out PATH [--soft PATH] [--ratio PATH]`: the shadow mask extracted from
+//! the scene's photos (`[inputs] frame_with_object` against `frame`), written in the frame's
+//! pixels so other tools can use it: 8-bit, white where shadow; the soft mask as the fraction of
+//! shadow (0–255); the ratio image (photo / reference, 0–2 as 0–255).
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use umbra::base::write_atomic;
+use umbra::report::overlay::png_bytes_gray;
+
+#[derive(Debug, Args)]
+pub struct MaskArgs {
+    /// The scene file (scene.toml) with `[inputs] frame_with_object` and `frame`.
+    pub scene: PathBuf,
+    /// Where to write the mask (PNG, white = shadow).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also write the soft mask (PNG, the fraction of shadow).
+    #[arg(long)]
+    pub soft: Option<PathBuf>,
+    /// Also write the ratio image (PNG, photo / reference: 128 = unchanged, 0 = black).
+    #[arg(long)]
+    pub ratio: Option<PathBuf>,
+}
+
+pub fn run(args: MaskArgs) -> Result<()> {
+    for (path, flag) in [(Some(&args.out), "--out"), (args.soft.as_ref(), "--soft"), (args.ratio.as_ref(), "--ratio")] {
+        if let Some(p) = path {
+            super::check_output_path(p, flag, Some("png"))?;
+        }
+    }
+    let scene = umbra::pipeline::load_scene(&args.scene)?;
+    let started = std::time::Instant::now();
+    let photo = umbra::pipeline::photo_mask(&scene)?;
+    let seconds = started.elapsed().as_secs_f64();
+    write_atomic(&args.out, &png_bytes_gray(&photo.binary)?)?;
+    if let Some(p) = &args.soft {
+        write_atomic(p, &png_bytes_gray(&photo.soft)?)?;
+    }
+    if let Some(p) = &args.ratio {
+        let (w, h) = photo.binary.dimensions();
+        let img = image::GrayImage::from_fn(w, h, |x, y| {
+            let r = photo.ratio[(y * w + x) as usize];
+            image::Luma([(r * 128.0).round().clamp(0.0, 255.0) as u8])
+        });
+        write_atomic(p, &png_bytes_gray(&img)?)?;
+    }
+    let r = &photo.report;
+    println!("scene        {}", scene.path.display());
+    println!("route        {} (frame_with_object against frame), {:.3} s", r.route, seconds);
+    println!("gain         R {:.4}  G {:.4}  B {:.4}", r.gain[0], r.gain[1], r.gain[2]);
+    println!("shift        {:+.3}, {:+.3} px", r.shift[0], r.shift[1]);
+    println!("umbra ratio  {:.3} (threshold {:.3})", r.umbra_ratio, r.threshold);
+    println!("shadow       {} px ({} px too dark to measure took their neighbours')", r.shadow_px, r.unmeasured_px);
+    println!("wrote        {}", args.out.display());
+    Ok(())
+}

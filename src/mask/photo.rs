@@ -1,0 +1,548 @@
+//! The shadow mask taken from the photos themselves (`--mask photo`), pair route: the frame with
+//! the real object and the frame without it, taken from the same place. What changed between them
+//! is the object and its shadow; the shadow is where the light dropped.
+//!
+//! Everything happens in linear light (the caller decodes the frames, `base::images`):
+//! 1. **Photometric alignment.** A per-channel gain fitted on the background (the object's image
+//!    left out; a median, then a mean over the pixels within 15 % of it, so shadows, the
+//!    object's and any other, do not pull it): exposure and white balance may change between
+//!    two shots.
+//! 2. **Geometric alignment.** The reference is registered to the photo by a translation: an
+//!    integer search, then Gauss–Newton (Lucas–Kanade) to a hundredth of a pixel, on background
+//!    pixels whose ratio is near 1. A shift over [`MAX_SHIFT_PX`] or a shift that differs between
+//!    the image's quarters (a rotation, a zoom) is refused: the photos are not a pair then.
+//! 3. **The ratio image** R = photo / (gain · reference): 1 where nothing changed, the umbra
+//!    ratio in the umbra. The umbra ratio is measured in this scene (the median of the shadowed
+//!    pixels, refined twice), and the mask is R below the midpoint between lit (1) and it, so the
+//!    mask's edge lies at the middle of the penumbra; the soft mask is the fraction of shadow,
+//!    (1 − R) / (1 − umbra), for umbra's confidence scoring.
+//! 4. Pixels too dark in the reference to measure a ratio (the marker's black), and the margin
+//!    around the object's image (its outline may be off by the pose's error), take the decision of
+//!    their measured neighbours, so a shadow that touches the object reaches it; the object's own
+//!    image is never shadow.
+//!
+//! Other shadows present in both photos cancel in R; one that appears only in the photo is a
+//! component of its own, which the object rule (`preprocess_near`) drops when it is far from the
+//! object.
+
+use image::{GrayImage, Luma};
+
+use crate::base::images::LinearImage;
+
+/// The largest camera shift between the two photos, pixels, that is still a pair (a tripod
+/// nudged); beyond it the photos are refused.
+pub const MAX_SHIFT_PX: f64 = 2.0;
+
+/// How far the shift measured in one quarter of the image may differ from the whole image's
+/// before the photos count as rotated or zoomed, pixels.
+pub const MAX_QUARTER_DISAGREEMENT_PX: f64 = 0.5;
+
+/// Reference pixels darker than this (linear luminance) give no ratio: the marker's black.
+const DARK: f32 = 0.02;
+
+/// Ratios within this of the gain count as unchanged background when fitting gain and shift.
+const UNCHANGED: f32 = 0.15;
+
+/// Ratios below this count as shadow candidates when the umbra ratio is measured.
+const SHADOW_CANDIDATE: f32 = 0.9;
+
+/// The integer search for the shift covers ±this many pixels.
+const SEARCH_PX: i32 = 6;
+
+/// What the extraction measured, for the summary and the result file's `mask_preprocessing`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PhotoReport {
+    /// "pair": the photo with the object against the one without it.
+    pub route: &'static str,
+    /// Per-channel gain (R, G, B) from the reference to the photo.
+    pub gain: [f64; 3],
+    /// Shift (x, y) of the photo relative to the reference, pixels.
+    pub shift: [f64; 2],
+    /// The ratio photo / reference in the umbra, measured in this scene.
+    pub umbra_ratio: f64,
+    /// The ratio below which a pixel is shadow: the midpoint between 1 and the umbra ratio.
+    pub threshold: f64,
+    /// Pixels marked shadow, before the components are chosen.
+    pub shadow_px: usize,
+    /// Pixels too dark in the reference to measure (they took their neighbours' decision).
+    pub unmeasured_px: usize,
+}
+
+/// The masks extracted from a pair of photos, in the photos' pixels.
+#[derive(Debug, Clone)]
+pub struct PhotoMask {
+    /// 255 where shadow, 0 elsewhere.
+    pub binary: GrayImage,
+    /// The fraction of shadow, 0–255.
+    pub soft: GrayImage,
+    /// The ratio image (row-major; 1 where unmeasured or the object).
+    pub ratio: Vec<f32>,
+    pub report: PhotoReport,
+}
+
+fn luminance(p: [f32; 3]) -> f32 {
+    0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
+}
+
+/// Bilinear sample of a row-major image at (x, y) in pixel-centre coordinates (pixel i's centre
+/// at i); `None` outside.
+fn sample(values: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
+    if x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 {
+        return None;
+    }
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+    let at = |xx: usize, yy: usize| values[yy * w + xx];
+    let top = at(x0, y0) * (1.0 - fx) + at(x1, y0) * fx;
+    let bottom = at(x0, y1) * (1.0 - fx) + at(x1, y1) * fx;
+    Some(top * (1.0 - fy) + bottom * fy)
+}
+
+fn median(values: &mut [f32]) -> Option<f32> {
+    if values.is_empty() {
+        return None;
+    }
+    let mid = values.len() / 2;
+    let (_, m, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
+    Some(*m)
+}
+
+/// A robust gain: the median ratio, then the mean of the ratios within `UNCHANGED` of it.
+fn robust_gain(ratios: &mut [f32]) -> Option<f32> {
+    let m = median(ratios)?;
+    let near: Vec<f32> = ratios.iter().copied().filter(|r| (r / m - 1.0).abs() < UNCHANGED).collect();
+    Some(if near.is_empty() { m } else { near.iter().sum::<f32>() / near.len() as f32 })
+}
+
+/// Extracts the shadow from `photo` (the frame with the object) against `reference` (the frame
+/// without it). `object` marks the object's own image in the photos' pixels (never shadow),
+/// `margin` a band around it whose pixels are not measured but filled from their neighbours
+/// (the pose's uncertainty, the object's anti-aliased outline). An error says why the two photos
+/// are not a usable pair.
+pub fn extract_pair(
+    photo: &LinearImage,
+    reference: &LinearImage,
+    object: &[bool],
+    margin: &[bool],
+) -> Result<PhotoMask, String> {
+    if (photo.width, photo.height) != (reference.width, reference.height) {
+        return Err(format!(
+            "the photo is {} × {} but the reference frame is {} × {}",
+            photo.width, photo.height, reference.width, reference.height
+        ));
+    }
+    let (w, h) = (photo.width as usize, photo.height as usize);
+    if w < 8 || h < 8 || object.len() != w * h || margin.len() != w * h {
+        return Err(format!("the photos are too small ({w} × {h}) to compare"));
+    }
+    let photo_lum: Vec<f32> = photo.pixels.iter().map(|&p| luminance(p)).collect();
+    let ref_lum: Vec<f32> = reference.pixels.iter().map(|&p| luminance(p)).collect();
+    let background = |i: usize| !object[i] && !margin[i] && ref_lum[i] > DARK;
+
+    // 1. First per-channel gains, without a shift (sub-pixel shifts barely move a median); the
+    //    alignment then compares the photo with the reference in the photo's colour balance, so
+    //    an edge between two colours is not mistaken for a shift.
+    let mut first_gain = [0f32; 3];
+    for (c, g) in first_gain.iter_mut().enumerate() {
+        let mut r: Vec<f32> = (0..w * h)
+            .filter(|&i| background(i) && reference.pixels[i][c] > DARK / 4.0)
+            .map(|i| photo.pixels[i][c] / reference.pixels[i][c])
+            .collect();
+        *g = robust_gain(&mut r).ok_or("the reference frame is black outside the object")?;
+    }
+    let balanced: Vec<f32> = reference
+        .pixels
+        .iter()
+        .map(|p| luminance([first_gain[0] * p[0], first_gain[1] * p[1], first_gain[2] * p[2]]))
+        .collect();
+    let gain0 = luminance(first_gain);
+
+    // 2. The shift: integer search on every 4th pixel, then Gauss–Newton on the unchanged pixels.
+    let whole = Rect { x0: 0, y0: 0, x1: w, y1: h };
+    let integer = integer_shift(&photo_lum, &balanced, w, h, 1.0, &background);
+    let shift = refine_shift(&photo_lum, &balanced, w, h, 1.0, &background, integer, whole).shift;
+    let moved = shift.0.hypot(shift.1);
+    if moved > MAX_SHIFT_PX {
+        return Err(format!(
+            "the camera moved between the two photos (a shift of {moved:.1} px, more than {MAX_SHIFT_PX} px): retake them \
+             from a tripod, or give a mask file"
+        ));
+    }
+    let (hw, hh) = (w / 2, h / 2);
+    for quarter in [
+        Rect { x0: 0, y0: 0, x1: hw, y1: hh },
+        Rect { x0: hw, y0: 0, x1: w, y1: hh },
+        Rect { x0: 0, y0: hh, x1: hw, y1: h },
+        Rect { x0: hw, y0: hh, x1: w, y1: h },
+    ] {
+        let local = refine_shift(&photo_lum, &balanced, w, h, 1.0, &background, shift, quarter);
+        let off = (local.shift.0 - shift.0).hypot(local.shift.1 - shift.1);
+        if local.strength >= MIN_QUARTER_STRENGTH && off > MAX_QUARTER_DISAGREEMENT_PX {
+            return Err(format!(
+                "the camera turned or zoomed between the two photos (one quarter of the image moved {off:.2} px more than \
+                 the rest): retake them from a tripod, or give a mask file"
+            ));
+        }
+    }
+
+    // The reference moved onto the photo, per channel.
+    let channel = |c: usize| -> Vec<f32> { reference.pixels.iter().map(|p| p[c]).collect() };
+    let shifted: Vec<Vec<f32>> = (0..3)
+        .map(|c| {
+            let plane = channel(c);
+            (0..w * h)
+                .map(|i| sample(&plane, w, h, (i % w) as f64 + shift.0, (i / w) as f64 + shift.1).unwrap_or(f32::NAN))
+                .collect()
+        })
+        .collect();
+
+    // 3. Per-channel gain on the aligned background, then the ratio image.
+    let mut gain = [0f32; 3];
+    for (c, g) in gain.iter_mut().enumerate() {
+        let mut r: Vec<f32> = (0..w * h)
+            .filter(|&i| background(i) && shifted[c][i] > DARK / 4.0)
+            .map(|i| photo.pixels[i][c] / shifted[c][i])
+            .collect();
+        *g = robust_gain(&mut r).unwrap_or(gain0);
+    }
+    let mut ratio = vec![1f32; w * h];
+    let mut measured = vec![false; w * h];
+    for i in 0..w * h {
+        let expected = luminance([gain[0] * shifted[0][i], gain[1] * shifted[1][i], gain[2] * shifted[2][i]]);
+        if !object[i] && !margin[i] && expected.is_finite() && expected > DARK * gain0 {
+            ratio[i] = photo_lum[i] / expected;
+            measured[i] = true;
+        }
+    }
+
+    // The umbra ratio: the median of the shadowed pixels, refined twice with the midpoint.
+    // Only the object's own shadow counts: the darker regions that touch the object's margin
+    // (another shadow, darker or lighter, must not move the threshold the object's edge sits on).
+    let own = |limit: f32| -> Vec<bool> {
+        let dark: Vec<bool> = (0..w * h).map(|i| (measured[i] && ratio[i] < limit) || margin[i]).collect();
+        let (labels, count) = super::component_labels(&dark, w);
+        let mut touching = vec![false; count + 1];
+        for i in (0..w * h).filter(|&i| margin[i]) {
+            touching[labels[i] as usize] = true;
+        }
+        (0..w * h).map(|i| measured[i] && ratio[i] < limit && touching[labels[i] as usize]).collect()
+    };
+    let shadowed = |limit: f32| -> Vec<f32> {
+        let near = own(limit);
+        (0..w * h).filter(|&i| near[i]).map(|i| ratio[i]).collect()
+    };
+    let mut candidates = shadowed(SHADOW_CANDIDATE);
+    if candidates.len() < 10 {
+        return Err(
+            "no shadow found: nothing next to the object is darker in the photo with the object than in the reference"
+                .into(),
+        );
+    }
+    let mut umbra = median(&mut candidates).unwrap_or(0.0);
+    for _ in 0..2 {
+        let mut darker = shadowed((1.0 + umbra) / 2.0);
+        if let Some(m) = median(&mut darker) {
+            umbra = m;
+        }
+    }
+    let umbra = umbra.clamp(0.0, 0.95);
+    let threshold = (1.0 + umbra) / 2.0;
+
+    // 4. The masks; unmeasured pixels take their measured neighbours' majority.
+    let mut shadow: Vec<Option<bool>> =
+        (0..w * h).map(|i| if measured[i] { Some(ratio[i] < threshold) } else { None }).collect();
+    let unmeasured_px = (0..w * h).filter(|&i| shadow[i].is_none() && !object[i] && !margin[i]).count();
+    fill_unmeasured(&mut shadow, object, w, h);
+    let binary = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        Luma([if shadow[y as usize * w + x as usize] == Some(true) { 255 } else { 0 }])
+    });
+    let soft = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        let i = y as usize * w + x as usize;
+        let fraction = if measured[i] {
+            ((1.0 - ratio[i]) / (1.0 - umbra)).clamp(0.0, 1.0)
+        } else if shadow[i] == Some(true) {
+            1.0
+        } else {
+            0.0
+        };
+        Luma([(fraction * 255.0).round() as u8])
+    });
+    let shadow_px = shadow.iter().filter(|s| **s == Some(true)).count();
+    Ok(PhotoMask {
+        binary,
+        soft,
+        ratio,
+        report: PhotoReport {
+            route: "pair",
+            gain: gain.map(f64::from),
+            shift: [shift.0, shift.1],
+            umbra_ratio: f64::from(umbra),
+            threshold: f64::from(threshold),
+            shadow_px,
+            unmeasured_px,
+        },
+    })
+}
+
+/// A part of the image, pixel ranges [x0, x1) × [y0, y1).
+#[derive(Debug, Clone, Copy)]
+struct Rect {
+    x0: usize,
+    y0: usize,
+    x1: usize,
+    y1: usize,
+}
+
+/// The integer shift (reference sampled at x + d) with the least absolute difference on every
+/// 4th background pixel.
+fn integer_shift(
+    photo: &[f32],
+    reference: &[f32],
+    w: usize,
+    h: usize,
+    gain: f32,
+    background: &dyn Fn(usize) -> bool,
+) -> (f64, f64) {
+    let mut best = (f32::INFINITY, (0.0, 0.0));
+    let m = SEARCH_PX as usize;
+    for dy in -SEARCH_PX..=SEARCH_PX {
+        for dx in -SEARCH_PX..=SEARCH_PX {
+            let (mut sum, mut n) = (0f32, 0u32);
+            for y in (m..h.saturating_sub(m)).step_by(4) {
+                for x in (m..w.saturating_sub(m)).step_by(4) {
+                    let i = y * w + x;
+                    if !background(i) {
+                        continue;
+                    }
+                    let j = (y as i32 + dy) as usize * w + (x as i32 + dx) as usize;
+                    // Robust to the shadow: a changed pixel counts at most 0.1.
+                    sum += (photo[i] - gain * reference[j]).abs().min(0.1);
+                    n += 1;
+                }
+            }
+            let cost = if n > 0 { sum / n as f32 } else { f32::INFINITY };
+            if cost < best.0 {
+                best = (cost, (f64::from(dx), f64::from(dy)));
+            }
+        }
+    }
+    best.1
+}
+
+/// Gauss–Newton refinement of the shift `start` on the unchanged background pixels of `part`.
+#[allow(clippy::too_many_arguments)]
+fn refine_shift(
+    photo: &[f32],
+    reference: &[f32],
+    w: usize,
+    h: usize,
+    gain: f32,
+    background: &dyn Fn(usize) -> bool,
+    start: (f64, f64),
+    part: Rect,
+) -> Aligned {
+    let mut d = start;
+    let mut strength = 0.0;
+    for _ in 0..20 {
+        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0f64, 0f64, 0f64, 0f64, 0f64);
+        for y in part.y0.max(1)..part.y1.min(h - 1) {
+            for x in part.x0.max(1)..part.x1.min(w - 1) {
+                let i = y * w + x;
+                if !background(i) {
+                    continue;
+                }
+                let (sx, sy) = (x as f64 + d.0, y as f64 + d.1);
+                let (Some(v), Some(vx0), Some(vx1), Some(vy0), Some(vy1)) = (
+                    sample(reference, w, h, sx, sy),
+                    sample(reference, w, h, sx - 0.5, sy),
+                    sample(reference, w, h, sx + 0.5, sy),
+                    sample(reference, w, h, sx, sy - 0.5),
+                    sample(reference, w, h, sx, sy + 0.5),
+                ) else {
+                    continue;
+                };
+                let expected = gain * v;
+                // Shadows and other changes are not alignment evidence; an edge still a fraction
+                // of a pixel off is, so the tolerance scales with the brightest neighbour.
+                let local = gain * v.max(vx0).max(vx1).max(vy0).max(vy1);
+                if expected <= 0.0 || (photo[i] - expected).abs() > UNCHANGED * local {
+                    continue;
+                }
+                let (gx, gy) = (f64::from(gain * (vx1 - vx0)), f64::from(gain * (vy1 - vy0)));
+                let e = f64::from(photo[i] - expected);
+                a11 += gx * gx;
+                a12 += gx * gy;
+                a22 += gy * gy;
+                b1 += gx * e;
+                b2 += gy * e;
+            }
+        }
+        let det = a11 * a22 - a12 * a12;
+        // The smaller eigenvalue of the normal matrix: how well the part's texture pins the shift
+        // in its weakest direction.
+        strength = (a11 + a22) / 2.0 - (((a11 - a22) / 2.0).powi(2) + a12 * a12).sqrt();
+        if det.abs() < 1e-12 {
+            break;
+        }
+        let step = ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
+        // A bounded step keeps a flat part from throwing the estimate far off.
+        let step = (step.0.clamp(-1.0, 1.0), step.1.clamp(-1.0, 1.0));
+        d = (d.0 + step.0, d.1 + step.1);
+        if step.0.hypot(step.1) < 1e-3 {
+            break;
+        }
+    }
+    Aligned { shift: d, strength }
+}
+
+/// A shift and how strongly the texture it was measured on pins it.
+#[derive(Debug, Clone, Copy)]
+struct Aligned {
+    shift: (f64, f64),
+    /// The normal matrix's smaller eigenvalue (squared linear-light gradient summed over pixels).
+    strength: f64,
+}
+
+/// A quarter of the image pins its own shift only with this much texture (about 40 pixels of a
+/// strong edge in its weakest direction); a plain quarter is not asked.
+const MIN_QUARTER_STRENGTH: f64 = 1.0;
+
+/// Gives each undecided pixel outside the object the majority decision of its decided
+/// 8-neighbours, sweeping until every pixel is decided (ties and isolated pixels: not shadow);
+/// the object's own pixels do not vote and end as not shadow.
+fn fill_unmeasured(shadow: &mut [Option<bool>], object: &[bool], w: usize, h: usize) {
+    for _ in 0..w.max(h) {
+        let mut changed = false;
+        let snapshot = shadow.to_vec();
+        for y in 0..h {
+            for x in 0..w {
+                let i = y * w + x;
+                if snapshot[i].is_some() || object[i] {
+                    continue;
+                }
+                let (mut yes, mut no) = (0, 0);
+                for ny in y.saturating_sub(1)..(y + 2).min(h) {
+                    for nx in x.saturating_sub(1)..(x + 2).min(w) {
+                        match snapshot[ny * w + nx] {
+                            Some(true) => yes += 1,
+                            Some(false) => no += 1,
+                            None => {}
+                        }
+                    }
+                }
+                if yes + no > 0 {
+                    shadow[i] = Some(yes > no);
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    for (s, &inside) in shadow.iter_mut().zip(object) {
+        if inside || s.is_none() {
+            *s = Some(false);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::SplitMix64;
+
+    /// A textured ground with a square shadow (ratio 0.4) and an object block; `shift` moves the
+    /// photo's content, `gain` scales its channels.
+    fn pair(shift: (f64, f64), gain: [f32; 3], noise: f32) -> (LinearImage, LinearImage, Vec<bool>, Vec<bool>) {
+        let (w, h) = (96usize, 72usize);
+        let ground = |x: f64, y: f64| -> [f32; 3] {
+            let t = 0.45 + 0.2 * ((x * 0.37).sin() * (y * 0.23).cos()) as f32;
+            [t, t * 0.9, t * 0.8]
+        };
+        let object = |x: usize, y: usize| (30..40).contains(&x) && (20..34).contains(&y);
+        let in_shadow = |x: f64, y: f64| (40.0..60.0).contains(&x) && (24.0..40.0).contains(&y);
+        let mut rng = SplitMix64::new(7);
+        let mut reference = Vec::new();
+        let mut photo = Vec::new();
+        let mut truth = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                reference.push(ground(x as f64, y as f64));
+                // The photo sees the world moved by −shift: its pixel x shows the reference's x + shift.
+                let (sx, sy) = (x as f64 + shift.0, y as f64 + shift.1);
+                let mut p = ground(sx, sy);
+                if in_shadow(sx, sy) {
+                    p = p.map(|v| v * 0.4);
+                }
+                if object(x, y) {
+                    p = [0.8, 0.2, 0.2];
+                }
+                let n = |rng: &mut SplitMix64| noise * (rng.unit() as f32 - 0.5) * 2.0;
+                photo.push([p[0] * gain[0] + n(&mut rng), p[1] * gain[1] + n(&mut rng), p[2] * gain[2] + n(&mut rng)]);
+                truth.push(in_shadow(x as f64 + 0.5, y as f64 + 0.5) && !object(x, y));
+            }
+        }
+        let strict: Vec<bool> = (0..w * h).map(|i| object(i % w, i / w)).collect();
+        let image = |pixels| LinearImage { width: w as u32, height: h as u32, pixels };
+        (image(photo), image(reference), strict, truth)
+    }
+
+    /// The band of 2 px around the object.
+    fn margin(object: &[bool]) -> Vec<bool> {
+        let (w, h) = (96i64, 72i64);
+        (0..w * h)
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                !object[i as usize]
+                    && (-2..=2i64).any(|dy| {
+                        (-2..=2i64).any(|dx| {
+                            let (nx, ny) = (x + dx, y + dy);
+                            nx >= 0 && ny >= 0 && nx < w && ny < h && object[(ny * w + nx) as usize]
+                        })
+                    })
+            })
+            .collect()
+    }
+
+    fn disagreement(mask: &GrayImage, truth: &[bool], object: &[bool]) -> usize {
+        mask.pixels().zip(truth).zip(object).filter(|((p, &t), &o)| !o && (p.0[0] == 255) != t).count()
+    }
+
+    #[test]
+    fn a_clean_pair_gives_the_shadow_and_its_umbra_ratio() {
+        let (photo, reference, object, truth) = pair((0.0, 0.0), [1.0; 3], 0.0);
+        let m = extract_pair(&photo, &reference, &object, &margin(&object)).unwrap();
+        assert!((m.report.umbra_ratio - 0.4).abs() < 0.01, "{:?}", m.report);
+        assert!(m.report.shift[0].abs() < 0.02 && m.report.shift[1].abs() < 0.02, "{:?}", m.report);
+        assert_eq!(disagreement(&m.binary, &truth, &object), 0);
+    }
+
+    #[test]
+    fn exposure_white_balance_noise_and_a_subpixel_shift_are_measured_and_undone() {
+        let (photo, reference, object, truth) = pair((0.4, -0.3), [1.3, 1.2, 1.05], 0.01);
+        let m = extract_pair(&photo, &reference, &object, &margin(&object)).unwrap();
+        let r = &m.report;
+        assert!((r.shift[0] - 0.4).abs() < 0.05 && (r.shift[1] + 0.3).abs() < 0.05, "{r:?}");
+        assert!((r.gain[0] - 1.3).abs() < 0.02 && (r.gain[2] - 1.05).abs() < 0.02, "{r:?}");
+        assert!((r.umbra_ratio - 0.4).abs() < 0.03, "{r:?}");
+        // Only the shadow's outline may differ (its edges moved by a fraction of a pixel).
+        let wrong = disagreement(&m.binary, &truth, &object);
+        assert!(wrong <= 40, "{wrong} pixels wrong of {}", truth.iter().filter(|&&t| t).count());
+    }
+
+    #[test]
+    fn a_camera_that_moved_is_refused() {
+        let (photo, reference, object, _) = pair((4.0, 1.0), [1.0; 3], 0.0);
+        let err = extract_pair(&photo, &reference, &object, &margin(&object)).unwrap_err();
+        assert!(err.contains("camera moved"), "{err}");
+    }
+
+    #[test]
+    fn photos_without_a_shadow_are_refused() {
+        let (_, reference, object, _) = pair((0.0, 0.0), [1.0; 3], 0.0);
+        let err = extract_pair(&reference, &reference, &object, &margin(&object)).unwrap_err();
+        assert!(err.contains("no shadow"), "{err}");
+    }
+}
