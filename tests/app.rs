@@ -606,3 +606,21 @@ fn the_status_strip_shows_the_masks_and_the_answers_warnings() {
     assert!(has_label_containing(&h, "warning: mask_inverted: "));
     assert!(has_label_containing(&h, "warning: low_iou: "), "the answer's warning is not shown");
 }
+
+#[test]
+fn the_shadow_from_the_photos_can_be_chosen_as_the_mask() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_role_and_label(Role::ComboBox, "Mask").click();
+    h.run();
+    h.get_by_label("photo (shadow from the photos)").click();
+    h.run();
+    let doc = h.state().doc.as_ref().expect("a document");
+    assert_eq!(doc.prepared.mask_name, "photo");
+    let photo = doc.prepared.selection_umbra.photo.as_ref().expect("the photo route's report");
+    assert_eq!(photo.route, "pair");
+    // The extracted shadow is about the demo's true visible shadow (11,219 pixels).
+    let m = doc.prepared.mask.count() as f64;
+    assert!((m - 11_219.0).abs() < 300.0, "{m} pixels");
+}

@@ -205,3 +205,20 @@ fn a_scene_of_two_photos_and_no_mask_loads_and_photo_is_reserved() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("inputs.masks.photo"));
 }
+
+#[test]
+fn eval_runs_a_synthetic_set_on_the_photo_masks() {
+    let tmp = tempfile::tempdir().expect("tmp");
+    let (set, out) = (tmp.path().join("set"), tmp.path().join("out"));
+    let (s, o) = (set.to_str().unwrap(), out.to_str().unwrap());
+    let made = run(&["synth", s, "--count", "3", "--seed", "4", "--size", "320x240", "--models", "none"]);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let r = run(&["eval", s, "--out", o, "--mask", "photo", "--scorer", "cpu", "--no-pictures"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).expect("summary")).expect("json");
+    assert_eq!(summary["mask"], "photo");
+    assert_eq!(summary["failed"], 0, "{summary}");
+    let mean = summary["mean_angle_deg"].as_f64().expect("angles");
+    assert!(mean < 0.3, "mean angle {mean}° on clean synthetic pairs");
+}

@@ -48,8 +48,14 @@ pub(super) fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fn
     if plan.confidence || plan.tolerance_gap.is_some() {
         h = h.bytes(format!("confidence {} tolerance_gap {:?}", plan.confidence, plan.tolerance_gap).as_bytes());
     }
-    if let Ok((_, path)) = scene.mask_path(plan.mask.as_deref()) {
+    if let Ok((name, path)) = scene.mask_path(plan.mask.as_deref()) {
         h = h.bytes(&std::fs::read(path).unwrap_or_default());
+        // The mask from the photos depends on the frame without the object too.
+        if name == crate::scene::PHOTO_MASK {
+            if let Some(frame) = &scene.inputs.frame {
+                h = h.bytes(&std::fs::read(frame).unwrap_or_default());
+            }
+        }
     }
     h
 }

@@ -69,7 +69,12 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
             ui.selectable_value(&mut app.scorer, ScorerChoice::Auto, "auto");
         });
         if let Some(doc) = &mut app.doc {
-            let names: Vec<String> = doc.scene.inputs.masks.iter().map(|(n, _)| n.clone()).collect();
+            let mut names: Vec<String> = doc.scene.inputs.masks.iter().map(|(n, _)| n.clone()).collect();
+            // The shadow extracted from the photos, where the scene has the pair.
+            let inputs = &doc.scene.inputs;
+            if inputs.frame.is_some() && inputs.frame_with_object.is_some() {
+                names.push(crate::scene::PHOTO_MASK.to_string());
+            }
             if !names.is_empty() {
                 let mut choice = doc.mask_choice.clone();
                 ui.horizontal(|ui| {
@@ -79,7 +84,12 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
                         .show_ui(ui, |ui| {
                             ui.selectable_value(&mut choice, None, "mask");
                             for n in &names {
-                                ui.selectable_value(&mut choice, Some(n.clone()), n);
+                                let label = if n == crate::scene::PHOTO_MASK {
+                                    "photo (shadow from the photos)".to_string()
+                                } else {
+                                    n.clone()
+                                };
+                                ui.selectable_value(&mut choice, Some(n.clone()), label);
                             }
                         })
                         .response
