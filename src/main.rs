@@ -21,6 +21,7 @@ fn main() {
         cli::Command::Synth(a) => cli::synth::run(a),
         cli::Command::Pose(a) => cli::pose::run(a),
         cli::Command::Mask(a) => cli::mask::run(a),
+        cli::Command::Egt(a) => cli::egt::run(a),
         cli::Command::Prepare(a) => cli::prepare::run(a),
     };
     if let Err(err) = outcome {

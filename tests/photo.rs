@@ -222,3 +222,27 @@ fn eval_runs_a_synthetic_set_on_the_photo_masks() {
     let mean = summary["mean_angle_deg"].as_f64().expect("angles");
     assert!(mean < 0.3, "mean angle {mean}° on clean synthetic pairs");
 }
+
+#[test]
+fn umbra_egt_saves_the_photos_light_as_the_truth_keeping_the_file_and_guards_a_known_one() {
+    let demo = Demo::new();
+    let s = demo.scene();
+    let before = std::fs::read_to_string(&s).unwrap();
+    // The demo's truth is known (gt): writing over it needs --force, and the file is left as it was.
+    let refused = run(&["egt", s.to_str().unwrap(), "--write", "--scorer", "cpu"]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("truth.kind"));
+    assert_eq!(std::fs::read_to_string(&s).unwrap(), before);
+    let forced = run(&["egt", s.to_str().unwrap(), "--write", "--force", "--scorer", "cpu"]);
+    assert!(forced.status.success(), "{}", String::from_utf8_lossy(&forced.stderr));
+    let after = std::fs::read_to_string(&s).unwrap();
+    assert!(after.contains("kind = \"egt\""), "{after}");
+    assert_eq!(after.lines().next(), before.lines().next(), "the file's comments stay");
+    // The saved light is the photos' estimate: the old truth within a tenth of a degree.
+    let reloaded = umbra::pipeline::load_scene(&s).expect("reloads");
+    let truth = reloaded.truth.expect("truth");
+    let old = estimate_photo(&Demo::new().scene(), &[]);
+    let light = light(&old);
+    assert!(degrees_between(truth.light.to_array(), light) < 1e-6);
+    assert!(degrees_between(truth.light.to_array(), [0.608748602993, 0.426250360690, 0.669130606359]) < 0.1);
+}

@@ -4,6 +4,7 @@ pub mod ablate;
 pub mod app;
 pub mod bench;
 pub mod demo;
+pub mod egt;
 pub mod estimate;
 pub mod eval;
 pub mod mask;
@@ -50,6 +51,8 @@ pub enum Command {
     Pose(pose::PoseArgs),
     /// Extract the shadow mask from the scene's photos (frame_with_object against frame).
     Mask(mask::MaskArgs),
+    /// Estimate the light from the scene's photos (an objective EGT) and optionally save it as its truth.
+    Egt(egt::EgtArgs),
     /// Render the shadow estimator's inputs (composite, object mask, 256 × 256 crop) and a scene for its output.
     Prepare(prepare::PrepareArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.
