@@ -87,7 +87,7 @@ fn jpeg_is_truncated(bytes: &[u8]) -> bool {
 
 /// How a frame's pixel values relate to light (`[camera] transfer`): sRGB-encoded, as cameras and
 /// most image files write them, or linear.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Transfer {
     #[default]

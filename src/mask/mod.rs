@@ -24,7 +24,7 @@ use crate::error::{Error, Result};
 use fill::FilledRegion;
 
 pub use load::load_gray;
-pub use object_region::ObjectRegion;
+pub use object_region::{dilate, ObjectRegion};
 pub use otsu::otsu_level;
 
 /// Which pixel value marks shadow in the input mask.

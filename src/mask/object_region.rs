@@ -117,7 +117,7 @@ impl ObjectRegion {
 
 /// `pixels` grown by `r` pixels in chessboard distance: a (2r + 1)-square max filter, done as
 /// a row pass and a column pass over running counts, so the cost does not grow with `r`.
-fn dilate(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+pub fn dilate(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     let pass = |src: &[bool], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
         let mut out = vec![false; src.len()];
         let mut prefix = vec![0u32; len + 1];

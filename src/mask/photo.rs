@@ -160,8 +160,8 @@ pub fn extract_pair(
 
     // 2. The shift: integer search on every 4th pixel, then Gauss–Newton on the unchanged pixels.
     let whole = Rect { x0: 0, y0: 0, x1: w, y1: h };
-    let integer = integer_shift(&photo_lum, &balanced, w, h, 1.0, &background);
-    let shift = refine_shift(&photo_lum, &balanced, w, h, 1.0, &background, integer, whole).shift;
+    let registration = Registration { photo: &photo_lum, reference: &balanced, w, h, background: &background };
+    let shift = refine_shift(&registration, integer_shift(&registration), whole).shift;
     let moved = shift.0.hypot(shift.1);
     if moved > MAX_SHIFT_PX {
         return Err(format!(
@@ -176,7 +176,7 @@ pub fn extract_pair(
         Rect { x0: 0, y0: hh, x1: hw, y1: h },
         Rect { x0: hw, y0: hh, x1: w, y1: h },
     ] {
-        let local = refine_shift(&photo_lum, &balanced, w, h, 1.0, &background, shift, quarter);
+        let local = refine_shift(&registration, shift, quarter);
         let off = (local.shift.0 - shift.0).hypot(local.shift.1 - shift.1);
         if local.strength >= MIN_QUARTER_STRENGTH && off > MAX_QUARTER_DISAGREEMENT_PX {
             return Err(format!(
@@ -294,16 +294,20 @@ struct Rect {
     y1: usize,
 }
 
-/// The integer shift (reference sampled at x + d) with the least absolute difference on every
-/// 4th background pixel.
-fn integer_shift(
-    photo: &[f32],
-    reference: &[f32],
+/// The two luminance images being registered, the reference already in the photo's colour
+/// balance, and the pixels that may serve as evidence (the background).
+struct Registration<'a> {
+    photo: &'a [f32],
+    reference: &'a [f32],
     w: usize,
     h: usize,
-    gain: f32,
-    background: &dyn Fn(usize) -> bool,
-) -> (f64, f64) {
+    background: &'a dyn Fn(usize) -> bool,
+}
+
+/// The integer shift (reference sampled at x + d) with the least absolute difference on every
+/// 4th background pixel.
+fn integer_shift(r: &Registration) -> (f64, f64) {
+    let Registration { photo, reference, w, h, background } = *r;
     let mut best = (f32::INFINITY, (0.0, 0.0));
     let m = SEARCH_PX as usize;
     for dy in -SEARCH_PX..=SEARCH_PX {
@@ -317,7 +321,7 @@ fn integer_shift(
                     }
                     let j = (y as i32 + dy) as usize * w + (x as i32 + dx) as usize;
                     // Robust to the shadow: a changed pixel counts at most 0.1.
-                    sum += (photo[i] - gain * reference[j]).abs().min(0.1);
+                    sum += (photo[i] - reference[j]).abs().min(0.1);
                     n += 1;
                 }
             }
@@ -331,17 +335,8 @@ fn integer_shift(
 }
 
 /// Gauss–Newton refinement of the shift `start` on the unchanged background pixels of `part`.
-#[allow(clippy::too_many_arguments)]
-fn refine_shift(
-    photo: &[f32],
-    reference: &[f32],
-    w: usize,
-    h: usize,
-    gain: f32,
-    background: &dyn Fn(usize) -> bool,
-    start: (f64, f64),
-    part: Rect,
-) -> Aligned {
+fn refine_shift(r: &Registration, start: (f64, f64), part: Rect) -> Aligned {
+    let Registration { photo, reference, w, h, background } = *r;
     let mut d = start;
     let mut strength = 0.0;
     for _ in 0..20 {
@@ -362,14 +357,14 @@ fn refine_shift(
                 ) else {
                     continue;
                 };
-                let expected = gain * v;
+                let expected = v;
                 // Shadows and other changes are not alignment evidence; an edge still a fraction
                 // of a pixel off is, so the tolerance scales with the brightest neighbour.
-                let local = gain * v.max(vx0).max(vx1).max(vy0).max(vy1);
+                let local = v.max(vx0).max(vx1).max(vy0).max(vy1);
                 if expected <= 0.0 || (photo[i] - expected).abs() > UNCHANGED * local {
                     continue;
                 }
-                let (gx, gy) = (f64::from(gain * (vx1 - vx0)), f64::from(gain * (vy1 - vy0)));
+                let (gx, gy) = (f64::from(vx1 - vx0), f64::from(vy1 - vy0));
                 let e = f64::from(photo[i] - expected);
                 a11 += gx * gx;
                 a12 += gx * gy;

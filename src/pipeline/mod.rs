@@ -112,9 +112,6 @@ pub struct Prepared {
     /// umbra's method's continuous scorer: M plus the foreground's other sizeable components
     /// (`mask::with_sizeable_components`), pixels under the object don't-care.
     pub soft: SoftScorer,
-    /// The pixels umbra's method scores against (`soft`'s mask): M and the other sizeable
-    /// components.
-    pub umbra_mask: Vec<bool>,
     /// The estimator's gray confidence in [0, 1] (polarity-corrected), for
     /// `UmbraOptions::confidence`.
     pub confidence: Vec<f32>,
@@ -179,20 +176,8 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
         scene.inputs.mask_region = None;
         let options = PrepareOptions { polarity: PolarityChoice::White };
         let field = "inputs.frame_with_object".to_string();
-        let distorted = scene.distortion.is_some();
-        let mut prepared = prepare_gray(scene, mask_name, mask_path, field, photo.binary, &options, started)?;
-        // umbra's method scores against the fraction of shadow of the kept components and the
-        // penumbra around them, not the thresholded mask: a straight edge along a pixel row
-        // whose pixels are half in shadow is then half in, not all in or all out (in the
-        // frame's pixels: with lens distortion the thresholded mask serves).
-        if !distorted {
-            let (w, h) = (prepared.mask.width as usize, prepared.mask.height as usize);
-            let near = dilate(&prepared.umbra_mask, w, h, PHOTO_OBJECT_MARGIN_PX as usize);
-            let weights: Vec<f32> =
-                photo.soft.pixels().zip(&near).map(|(p, &n)| if n { f32::from(p.0[0]) / 255.0 } else { 0.0 }).collect();
-            prepared.soft = SoftScorer::new(&prepared.scorer, &prepared.scene.mesh, &weights, DEFAULT_SUBROWS);
-            prepared.confidence = mask::confidence(&photo.soft, Polarity::White);
-        }
+        let image = MaskImage { gray: photo.binary, fraction: Some(photo.soft) };
+        let mut prepared = prepare_gray(scene, mask_name, mask_path, field, image, &options, started)?;
         prepared.selection_thesis.photo = Some(photo.report.clone());
         prepared.selection_umbra.photo = Some(photo.report);
         return Ok(prepared);
@@ -203,7 +188,7 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
         _ => "inputs.mask".to_string(),
     };
     let gray = mask::load_gray(&mask_path, &field)?;
-    prepare_gray(scene, mask_name, mask_path, field, gray, options, started)
+    prepare_gray(scene, mask_name, mask_path, field, MaskImage { gray, fraction: None }, options, started)
 }
 
 /// The band around the object's image that the photo masks do not measure but fill from the
@@ -240,25 +225,10 @@ pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
     }
     let empty = vec![false; camera.width as usize * camera.height as usize];
     let object = CpuScorer::new(camera, &scene.mesh, &empty).object_image().to_vec();
-    let widened = dilate(&object, camera.width as usize, camera.height as usize, PHOTO_OBJECT_MARGIN_PX as usize);
+    let widened = mask::dilate(&object, camera.width as usize, camera.height as usize, PHOTO_OBJECT_MARGIN_PX as usize);
     let margin: Vec<bool> = widened.iter().zip(&object).map(|(&w, &o)| w && !o).collect();
     mask::photo::extract_pair(&photo, &reference, &object, &margin)
         .map_err(|message| Error::input(photo_path, field, format!("{message} (against {})", reference_path.display())))
-}
-
-/// `pixels` grown by `r` (chessboard distance), row-major `w` wide.
-fn dilate(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
-    let mut out = vec![false; pixels.len()];
-    for y in 0..h {
-        for x in 0..w {
-            if pixels[y * w + x] {
-                for ny in y.saturating_sub(r)..(y + r + 1).min(h) {
-                    out[ny * w + x.saturating_sub(r)..ny * w + (x + r + 1).min(w)].fill(true);
-                }
-            }
-        }
-    }
-    out
 }
 
 /// `prepare_with` on a mask already in memory (a program's or a notebook's array): `mask_path`
@@ -270,7 +240,15 @@ pub fn prepare_from_gray(
     options: &PrepareOptions,
 ) -> Result<Prepared> {
     let field = "mask".to_string();
-    prepare_gray(scene, mask_label.to_string(), PathBuf::from(mask_label), field, gray, options, Instant::now())
+    let image = MaskImage { gray, fraction: None };
+    prepare_gray(scene, mask_label.to_string(), PathBuf::from(mask_label), field, image, options, Instant::now())
+}
+
+/// A mask as `prepare_gray` takes it: its gray values and, for the mask extracted from the
+/// photos, the fraction of shadow per pixel (0–255) in the same pixels.
+struct MaskImage {
+    gray: image::GrayImage,
+    fraction: Option<image::GrayImage>,
 }
 
 fn prepare_gray(
@@ -278,10 +256,11 @@ fn prepare_gray(
     mask_name: String,
     mask_path: PathBuf,
     field: String,
-    gray: image::GrayImage,
+    image: MaskImage,
     options: &PrepareOptions,
     started: Instant,
 ) -> Result<Prepared> {
+    let MaskImage { gray, fraction } = image;
     let (w, h) = gray.dimensions();
     let camera = match scene.inputs.mask_region {
         Some(region) => scene.camera.cropped(region, (w, h)),
@@ -358,9 +337,21 @@ fn prepare_gray(
     let scorer = CpuScorer::new(&camera, &scene.mesh, &pre.mask.pixels);
     let (umbra_mask, selection_umbra) = pre.umbra_mask(mask::SIZEABLE_FRACTION);
     let selection_thesis = pre.thesis_selection();
-    let weights: Vec<f32> = umbra_mask.iter().map(|&m| m as u8 as f32).collect();
+    // With a fraction of shadow (the photo route, in the frame's pixels: not with lens
+    // distortion, whose resampling the thresholded mask alone went through), umbra's method
+    // scores against it over the kept components and the penumbra around them: a straight edge
+    // along a pixel row whose pixels are half in shadow is then half in, not all in or all out.
+    let fraction = fraction.filter(|_| scene.distortion.is_none());
+    let (weights, confidence): (Vec<f32>, Vec<f32>) = match &fraction {
+        Some(f) => {
+            let near = mask::dilate(&umbra_mask, w as usize, h as usize, PHOTO_OBJECT_MARGIN_PX as usize);
+            let weights =
+                f.pixels().zip(&near).map(|(p, &n)| if n { f32::from(p.0[0]) / 255.0 } else { 0.0 }).collect();
+            (weights, mask::confidence(f, Polarity::White))
+        }
+        None => (umbra_mask.iter().map(|&m| m as u8 as f32).collect(), mask::confidence(&gray, polarity)),
+    };
     let soft = SoftScorer::new(&scorer, &scene.mesh, &weights, DEFAULT_SUBROWS);
-    let confidence = mask::confidence(&gray, polarity);
     let pose = PoseInfo::of(&scene);
     Ok(Prepared {
         scene,
@@ -375,7 +366,6 @@ fn prepare_gray(
         gpu: None,
         soft,
         confidence,
-        umbra_mask,
         seconds_preprocess: started.elapsed().as_secs_f64(),
         polarity,
         polarity_note,

@@ -47,15 +47,7 @@ pub struct CameraTable {
     /// Lens distortion [k1, k2, p1, p2, k3].
     pub distortion: Option<Vec<f64>>,
     /// How the frames' values relate to light: "srgb" (the default) or "linear".
-    pub transfer: Option<TransferField>,
-}
-
-/// `[camera] transfer`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum TransferField {
-    Srgb,
-    Linear,
+    pub transfer: Option<crate::base::images::Transfer>,
 }
 
 /// `[marker]`: the fiducial the object stands on.

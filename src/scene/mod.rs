@@ -172,10 +172,7 @@ impl ParsedScene {
             height: spec.height,
             given_pose: spec.pose,
             distortion: spec.distortion,
-            transfer: match table.camera.as_ref().and_then(|c| c.transfer) {
-                Some(file::TransferField::Linear) => crate::base::images::Transfer::Linear,
-                Some(file::TransferField::Srgb) | None => crate::base::images::Transfer::Srgb,
-            },
+            transfer: table.camera.as_ref().and_then(|c| c.transfer).unwrap_or_default(),
             marker,
             object,
             mesh,
