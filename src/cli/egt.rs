@@ -59,10 +59,7 @@ pub fn run(args: EgtArgs) -> Result<()> {
     let (az, el) = azimuth_elevation_deg(light);
     println!("scene        {}", args.scene.display());
     if let Some(photo) = &result.mask_preprocessing.photo {
-        println!(
-            "photos       {} route: gain {:.3} {:.3} {:.3}, shift {:+.3}, {:+.3} px, umbra ratio {:.3}",
-            photo.route, photo.gain[0], photo.gain[1], photo.gain[2], photo.shift[0], photo.shift[1], photo.umbra_ratio
-        );
+        println!("photos       {}", photo.describe());
     }
     println!(
         "light        [{:.6}, {:.6}, {:.6}]  azimuth {az:.3}°  elevation {el:.3}°  IoU {:.5}",

@@ -353,6 +353,9 @@ fn summary(
         out.push(format!("polarity     {note}"));
     }
     let sel = &result.mask_preprocessing;
+    if let Some(photo) = &sel.photo {
+        out.push(format!("photos       {}", photo.describe()));
+    }
     let list = |v: &[usize]| {
         let shown: Vec<String> = v.iter().take(8).map(|n| n.to_string()).collect();
         let more = if v.len() > 8 { format!(", … {} more", v.len() - 8) } else { String::new() };

@@ -50,11 +50,20 @@ pub fn run(args: MaskArgs) -> Result<()> {
     }
     let r = &photo.report;
     println!("scene        {}", scene.path.display());
-    println!("route        {} (frame_with_object against frame), {:.3} s", r.route, seconds);
-    println!("gain         R {:.4}  G {:.4}  B {:.4}", r.gain[0], r.gain[1], r.gain[2]);
-    println!("shift        {:+.3}, {:+.3} px", r.shift[0], r.shift[1]);
+    if r.route == "single" {
+        println!("route        single (frame_with_object alone), {seconds:.3} s");
+        if let Some(l) = r.contrast_light {
+            let (az, el) = umbra::base::azimuth_elevation_deg(glam::DVec3::from_array(l));
+            println!("contrast     the shadow's outline is darkest inside for azimuth {az:.3}°, elevation {el:.3}°");
+        }
+    } else {
+        println!("route        pair (frame_with_object against frame), {seconds:.3} s");
+        println!("gain         R {:.4}  G {:.4}  B {:.4}", r.gain[0], r.gain[1], r.gain[2]);
+        println!("shift        {:+.3}, {:+.3} px", r.shift[0], r.shift[1]);
+    }
     println!("umbra ratio  {:.3} (threshold {:.3})", r.umbra_ratio, r.threshold);
-    println!("shadow       {} px ({} px too dark to measure took their neighbours')", r.shadow_px, r.unmeasured_px);
+    let why = if r.route == "single" { "not measurable" } else { "too dark to measure" };
+    println!("shadow       {} px ({} px {why} took their neighbours')", r.shadow_px, r.unmeasured_px);
     println!("wrote        {}", args.out.display());
     Ok(())
 }

@@ -11,6 +11,7 @@ mod load;
 mod object_region;
 mod otsu;
 pub mod photo;
+pub mod photo_single;
 #[cfg(test)]
 mod tests;
 

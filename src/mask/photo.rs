@@ -52,7 +52,8 @@ const SEARCH_PX: i32 = 6;
 /// What the extraction measured, for the summary and the result file's `mask_preprocessing`.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct PhotoReport {
-    /// "pair": the photo with the object against the one without it.
+    /// "pair": the photo with the object against the one without it; "single": the photo with
+    /// the object alone (`mask::photo_single`).
     pub route: &'static str,
     /// Per-channel gain (R, G, B) from the reference to the photo.
     pub gain: [f64; 3],
@@ -66,6 +67,36 @@ pub struct PhotoReport {
     pub shadow_px: usize,
     /// Pixels too dark in the reference to measure (they took their neighbours' decision).
     pub unmeasured_px: usize,
+    /// The single route: the light the photo's contrast along the shadow's outline pointed to,
+    /// from which the mask was cut (the estimate then refines it on the mask).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contrast_light: Option<[f64; 3]>,
+}
+
+impl PhotoReport {
+    /// One line for summaries: the route and what it measured.
+    pub fn describe(&self) -> String {
+        match self.route {
+            "single" => format!(
+                "single route (frame_with_object alone): umbra ratio {:.3} (threshold {:.3}), {} px shadow, {} px not \
+                 measurable took their neighbours'",
+                self.umbra_ratio, self.threshold, self.shadow_px, self.unmeasured_px
+            ),
+            _ => format!(
+                "pair route: gain {:.3} {:.3} {:.3}, shift {:+.3}, {:+.3} px, umbra ratio {:.3} (threshold {:.3}), {} px \
+                 shadow, {} px too dark to measure took their neighbours'",
+                self.gain[0],
+                self.gain[1],
+                self.gain[2],
+                self.shift[0],
+                self.shift[1],
+                self.umbra_ratio,
+                self.threshold,
+                self.shadow_px,
+                self.unmeasured_px
+            ),
+        }
+    }
 }
 
 /// The masks extracted from a pair of photos, in the photos' pixels.
@@ -80,7 +111,7 @@ pub struct PhotoMask {
     pub report: PhotoReport,
 }
 
-fn luminance(p: [f32; 3]) -> f32 {
+pub(super) fn luminance(p: [f32; 3]) -> f32 {
     0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
 }
 
@@ -99,7 +130,7 @@ fn sample(values: &[f32], w: usize, h: usize, x: f64, y: f64) -> Option<f32> {
     Some(top * (1.0 - fy) + bottom * fy)
 }
 
-fn median(values: &mut [f32]) -> Option<f32> {
+pub(super) fn median(values: &mut [f32]) -> Option<f32> {
     if values.is_empty() {
         return None;
     }
@@ -281,6 +312,7 @@ pub fn extract_pair(
             threshold: f64::from(threshold),
             shadow_px,
             unmeasured_px,
+            contrast_light: None,
         },
     })
 }
@@ -406,7 +438,7 @@ const MIN_QUARTER_STRENGTH: f64 = 1.0;
 /// Gives each undecided pixel outside the object the majority decision of its decided
 /// 8-neighbours, sweeping until every pixel is decided (ties and isolated pixels: not shadow);
 /// the object's own pixels do not vote and end as not shadow.
-fn fill_unmeasured(shadow: &mut [Option<bool>], object: &[bool], w: usize, h: usize) {
+pub(super) fn fill_unmeasured(shadow: &mut [Option<bool>], object: &[bool], w: usize, h: usize) {
     for _ in 0..w.max(h) {
         let mut changed = false;
         let snapshot = shadow.to_vec();

@@ -196,22 +196,14 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
 pub const PHOTO_OBJECT_MARGIN_PX: u32 = 2;
 
 /// The shadow mask extracted from the scene's photos (`--mask photo`, `umbra mask`): the pair
-/// route, `frame_with_object` against `frame`, in linear light (`[camera] transfer`).
+/// route, `frame_with_object` against `frame`, or, without `frame`, the single route on
+/// `frame_with_object` alone; in linear light (`[camera] transfer`).
 pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
     let field = "inputs.frame_with_object";
     let Some(photo_path) = &scene.inputs.frame_with_object else {
         return Err(Error::input(&scene.path, field, "--mask photo needs [inputs] frame_with_object"));
     };
-    let Some(reference_path) = &scene.inputs.frame else {
-        return Err(Error::input(
-            &scene.path,
-            "inputs.frame",
-            "the mask from one photo alone (no [inputs] frame to compare with) is not available yet: give the frame \
-             without the object, or a mask file",
-        ));
-    };
     let photo = LinearImage::read(photo_path, field, scene.transfer)?;
-    let reference = LinearImage::read(reference_path, "inputs.frame", scene.transfer)?;
     let camera = &scene.camera;
     if (photo.width, photo.height) != (camera.width, camera.height) {
         return Err(Error::input(
@@ -224,9 +216,17 @@ pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
         ));
     }
     let empty = vec![false; camera.width as usize * camera.height as usize];
-    let object = CpuScorer::new(camera, &scene.mesh, &empty).object_image().to_vec();
+    let probe = CpuScorer::new(camera, &scene.mesh, &empty);
+    let object = probe.object_image().to_vec();
     let widened = mask::dilate(&object, camera.width as usize, camera.height as usize, PHOTO_OBJECT_MARGIN_PX as usize);
     let margin: Vec<bool> = widened.iter().zip(&object).map(|(&w, &o)| w && !o).collect();
+    let Some(reference_path) = &scene.inputs.frame else {
+        let marker = marker_image(camera, scene.marker.size);
+        return mask::photo_single::extract_single(&photo, &object, &margin, &marker, &probe)
+            .map(|(mask, _)| mask)
+            .map_err(|message| Error::input(photo_path, field, format!("{message} (the single-photo route)")));
+    };
+    let reference = LinearImage::read(reference_path, "inputs.frame", scene.transfer)?;
     mask::photo::extract_pair(&photo, &reference, &object, &margin)
         .map_err(|message| Error::input(photo_path, field, format!("{message} (against {})", reference_path.display())))
 }
@@ -701,7 +701,8 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
                 height: scene.camera.height,
                 distortion: scene.distortion.as_ref(),
                 marker: &scene.marker,
-                frame: scene.inputs.frame.as_deref(),
+                frame: scene.inputs.frame.as_deref().or(scene.inputs.frame_with_object.as_deref()),
+                frame_field: if scene.inputs.frame.is_some() { "inputs.frame" } else { "inputs.frame_with_object" },
             })?;
             let (r, t) = (report.rotation(), report.translation());
             let m = scene.camera.r.transpose() * r;

@@ -53,11 +53,14 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
         height: parsed.height,
         distortion: parsed.distortion.as_ref(),
         marker: &parsed.marker,
-        frame: parsed.inputs.frame.as_deref(),
+        // A scene of one photo (the photo mask's single route) shows the marker in it.
+        frame: parsed.inputs.frame.as_deref().or(parsed.inputs.frame_with_object.as_deref()),
+        frame_field: if parsed.inputs.frame.is_some() { "inputs.frame" } else { "inputs.frame_with_object" },
     })?;
     let field = match report.source {
         PoseSource::Corners => "marker.corners",
-        PoseSource::Detected => "inputs.frame",
+        PoseSource::Detected if parsed.inputs.frame.is_some() => "inputs.frame",
+        PoseSource::Detected => "inputs.frame_with_object",
     };
     let (r, t) = (report.rotation(), report.translation());
     parsed.with_pose(r, t, Some(report), field)
@@ -73,13 +76,15 @@ pub struct PoseInputs<'a> {
     pub distortion: Option<&'a Distortion>,
     pub marker: &'a crate::scene::Marker,
     pub frame: Option<&'a Path>,
+    /// The frame's field, named in errors.
+    pub frame_field: &'static str,
 }
 
 /// Margin, pixels, a marker's corners must keep from the frame's edge.
 pub const EDGE_MARGIN_PX: f64 = 1.0;
 
 /// Solves the scene's camera pose: from `[marker] corners` when given, else by detecting the
-/// marker in `inputs.frame` (the scene's `id` if given, else the largest marker).
+/// marker in `frame` (the scene's `id` if given, else the largest marker).
 pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let file = p.scene_file;
     let size = p.marker.size;
@@ -134,12 +139,12 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             "no camera pose: give R and t, [marker] corners, or inputs.frame to detect the marker in",
         )
     })?;
-    let img = crate::base::images::read_image(frame, "inputs.frame")?;
+    let img = crate::base::images::read_image(frame, p.frame_field)?;
     let gray = img.to_luma8();
     if gray.dimensions() != (p.width, p.height) {
         return Err(Error::input(
             file,
-            "inputs.frame",
+            p.frame_field,
             format!(
                 "the frame is {} × {} pixels but camera.image_size is {} × {}",
                 gray.width(),
@@ -159,7 +164,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         }
         None => detect::DEFAULT_FAMILIES.to_vec(),
     };
-    let found = detect::detect(&gray, &family_names).map_err(|e| Error::input(file, "inputs.frame", e))?;
+    let found = detect::detect(&gray, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
     let frame_name = frame.display().to_string();
     if found.is_empty() {
         // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
@@ -169,13 +174,13 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         if let Some(m) = cut.first() {
             return Err(Error::input(
                 file,
-                "inputs.frame",
+                p.frame_field,
                 format!("{frame_name}: marker {} id {} is partly out of the frame", m.family, m.id),
             ));
         }
         return Err(Error::input(
             file,
-            "inputs.frame",
+            p.frame_field,
             format!(
                 "{frame_name}: no marker found (families searched: {}); if no detector can find it, click its corners \
                  ([marker] corners)",
@@ -197,7 +202,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             let m = found
                 .iter()
                 .max_by(|a, b| a.area_px.total_cmp(&b.area_px))
-                .ok_or_else(|| Error::input(file, "inputs.frame", format!("{frame_name}: no marker found")))?;
+                .ok_or_else(|| Error::input(file, p.frame_field, format!("{frame_name}: no marker found")))?;
             (m, if found.len() == 1 { "only marker".to_string() } else { format!("largest of {}", found.len()) })
         }
     };
@@ -205,7 +210,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     if let Some((i, c)) = corners.iter().enumerate().find(|(_, c)| !in_frame(c)) {
         return Err(Error::input(
             file,
-            "inputs.frame",
+            p.frame_field,
             format!(
                 "{frame_name}: marker {} id {} is partly out of the frame (corner {} at [{:.1}, {:.1}])",
                 chosen.family,
@@ -218,7 +223,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     }
     let corners = corners.map(|c| c.to_array());
     let pose = pose_from_corners(&p.k, p.distortion, size, &corners).map_err(|e| {
-        Error::input(file, "inputs.frame", format!("{frame_name}: marker {} id {}: {e}", chosen.family, chosen.id))
+        Error::input(file, p.frame_field, format!("{frame_name}: marker {} id {}: {e}", chosen.family, chosen.id))
     })?;
     let (r, t, err, alt) = to_report(&pose);
     Ok(PoseReport {

@@ -232,6 +232,37 @@ impl CpuScorer {
         out
     }
 
+    /// The outline of the shadow cast on the plane (the part the object hides included) as a
+    /// polygon in pixel coordinates (pixel (i, j) covers [i, i + 1) × [j, j + 1)), clipped to
+    /// the image, counter-clockwise or clockwise as it falls: the convex hull of the vertices'
+    /// shadows. For a convex object it is the shadow's exact outline; for any other it encloses
+    /// the shadow (the photo route uses it only to find the light coarsely). Empty when the
+    /// light casts no shadow in view.
+    pub fn shadow_outline(&self, light: DVec3) -> Vec<DVec2> {
+        if !(light.is_finite() && light.z > 1e-12) {
+            return Vec::new();
+        }
+        let light = light.normalize();
+        let vertices: &[DVec3] = match &self.silhouette {
+            Silhouette::ConvexHull { vertices } => vertices,
+            Silhouette::TriangleUnion { triangles, .. } => {
+                let points: Vec<DVec3> = triangles.iter().flatten().copied().collect();
+                return self.hull_outline(&points, light);
+            }
+        };
+        self.hull_outline(vertices, light)
+    }
+
+    fn hull_outline(&self, points: &[DVec3], light: DVec3) -> Vec<DVec2> {
+        let mut s = Scratch::default();
+        s.ground.extend(points.iter().map(|p| scaled_shadow_point(*p, light)));
+        convex_hull(&mut s.ground, &mut s.hull);
+        s.poly.extend(s.hull.iter().map(|g| self.homography * DVec3::new(g.x, g.y, light.z)));
+        clip_to_image(&mut s.poly, &mut s.clip, self.width as f64, self.height as f64);
+        dehomogenize(&s.poly, &mut s.pixels);
+        s.pixels
+    }
+
     fn score_with(&self, light: DVec3, scratch: &mut Scratch) -> Counts {
         let stride = self.width as usize + 1;
         let (mut tp, mut visible) = (0u32, 0u32);
@@ -514,4 +545,15 @@ fn mesh_edges(mesh: &Mesh) -> Option<Vec<MeshEdge>> {
     }
     edges.sort_unstable_by_key(|e| (e.a, e.b)); // deterministic order
     Some(edges)
+}
+
+/// The photo mask's single route asks the scorer for the object's shadow (`mask::photo_single`).
+impl crate::mask::photo_single::ShadowGeometry for CpuScorer {
+    fn outline(&self, light: DVec3) -> Vec<DVec2> {
+        self.shadow_outline(light)
+    }
+
+    fn cast(&self, light: DVec3) -> Vec<bool> {
+        self.cast_shadow(light)
+    }
 }

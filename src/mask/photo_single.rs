@@ -1,0 +1,544 @@
+//! The shadow mask taken from one photo alone (`--mask photo` without `[inputs] frame`): the
+//! single route. With no second photo to compare with, nothing says which dark pixels are the
+//! object's shadow and which are a dark ground — a threshold on darkness fails on dark textures.
+//! The known geometry decides instead:
+//!
+//! 1. **The light, coarsely, from the photo itself.** For a candidate light the object's shadow
+//!    outline is known (`ShadowGeometry::outline`); along it, the photo should be darker just
+//!    inside than just outside. Each direction is scored by that contrast (log luminance, so a
+//!    dark ground and a bright one count alike; each sample clamped, so one strong texture edge
+//!    does not decide), summed along the outline and divided by the square root of the samples
+//!    (a direction whose outline runs through the whole image is not favoured for its length).
+//!    A grid over the sky at a wide sampling offset finds the candidates, a pattern search with a
+//!    shrinking offset refines the best few to a fraction of a pixel.
+//! 2. **The mask, from the photo near that outline.** Well inside the refined shadow the pixels
+//!    are shadow, well outside they are not; in a band of [`BAND_PX`] around the outline each
+//!    pixel is compared with the local lit and shadowed levels (means of log luminance over the
+//!    pixels a few pixels outside and inside the outline, in a window around it) and is shadow
+//!    below their midpoint in linear light — so the mask's edge lies where the photo's is, at the
+//!    penumbra's middle, not where the coarse light put it. The soft mask is the fraction of
+//!    shadow between the two levels, for umbra's confidence scoring.
+//!
+//! The marker's black cells (far darker than its white, lit or not) and the object's own image
+//! and margin are not evidence; in the band they take their neighbours' decision, as in the pair
+//! route.
+
+use glam::{DVec2, DVec3};
+use image::{GrayImage, Luma};
+use rayon::prelude::*;
+
+use super::photo::{fill_unmeasured, luminance, median, PhotoMask, PhotoReport};
+use crate::base::images::LinearImage;
+
+/// What the single route needs to know of the object's shadow: its outline and its pixels for
+/// a light, in the photo's pixels (pixel (i, j) covers [i, i + 1) × [j, j + 1)).
+pub trait ShadowGeometry: Sync {
+    /// A polygon enclosing the shadow cast on the plane (exactly its outline for a convex
+    /// object), clipped to the image; empty when there is no shadow in view.
+    fn outline(&self, light: DVec3) -> Vec<DVec2>;
+    /// The shadow cast on the plane as a row-major bitmap (the part the object hides included).
+    fn cast(&self, light: DVec3) -> Vec<bool>;
+}
+
+/// The band around the refined outline, pixels, in which the photo decides pixel by pixel.
+pub const BAND_PX: usize = 4;
+
+/// Inside and outside samples for the local levels lie between these distances from the outline.
+const LEVEL_NEAR_PX: usize = 5;
+const LEVEL_FAR_PX: usize = 12;
+
+/// The local levels are means over a window of this half-side, pixels.
+const LEVEL_WINDOW_PX: usize = 14;
+
+/// Log-luminance contrast per outline sample is clamped to this (a ratio of e^1.5 ≈ 4.5): a
+/// sun shadow's contrast passes whole, a black-on-white print edge no more than it.
+const CONTRAST_CLAMP: f32 = 1.5;
+
+/// A direction needs this many usable outline samples to be scored.
+const MIN_SAMPLES: usize = 24;
+
+/// Candidate lights: elevations from this up (below it shadows leave any frame), degrees.
+const MIN_ELEVATION_DEG: f64 = 3.0;
+
+/// The coarse grid's spacing on the sky, degrees, and how many of its best local maxima are
+/// refined.
+const GRID_DEG: f64 = 1.5;
+const REFINED_CANDIDATES: usize = 6;
+
+/// Marker pixels darker than this fraction of the marker's white are its black cells.
+const MARKER_BLACK: f32 = 0.16;
+
+/// The photo's log luminance, which pixels are evidence, and each pixel's albedo class: 1 for
+/// the marker's black cells, 0 for everything else. A shadow scales every albedo by the same
+/// ratio, so log-luminance differences within a class measure it; across the marker's
+/// black-and-white edges they measure the print instead, and are never taken.
+struct Evidence {
+    w: usize,
+    h: usize,
+    log: Vec<f32>,
+    valid: Vec<bool>,
+    class: Vec<u8>,
+}
+
+impl Evidence {
+    /// Bilinear log luminance at continuous pixel coordinates and its class, when the four
+    /// pixels around the point are all evidence of one class.
+    fn at(&self, p: DVec2) -> Option<(f32, u8)> {
+        let (u, v) = (p.x - 0.5, p.y - 0.5);
+        if !(u >= 0.0 && v >= 0.0 && u < (self.w - 1) as f64 && v < (self.h - 1) as f64) {
+            return None;
+        }
+        let (x0, y0) = (u as usize, v as usize);
+        let (fx, fy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
+        let i = y0 * self.w + x0;
+        let idx = [i, i + 1, i + self.w, i + self.w + 1];
+        let class = self.class[i];
+        if idx.iter().any(|&k| !self.valid[k] || self.class[k] != class) {
+            return None;
+        }
+        let l = &self.log;
+        let top = l[idx[0]] * (1.0 - fx) + l[idx[1]] * fx;
+        let bottom = l[idx[2]] * (1.0 - fx) + l[idx[3]] * fx;
+        Some((top * (1.0 - fy) + bottom * fy, class))
+    }
+
+    /// The outline contrast of `light`: Σ clamp(outside − inside) / √samples, samples every
+    /// `step` pixels along the outline, `offset` pixels to either side. `None` with too few.
+    fn contrast(&self, geometry: &dyn ShadowGeometry, light: DVec3, offset: f64, step: f64) -> Option<f64> {
+        let outline = geometry.outline(light);
+        if outline.len() < 3 {
+            return None;
+        }
+        // The outline's orientation in the image decides which side is outside.
+        let area: f64 = (0..outline.len()).map(|k| outline[k].perp_dot(outline[(k + 1) % outline.len()])).sum();
+        let outward_sign = if area > 0.0 { 1.0 } else { -1.0 };
+        let (mut sum, mut count) = (0f64, 0usize);
+        for k in 0..outline.len() {
+            let (a, b) = (outline[k], outline[(k + 1) % outline.len()]);
+            let edge = b - a;
+            let length = edge.length();
+            if length < 1e-9 {
+                continue;
+            }
+            // For a polygon of positive signed area the outward normal of edge (ex, ey) is
+            // (ey, −ex); the sign flips it for the other orientation.
+            let normal = DVec2::new(edge.y, -edge.x) / length * outward_sign;
+            let n = (length / step).ceil().max(1.0) as usize;
+            for j in 0..n {
+                let q = a + edge * ((j as f64 + 0.5) / n as f64);
+                let (Some((outside, a)), Some((inside, b))) = (self.at(q + normal * offset), self.at(q - normal * offset))
+                else {
+                    continue;
+                };
+                if a != b {
+                    continue;
+                }
+                sum += f64::from((outside - inside).clamp(-CONTRAST_CLAMP, CONTRAST_CLAMP));
+                count += 1;
+            }
+        }
+        (count >= MIN_SAMPLES).then(|| sum / (count as f64).sqrt())
+    }
+}
+
+fn direction(az_deg: f64, el_deg: f64) -> DVec3 {
+    let (az, el) = (az_deg.to_radians(), el_deg.to_radians());
+    DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin())
+}
+
+/// The light, coarsely, from the outline contrast: the grid, then a pattern search from each
+/// of its best local maxima with the sampling offset shrinking to a pixel and a half.
+fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVec3, f64)> {
+    let mut grid: Vec<(f64, f64)> = Vec::new();
+    let mut el = MIN_ELEVATION_DEG;
+    while el < 89.9 {
+        let step = GRID_DEG / el.to_radians().cos().max(0.05);
+        let count = (360.0 / step).ceil() as usize;
+        for k in 0..count {
+            grid.push((k as f64 * 360.0 / count as f64, el));
+        }
+        el += GRID_DEG;
+    }
+    let coarse_offset = 6.0;
+    let scored: Vec<(f64, f64, f64)> = grid
+        .par_iter()
+        .filter_map(|&(az, el)| {
+            evidence.contrast(geometry, direction(az, el), coarse_offset, 2.0).map(|s| (az, el, s))
+        })
+        .collect();
+    if scored.is_empty() {
+        return None;
+    }
+    // The best local maxima, at least 4 grid steps apart.
+    let mut order: Vec<usize> = (0..scored.len()).collect();
+    order.sort_by(|&a, &b| scored[b].2.total_cmp(&scored[a].2));
+    let mut seeds: Vec<DVec3> = Vec::new();
+    for &i in &order {
+        let v = direction(scored[i].0, scored[i].1);
+        if scored[i].2 <= 0.0 || seeds.len() >= REFINED_CANDIDATES {
+            break;
+        }
+        if seeds.iter().all(|s| s.angle_between(v).to_degrees() > 4.0 * GRID_DEG) {
+            seeds.push(v);
+        }
+    }
+    seeds
+        .par_iter()
+        .filter_map(|&seed| refine(evidence, geometry, seed))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Pattern search in azimuth and elevation from `seed`, the sampling offset shrinking with the
+/// step (a wide offset sees a boundary a few pixels away, a narrow one places it).
+fn refine(evidence: &Evidence, geometry: &dyn ShadowGeometry, seed: DVec3) -> Option<(DVec3, f64)> {
+    let el0 = seed.z.clamp(-1.0, 1.0).asin().to_degrees();
+    let mut at = (seed.y.atan2(seed.x).to_degrees(), el0);
+    let mut result = None;
+    for (offset, start_step, end_step) in [(6.0, 1.0, 0.25), (3.0, 0.25, 0.05), (1.5, 0.05, 0.002)] {
+        let score = |az: f64, el: f64| -> f64 {
+            if !(MIN_ELEVATION_DEG * 0.5..=89.99).contains(&el) {
+                return f64::NEG_INFINITY;
+            }
+            evidence.contrast(geometry, direction(az, el), offset, 1.0).unwrap_or(f64::NEG_INFINITY)
+        };
+        let mut best = score(at.0, at.1);
+        let mut step = start_step;
+        while step >= end_step {
+            let az_step = step / at.1.to_radians().cos().max(0.05);
+            let mut moved = false;
+            for (da, de) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            {
+                let (az, el) = (at.0 + da * az_step, at.1 + de * step);
+                let s = score(az, el);
+                if s > best {
+                    (best, at, moved) = (s, (az, el), true);
+                }
+            }
+            if !moved {
+                step /= 2.0;
+            }
+        }
+        if !best.is_finite() {
+            return None;
+        }
+        result = Some((direction(at.0, at.1), best));
+    }
+    result
+}
+
+/// Box sums over a (2r + 1)-square window of `values` where `keep`, with their counts, by
+/// integral images.
+fn window_means(values: &[f32], keep: &[bool], w: usize, h: usize, r: usize) -> (Vec<f32>, Vec<u32>) {
+    let stride = w + 1;
+    let mut sum = vec![0f64; stride * (h + 1)];
+    let mut cnt = vec![0u32; stride * (h + 1)];
+    for y in 0..h {
+        let (mut row_sum, mut row_cnt) = (0f64, 0u32);
+        for x in 0..w {
+            let i = y * w + x;
+            if keep[i] {
+                row_sum += f64::from(values[i]);
+                row_cnt += 1;
+            }
+            sum[(y + 1) * stride + x + 1] = sum[y * stride + x + 1] + row_sum;
+            cnt[(y + 1) * stride + x + 1] = cnt[y * stride + x + 1] + row_cnt;
+        }
+    }
+    let mut means = vec![0f32; w * h];
+    let mut counts = vec![0u32; w * h];
+    for y in 0..h {
+        let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+        for x in 0..w {
+            let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+            let s = sum[y1 * stride + x1] - sum[y0 * stride + x1] - sum[y1 * stride + x0] + sum[y0 * stride + x0];
+            let c = cnt[y1 * stride + x1] - cnt[y0 * stride + x1] - cnt[y1 * stride + x0] + cnt[y0 * stride + x0];
+            counts[y * w + x] = c;
+            means[y * w + x] = if c > 0 { (s / f64::from(c)) as f32 } else { 0.0 };
+        }
+    }
+    (means, counts)
+}
+
+/// The outline of a bitmap as the midpoints between each set pixel and its unset 4-neighbours,
+/// in pixel coordinates, bucketed in cells of `CELL` pixels for nearest-point queries.
+struct Outline {
+    points: Vec<DVec2>,
+    cells: Vec<Vec<u32>>,
+    columns: usize,
+    rows: usize,
+}
+
+impl Outline {
+    const CELL: usize = 8;
+
+    fn of(pixels: &[bool], w: usize, h: usize) -> Outline {
+        let (columns, rows) = (w.div_ceil(Self::CELL), h.div_ceil(Self::CELL));
+        let mut out = Outline { points: Vec::new(), cells: vec![Vec::new(); columns * rows], columns, rows };
+        for y in 0..h {
+            for x in 0..w {
+                if !pixels[y * w + x] {
+                    continue;
+                }
+                let centre = DVec2::new(x as f64 + 0.5, y as f64 + 0.5);
+                let neighbours = [(x > 0, -1i64, 0i64), (x + 1 < w, 1, 0), (y > 0, 0, -1), (y + 1 < h, 0, 1)];
+                for (inside, dx, dy) in neighbours {
+                    let j = (y as i64 + dy) as usize * w + (x as i64 + dx) as usize;
+                    if inside && !pixels[j] {
+                        let p = centre + DVec2::new(dx as f64, dy as f64) * 0.5;
+                        let cell = (p.y as usize / Self::CELL).min(rows - 1) * columns + (p.x as usize / Self::CELL).min(columns - 1);
+                        out.cells[cell].push(out.points.len() as u32);
+                        out.points.push(p);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The outline point nearest to `p` within a cell's reach.
+    fn nearest(&self, p: DVec2) -> Option<DVec2> {
+        let (cx, cy) = ((p.x as usize / Self::CELL) as i64, (p.y as usize / Self::CELL) as i64);
+        let mut best: Option<(f64, DVec2)> = None;
+        for gy in (cy - 1).max(0)..=(cy + 1).min(self.rows as i64 - 1) {
+            for gx in (cx - 1).max(0)..=(cx + 1).min(self.columns as i64 - 1) {
+                for &k in &self.cells[gy as usize * self.columns + gx as usize] {
+                    let q = self.points[k as usize];
+                    let d = q.distance_squared(p);
+                    if best.is_none_or(|b| d < b.0) {
+                        best = Some((d, q));
+                    }
+                }
+            }
+        }
+        best.map(|b| b.1)
+    }
+}
+
+/// The lit and shadowed levels of a band pixel read across the outline: a few pixels outside
+/// and inside it along the line from the nearest outline point through the pixel, in the
+/// pixel's albedo class. Unlike a window, this does not mix a paper's white with the ground
+/// beside it where the shadow crosses from one to the other.
+struct Across<'a> {
+    outline: &'a Outline,
+    cast: &'a [bool],
+    valid: &'a [bool],
+    class: &'a [u8],
+    log: &'a [f32],
+    w: usize,
+    h: usize,
+}
+
+impl Across<'_> {
+    fn levels(&self, i: usize) -> Option<(f32, f32)> {
+        let p = DVec2::new((i % self.w) as f64 + 0.5, (i / self.w) as f64 + 0.5);
+        let q = self.outline.nearest(p)?;
+        let away = p - q;
+        if away.length() < 1e-9 {
+            return None;
+        }
+        let outward = if self.cast[i] { -away.normalize() } else { away.normalize() };
+        let (mut lit, mut dark) = (Vec::new(), Vec::new());
+        for t in LEVEL_NEAR_PX..=LEVEL_NEAR_PX + 4 {
+            for (side, into) in [(1.0, &mut lit), (-1.0, &mut dark)] {
+                let s = q + outward * (side * t as f64);
+                if s.x < 0.0 || s.y < 0.0 || s.x >= self.w as f64 || s.y >= self.h as f64 {
+                    continue;
+                }
+                let k = s.y as usize * self.w + s.x as usize;
+                if self.valid[k] && self.class[k] == self.class[i] && self.cast[k] == (side < 0.0) {
+                    into.push(self.log[k]);
+                }
+            }
+        }
+        if lit.len() < 2 || dark.len() < 2 {
+            return None;
+        }
+        Some((median(&mut lit)?, median(&mut dark)?))
+    }
+}
+
+/// The lit and shadowed levels (log luminance) of one albedo class: window means near each
+/// pixel, with their sample counts, and the class's medians over the whole outline.
+struct ClassLevels {
+    lit_mean: Vec<f32>,
+    lit_count: Vec<u32>,
+    shadow_mean: Vec<f32>,
+    shadow_count: Vec<u32>,
+    global: Option<(f32, f32)>,
+}
+
+impl ClassLevels {
+    /// The levels at pixel `i`: local where enough samples are near, else the class's own.
+    fn at(&self, i: usize) -> Option<(f32, f32)> {
+        let global = self.global;
+        let lit = if self.lit_count[i] >= 8 { Some(self.lit_mean[i]) } else { global.map(|g| g.0) }?;
+        let dark = if self.shadow_count[i] >= 8 { Some(self.shadow_mean[i]) } else { global.map(|g| g.1) }?;
+        Some((lit, dark))
+    }
+}
+
+/// `pixels` shrunk by `r` pixels (chessboard distance).
+fn erode(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
+    let outside: Vec<bool> = pixels.iter().map(|&p| !p).collect();
+    super::dilate(&outside, w, h, r).into_iter().map(|o| !o).collect()
+}
+
+/// Extracts the shadow from `photo` (the frame with the object) alone. `object` marks the
+/// object's own image, `margin` the band around it that is not evidence, `marker` the marker's
+/// square (its black cells are found in it and not used), all row-major in the photo's pixels
+/// (`marker` may be empty). Returns the masks and the light the photo's contrast pointed to.
+pub fn extract_single(
+    photo: &LinearImage,
+    object: &[bool],
+    margin: &[bool],
+    marker: &[bool],
+    geometry: &dyn ShadowGeometry,
+) -> Result<(PhotoMask, DVec3), String> {
+    let (w, h) = (photo.width as usize, photo.height as usize);
+    if w < 16 || h < 16 || object.len() != w * h || margin.len() != w * h {
+        return Err(format!("the photo is too small ({w} × {h}) to find a shadow in"));
+    }
+    let lum: Vec<f32> = photo.pixels.iter().map(|&p| luminance(p)).collect();
+    let black = marker_black(&lum, object, marker, w, h);
+    // The print's edges mix both albedos: within a pixel of them nothing is evidence.
+    let print_edge: Vec<bool> = {
+        let grown = super::dilate(&black, w, h, 1);
+        let shrunk = erode(&black, w, h, 1);
+        grown.iter().zip(&shrunk).map(|(&g, &s)| g && !s).collect()
+    };
+    let valid: Vec<bool> = (0..w * h).map(|i| !object[i] && !margin[i] && !print_edge[i] && lum[i] > 1e-5).collect();
+    let class: Vec<u8> = black.iter().map(|&b| u8::from(b)).collect();
+    let log: Vec<f32> = lum.iter().map(|&v| v.max(1e-5).ln()).collect();
+    let evidence = Evidence { w, h, log, valid, class };
+
+    let Some((light, _)) = find_light(&evidence, geometry) else {
+        return Err("no shadow found: no light makes the object's shadow darker than the ground around it".into());
+    };
+    let Evidence { log, valid, class, .. } = evidence;
+
+    // 2. The mask near the refined outline.
+    let cast = geometry.cast(light);
+    let cast_visible: Vec<bool> = cast.iter().zip(object).map(|(&c, &o)| c && !o).collect();
+    let core = erode(&cast, w, h, BAND_PX);
+    let reach = super::dilate(&cast, w, h, BAND_PX);
+    let inner_near = erode(&cast, w, h, LEVEL_NEAR_PX);
+    let inner_far = erode(&cast, w, h, LEVEL_FAR_PX);
+    let outer_near = super::dilate(&cast, w, h, LEVEL_NEAR_PX);
+    let outer_far = super::dilate(&cast, w, h, LEVEL_FAR_PX);
+    let lit_sample: Vec<bool> = (0..w * h).map(|i| valid[i] && outer_far[i] && !outer_near[i]).collect();
+    // A thin shadow (a pole's) has no pixel 5 px inside: its inside samples are its core then.
+    let mut shadow_sample: Vec<bool> = (0..w * h).map(|i| valid[i] && inner_near[i] && !inner_far[i]).collect();
+    if shadow_sample.iter().filter(|&&s| s).count() < 10 {
+        let centre = erode(&cast, w, h, 1);
+        shadow_sample = (0..w * h).map(|i| valid[i] && centre[i]).collect();
+    }
+    let pick = |keep: &[bool], c: u8| -> Vec<f32> { (0..w * h).filter(|&i| keep[i] && class[i] == c).map(|i| log[i]).collect() };
+    let (Some(global_lit), Some(global_shadow)) = (median(&mut pick(&lit_sample, 0)), median(&mut pick(&shadow_sample, 0)))
+    else {
+        return Err("no shadow found: the object's shadow leaves too little ground in view to measure".into());
+    };
+    // The local levels of each class; the marker's black, where it has no level of its own
+    // near a pixel, is left to its neighbours.
+    let levels: Vec<ClassLevels> = (0..2u8)
+        .map(|c| {
+            let of = |keep: &[bool]| -> Vec<bool> { (0..w * h).map(|i| keep[i] && class[i] == c).collect() };
+            let (lit_mean, lit_count) = window_means(&log, &of(&lit_sample), w, h, LEVEL_WINDOW_PX);
+            let (shadow_mean, shadow_count) = window_means(&log, &of(&shadow_sample), w, h, LEVEL_WINDOW_PX);
+            let global = if c == 0 {
+                Some((global_lit, global_shadow))
+            } else {
+                median(&mut pick(&lit_sample, c)).zip(median(&mut pick(&shadow_sample, c)))
+            };
+            ClassLevels { lit_mean, lit_count, shadow_mean, shadow_count, global }
+        })
+        .collect();
+    // Each band pixel is compared through a 3 × 3 mean of its measured neighbours of its class,
+    // so a textured ground's single dark grain does not decide it; in linear light, where a box
+    // filter keeps a straight edge's midpoint where the edge is.
+    let smoothed: Vec<(Vec<f32>, Vec<u32>)> = (0..2u8)
+        .map(|c| {
+            let keep: Vec<bool> = (0..w * h).map(|i| valid[i] && class[i] == c).collect();
+            window_means(&lum, &keep, w, h, 1)
+        })
+        .collect();
+
+    let across = Across { outline: &Outline::of(&cast, w, h), cast: &cast, valid: &valid, class: &class, log: &log, w, h };
+
+    let mut shadow: Vec<Option<bool>> = vec![Some(false); w * h];
+    let mut fraction = vec![0f32; w * h];
+    let mut unmeasured_px = 0;
+    for i in 0..w * h {
+        if object[i] || !reach[i] {
+            continue;
+        }
+        if core[i] {
+            shadow[i] = Some(true);
+            fraction[i] = 1.0;
+            continue;
+        }
+        let c = class[i] as usize;
+        let (smooth, smooth_count) = (&smoothed[c].0, &smoothed[c].1);
+        let level = across.levels(i).or_else(|| levels[c].at(i));
+        let (Some((lit, dark)), true) = (level, valid[i] && smooth_count[i] > 0) else {
+            shadow[i] = None;
+            unmeasured_px += 1;
+            continue;
+        };
+        let (lit, dark) = (lit.exp(), dark.exp());
+        let value = smooth[i];
+        if lit <= dark {
+            shadow[i] = Some(cast_visible[i]);
+            fraction[i] = if cast_visible[i] { 1.0 } else { 0.0 };
+            continue;
+        }
+        shadow[i] = Some(value < (lit + dark) / 2.0);
+        fraction[i] = ((lit - value) / (lit - dark)).clamp(0.0, 1.0);
+    }
+    fill_unmeasured(&mut shadow, object, w, h);
+    let binary = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        Luma([if shadow[y as usize * w + x as usize] == Some(true) { 255 } else { 0 }])
+    });
+    let soft = GrayImage::from_fn(w as u32, h as u32, |x, y| {
+        let i = y as usize * w + x as usize;
+        let f = if valid[i] { fraction[i] } else if shadow[i] == Some(true) { 1.0 } else { 0.0 };
+        Luma([(f * 255.0).round() as u8])
+    });
+    let umbra = (global_shadow - global_lit).exp();
+    let ratio: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let l = &levels[class[i] as usize];
+            if valid[i] && l.lit_count[i] > 0 { (log[i] - l.lit_mean[i]).exp() } else { 1.0 }
+        })
+        .collect();
+    let shadow_px = shadow.iter().filter(|s| **s == Some(true)).count();
+    let report = PhotoReport {
+        route: "single",
+        gain: [1.0; 3],
+        shift: [0.0; 2],
+        umbra_ratio: f64::from(umbra),
+        threshold: f64::from((1.0 + umbra) / 2.0),
+        shadow_px,
+        unmeasured_px,
+        contrast_light: Some(light.to_array()),
+    };
+    Ok((PhotoMask { binary, soft, ratio, report }, light))
+}
+
+/// The marker's black cells: inside its square (grown by 2 px for the pose's error), pixels
+/// darker than `MARKER_BLACK` of the square's white (its 95th percentile), grown by a pixel
+/// for their anti-aliased edges.
+fn marker_black(lum: &[f32], object: &[bool], marker: &[bool], w: usize, h: usize) -> Vec<bool> {
+    if marker.len() != w * h {
+        return vec![false; w * h];
+    }
+    let square = super::dilate(marker, w, h, 2);
+    let mut inside: Vec<f32> = (0..w * h).filter(|&i| square[i] && !object[i]).map(|i| lum[i]).collect();
+    if inside.len() < 16 {
+        return vec![false; w * h];
+    }
+    let k = inside.len() * 95 / 100;
+    let (_, white, _) = inside.select_nth_unstable_by(k, f32::total_cmp);
+    let limit = *white * MARKER_BLACK;
+    let black: Vec<bool> = (0..w * h).map(|i| square[i] && lum[i] < limit).collect();
+    super::dilate(&black, w, h, 1)
+}
