@@ -246,3 +246,88 @@ fn umbra_egt_saves_the_photos_light_as_the_truth_keeping_the_file_and_guards_a_k
     assert!(degrees_between(truth.light.to_array(), light) < 1e-6);
     assert!(degrees_between(truth.light.to_array(), [0.608748602993, 0.426250360690, 0.669130606359]) < 0.1);
 }
+
+/// The demo scene as one photo: `[inputs] frame` removed, so `--mask photo` takes the single
+/// route (the pose is in the scene file).
+fn single_photo_demo() -> Demo {
+    let demo = Demo::new();
+    let text = std::fs::read_to_string(demo.scene()).unwrap();
+    let one: String = text.lines().filter(|l| !l.starts_with("frame = ")).collect::<Vec<_>>().join("\n");
+    std::fs::write(demo.scene(), one).unwrap();
+    demo
+}
+
+#[test]
+fn one_photo_alone_gives_the_light_on_the_single_route() {
+    let pair = estimate_photo(&Demo::new().scene(), &[]);
+    let demo = single_photo_demo();
+    let r = estimate_photo(&demo.scene(), &[]);
+    let m = &r["mask_preprocessing"];
+    assert_eq!(m["route"], "single", "{m}");
+    assert!(m.get("contrast_light").is_some(), "{m}");
+    assert!((m["umbra_ratio"].as_f64().unwrap() - 0.45).abs() < 0.05, "{m}");
+    assert!(angle(&r) < 0.06, "single route {}° (the pair route: {}°)", angle(&r), angle(&pair));
+    // The mask it cut agrees with the pair route's almost everywhere.
+    let (a, b) = (demo.root.join("single.png"), demo.root.join("pair.png"));
+    let s = demo.scene();
+    let out = run(&["mask", s.to_str().unwrap(), "--out", a.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("single"));
+    let two = Demo::new();
+    let out = run(&["mask", two.scene().to_str().unwrap(), "--out", b.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (a, b) = (image::open(a).unwrap().into_luma8(), image::open(b).unwrap().into_luma8());
+    let shadow = b.pixels().filter(|p| p.0[0] > 127).count();
+    let differ = a.pixels().zip(b.pixels()).filter(|(p, q)| (p.0[0] > 127) != (q.0[0] > 127)).count();
+    assert!(shadow > 1000 && differ * 50 < shadow, "{differ} pixels differ of {shadow}");
+}
+
+#[test]
+fn a_dark_striped_ground_and_another_shadow_do_not_fool_the_single_route() {
+    // Dark stripes across the whole ground (as dark as the shadow: a threshold on darkness
+    // would take them all), inside the shadow and out, and another object's shadow far away.
+    let demo = single_photo_demo();
+    let mut photo = demo.image("frame_with_object.png");
+    let (w, h) = photo.dimensions();
+    let object_color = |p: &Rgb<u8>| p.0[2] as i32 - p.0[0] as i32 > 60; // the demo's blue block
+    for y in 0..h {
+        for x in 0..w {
+            let p = photo.get_pixel_mut(x, y);
+            if (x + 2 * y) % 40 < 12 && !object_color(p) {
+                *p = Rgb(p.0.map(|v| (v as f32 * 0.45).round() as u8));
+            }
+        }
+    }
+    darken(&mut photo, 20..120, 380..460, 0.45);
+    demo.save("frame_with_object.png", &photo);
+    let r = estimate_photo(&demo.scene(), &[]);
+    assert_eq!(r["mask_preprocessing"]["route"], "single");
+    assert!(angle(&r) < 0.3, "{}° on a striped ground", angle(&r));
+}
+
+#[test]
+fn a_photo_without_the_objects_shadow_is_refused_on_the_single_route() {
+    let demo = single_photo_demo();
+    // The photo of the marker alone: nothing along any shadow outline is darker inside.
+    std::fs::copy(demo.root.join("frame.png"), demo.root.join("frame_with_object.png")).unwrap();
+    let s = demo.scene();
+    let out = run(&["estimate", s.to_str().unwrap(), "--mask", "photo", "--scorer", "cpu"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stdout));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no shadow found") && err.contains("inputs.frame_with_object"), "{err}");
+}
+
+#[test]
+fn a_shadow_across_the_marker_print_is_not_taken_for_a_camera_that_turned() {
+    // Scene 10 of this set: a cube whose shadow covers the marker's black and white print on a
+    // plain ground, the print the only texture in one quarter of the image. Shadowed black
+    // beside shadowed white once passed as unchanged background and the pair was refused.
+    let tmp = tempfile::tempdir().expect("tmp");
+    let set = tmp.path().join("set");
+    let made = run(&["synth", set.to_str().unwrap(), "--count", "11", "--seed", "5", "--models", "none"]);
+    assert!(made.status.success(), "{}", String::from_utf8_lossy(&made.stderr));
+    let r = estimate_photo(&set.join("scene_010/scene.toml"), &[]);
+    let m = &r["mask_preprocessing"];
+    assert!(m["shift"][0].as_f64().unwrap().abs() < 0.02 && m["shift"][1].as_f64().unwrap().abs() < 0.02, "{m}");
+    assert!(angle(&r) < 0.15, "{}°", angle(&r));
+}

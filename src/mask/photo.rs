@@ -191,8 +191,17 @@ pub fn extract_pair(
 
     // 2. The shift: integer search on every 4th pixel, then Gauss–Newton on the unchanged pixels.
     let whole = Rect { x0: 0, y0: 0, x1: w, y1: h };
-    let registration = Registration { photo: &photo_lum, reference: &balanced, w, h, background: &background };
-    let shift = refine_shift(&registration, integer_shift(&registration), whole).shift;
+    let coarse = Registration { photo: &photo_lum, reference: &balanced, w, h, background: &background };
+    let start = integer_shift(&coarse);
+    // The sub-pixel shift is measured only where nothing changed: not in the object's shadow
+    // (nor in any other new one), nor a few pixels around it. A pixel changed when the photo
+    // lies outside the range of the reference's 3 × 3 neighbourhood at the integer shift (an edge
+    // still a fraction of a pixel off stays inside it; a shadowed pixel does not), and the
+    // change is grown so that shadowed dark print beside shadowed white is left out too.
+    let changed = changed_pixels(&photo_lum, &balanced, w, h, start, &background);
+    let unchanged = |i: usize| background(i) && !changed[i];
+    let registration = Registration { photo: &photo_lum, reference: &balanced, w, h, background: &unchanged };
+    let shift = refine_shift(&registration, start, whole).shift;
     let moved = shift.0.hypot(shift.1);
     if moved > MAX_SHIFT_PX {
         return Err(format!(
@@ -365,6 +374,43 @@ fn integer_shift(r: &Registration) -> (f64, f64) {
     }
     best.1
 }
+
+/// Pixels where `photo` left the range of `reference`'s 3 × 3 neighbourhood at the integer
+/// shift `start` by more than `UNCHANGED`, grown by `CHANGE_GROWTH_PX` (see `extract_pair`).
+fn changed_pixels(
+    photo: &[f32],
+    reference: &[f32],
+    w: usize,
+    h: usize,
+    start: (f64, f64),
+    background: &dyn Fn(usize) -> bool,
+) -> Vec<bool> {
+    let (dx, dy) = (start.0 as i64, start.1 as i64);
+    let mut changed = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let i = y * w + x;
+            if !background(i) {
+                continue;
+            }
+            let (mut lo, mut hi, mut seen) = (f32::INFINITY, f32::NEG_INFINITY, false);
+            for ny in (y as i64 + dy - 1)..=(y as i64 + dy + 1) {
+                for nx in (x as i64 + dx - 1)..=(x as i64 + dx + 1) {
+                    if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                        continue;
+                    }
+                    let v = reference[ny as usize * w + nx as usize];
+                    (lo, hi, seen) = (lo.min(v), hi.max(v), true);
+                }
+            }
+            changed[i] = seen && (photo[i] < lo * (1.0 - UNCHANGED) || photo[i] > hi * (1.0 + UNCHANGED));
+        }
+    }
+    super::dilate(&changed, w, h, CHANGE_GROWTH_PX)
+}
+
+/// How far the changed pixels are grown before the shift is measured on the rest, pixels.
+const CHANGE_GROWTH_PX: usize = 3;
 
 /// Gauss–Newton refinement of the shift `start` on the unchanged background pixels of `part`.
 fn refine_shift(r: &Registration, start: (f64, f64), part: Rect) -> Aligned {
@@ -557,6 +603,49 @@ mod tests {
         // Only the shadow's outline may differ (its edges moved by a fraction of a pixel).
         let wrong = disagreement(&m.binary, &truth, &object);
         assert!(wrong <= 40, "{wrong} pixels wrong of {}", truth.iter().filter(|&&t| t).count());
+    }
+
+    #[test]
+    fn a_shadow_across_a_black_and_white_print_is_not_taken_for_a_camera_that_turned() {
+        // A checkered print (the marker's black and white) under the shadow, a rim of it lit: the
+        // shadowed black beside shadowed white stays within the tolerance of an edge, and must
+        // not count as evidence of where the reference lies.
+        let (w, h) = (96usize, 72usize);
+        let print = |x: usize, y: usize| -> f32 {
+            if (38..66).contains(&x) && (22..46).contains(&y) {
+                // Cells of 6 px, black or white at random (a periodic pattern would alias).
+                if ((x / 6) * 7 + (y / 6) * 13 + (x / 6) * (y / 6)) % 5 < 2 {
+                    0.05
+                } else {
+                    0.9
+                }
+            } else {
+                0.5
+            }
+        };
+        let object = |x: usize, y: usize| (30..40).contains(&x) && (20..34).contains(&y);
+        // A triangle, so its edges cut the print's cells unevenly.
+        let in_shadow = |x: usize, y: usize| x >= 40 && y >= 24 && (x - 40) + (y - 24) < 24;
+        let (mut photo, mut reference) = (Vec::new(), Vec::new());
+        for y in 0..h {
+            for x in 0..w {
+                let v = print(x, y);
+                reference.push([v; 3]);
+                let p = if object(x, y) {
+                    [0.8, 0.2, 0.2]
+                } else if in_shadow(x, y) {
+                    [v * 0.45; 3]
+                } else {
+                    [v; 3]
+                };
+                photo.push(p);
+            }
+        }
+        let strict: Vec<bool> = (0..w * h).map(|i| object(i % w, i / w)).collect();
+        let image = |pixels| LinearImage { width: w as u32, height: h as u32, pixels };
+        let m = extract_pair(&image(photo), &image(reference), &strict, &margin(&strict)).unwrap();
+        assert!(m.report.shift[0].abs() < 0.02 && m.report.shift[1].abs() < 0.02, "{:?}", m.report);
+        assert!((m.report.umbra_ratio - 0.45).abs() < 0.02, "{:?}", m.report);
     }
 
     #[test]

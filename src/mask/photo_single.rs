@@ -65,6 +65,11 @@ const MIN_ELEVATION_DEG: f64 = 3.0;
 const GRID_DEG: f64 = 1.5;
 const REFINED_CANDIDATES: usize = 6;
 
+/// The median contrast along the found outline (log luminance) below which the photo is said to
+/// show no shadow of the object: 0.1 is a tenth darker inside, a weak sun's shadow is darker by
+/// a third or more.
+const MIN_TYPICAL_CONTRAST: f32 = 0.1;
+
 /// Marker pixels darker than this fraction of the marker's white are its black cells.
 const MARKER_BLACK: f32 = 0.16;
 
@@ -105,14 +110,31 @@ impl Evidence {
     /// The outline contrast of `light`: Σ clamp(outside − inside) / √samples, samples every
     /// `step` pixels along the outline, `offset` pixels to either side. `None` with too few.
     fn contrast(&self, geometry: &dyn ShadowGeometry, light: DVec3, offset: f64, step: f64) -> Option<f64> {
+        let (mut sum, mut count) = (0f64, 0usize);
+        self.outline_samples(geometry, light, offset, step, |c| {
+            sum += f64::from(c);
+            count += 1;
+        });
+        (count >= MIN_SAMPLES).then(|| sum / (count as f64).sqrt())
+    }
+
+    /// Calls `f` with the clamped contrast (outside − inside, log luminance) of each usable
+    /// sample along `light`'s shadow outline.
+    fn outline_samples(
+        &self,
+        geometry: &dyn ShadowGeometry,
+        light: DVec3,
+        offset: f64,
+        step: f64,
+        mut f: impl FnMut(f32),
+    ) {
         let outline = geometry.outline(light);
         if outline.len() < 3 {
-            return None;
+            return;
         }
         // The outline's orientation in the image decides which side is outside.
         let area: f64 = (0..outline.len()).map(|k| outline[k].perp_dot(outline[(k + 1) % outline.len()])).sum();
         let outward_sign = if area > 0.0 { 1.0 } else { -1.0 };
-        let (mut sum, mut count) = (0f64, 0usize);
         for k in 0..outline.len() {
             let (a, b) = (outline[k], outline[(k + 1) % outline.len()]);
             let edge = b - a;
@@ -130,14 +152,11 @@ impl Evidence {
                 else {
                     continue;
                 };
-                if a != b {
-                    continue;
+                if a == b {
+                    f((outside - inside).clamp(-CONTRAST_CLAMP, CONTRAST_CLAMP));
                 }
-                sum += f64::from((outside - inside).clamp(-CONTRAST_CLAMP, CONTRAST_CLAMP));
-                count += 1;
             }
         }
-        (count >= MIN_SAMPLES).then(|| sum / (count as f64).sqrt())
     }
 }
 
@@ -414,6 +433,19 @@ pub fn extract_single(
     let Some((light, _)) = find_light(&evidence, geometry) else {
         return Err("no shadow found: no light makes the object's shadow darker than the ground around it".into());
     };
+    // The best outline must be a shadow's: darker inside along most of it, not a chance
+    // alignment with the ground's pattern (a photo without the object's shadow still has a best).
+    let mut samples = Vec::new();
+    evidence.outline_samples(geometry, light, 3.0, 1.0, |c| samples.push(c));
+    let typical = median(&mut samples).unwrap_or(0.0);
+    if typical < MIN_TYPICAL_CONTRAST {
+        return Err(format!(
+            "no shadow found: along the best outline of the object's shadow the photo is only {:.0} % darker inside \
+             than outside (a shadow is darker by {:.0} % or more)",
+            (1.0 - (-typical).exp()) * 100.0,
+            (1.0 - (-MIN_TYPICAL_CONTRAST).exp()) * 100.0
+        ));
+    }
     let Evidence { log, valid, class, .. } = evidence;
 
     // 2. The mask near the refined outline.
