@@ -208,3 +208,98 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     )?;
     Ok((estimate.evaluations, started.elapsed().as_secs_f64()))
 }
+
+/// The photo masks' figures (`--mask photo`): one route on one rendered scene.
+#[derive(Debug, Clone, Serialize)]
+pub struct PhotoBenchRow {
+    /// "pair" or "single".
+    pub route: &'static str,
+    pub width: u32,
+    pub height: u32,
+    /// Median seconds to extract the mask from the photos (reading them included).
+    pub extraction_seconds: f64,
+    /// Median seconds of the whole `umbra estimate --mask photo --scorer cpu` work (loading the
+    /// scene, extracting, preparing, umbra's search).
+    pub estimate_seconds: f64,
+    /// The estimate's angle to the rendered light, degrees.
+    pub angle_deg: f64,
+    pub repeats: usize,
+}
+
+/// Renders a photo pair of the unit cube at `width × height` (the bench camera, the marker,
+/// a plain ground) into `dir`, and times both photo routes on it: the mask's extraction and the
+/// whole estimate, `repeats` times each (medians).
+pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Result<Vec<PhotoBenchRow>> {
+    use crate::base::write_atomic;
+    let scene = bench_scene(BenchObject::Cube, width, height);
+    let marker_size = 1.6;
+    for (file, with_object) in [("frame.png", false), ("frame_with_object.png", true)] {
+        let style = crate::render::FrameStyle { with_object, marker_size, light: scene.light };
+        let img = crate::render::render_frame(&scene.camera, &scene.mesh, style);
+        let mut png = std::io::Cursor::new(Vec::new());
+        img.write_to(&mut png, image::ImageFormat::Png)
+            .map_err(|e| crate::Error::Write { path: dir.join(file), error: std::io::Error::other(e) })?;
+        write_atomic(&dir.join(file), png.get_ref())?;
+    }
+    let rows = crate::base::mat3_rows;
+    let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);
+    let (k, r) = (rows(scene.camera.k), rows(scene.camera.r));
+    let l = scene.light;
+    let scene_text = |frame: &str| {
+        format!(
+            "[camera]\nimage_size = [{width}, {height}]\nK = [{}, {}, {}]\nR = [{}, {}, {}]\nt = {}\ntransfer = \"linear\"\n\n\
+             [marker]\nsize = {marker_size}\n\n[object]\nkind = \"box\"\nsize = [1.0, 1.0, 1.0]\n\n\
+             [inputs]\n{frame}frame_with_object = \"frame_with_object.png\"\n\n[truth]\nlight = [{}, {}, {}]\nkind = \"gt\"\n",
+            fmt(k[0]),
+            fmt(k[1]),
+            fmt(k[2]),
+            fmt(r[0]),
+            fmt(r[1]),
+            fmt(r[2]),
+            fmt(scene.camera.t.to_array()),
+            l.x,
+            l.y,
+            l.z
+        )
+    };
+    let mut out = Vec::new();
+    for (route, frame) in [("pair", "frame = \"frame.png\"\n"), ("single", "")] {
+        let path = dir.join(format!("scene_{route}.toml"));
+        write_atomic(&path, scene_text(frame).as_bytes())?;
+        let loaded = crate::pipeline::load_scene(&path)?;
+        let mut extraction = Vec::new();
+        let mut whole = Vec::new();
+        let mut angle_deg = f64::NAN;
+        for _ in 0..repeats.max(1) {
+            let started = Instant::now();
+            crate::pipeline::photo_mask(&loaded)?;
+            extraction.push(started.elapsed().as_secs_f64());
+            let started = Instant::now();
+            let prepared = crate::pipeline::prepare(crate::pipeline::load_scene(&path)?, Some(crate::scene::PHOTO_MASK))?;
+            let estimate = crate::pipeline::run(
+                &prepared,
+                crate::search::Method::Umbra,
+                &SearchParams::default(),
+                &AtomicBool::new(false),
+                &mut |_| {},
+            )?;
+            whole.push(started.elapsed().as_secs_f64());
+            angle_deg = crate::base::angle_between(estimate.result.light, l).to_degrees();
+        }
+        out.push(PhotoBenchRow {
+            route,
+            width,
+            height,
+            extraction_seconds: median_of(&mut extraction),
+            estimate_seconds: median_of(&mut whole),
+            angle_deg,
+            repeats: repeats.max(1),
+        });
+    }
+    Ok(out)
+}
+
+fn median_of(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
+}

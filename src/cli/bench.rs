@@ -11,7 +11,9 @@ use clap::Args;
 use serde::Serialize;
 
 use umbra::base::write_atomic;
-use umbra::bench::{bench_scene, measure, table6, whole_command, BenchObject, BenchRow, BenchScene, Table6Row};
+use umbra::bench::{
+    bench_scene, measure, photo_masks, table6, whole_command, BenchObject, BenchRow, BenchScene, PhotoBenchRow, Table6Row,
+};
 use umbra::shadow::{CpuScorer, GpuScorer, Scorer};
 
 #[derive(Debug, Args)]
@@ -42,6 +44,8 @@ struct BenchReport {
     rows: Vec<BenchRow>,
     table6: Vec<Table6Row>,
     whole_command: WholeCommand,
+    /// The photo masks (`--mask photo`) at 640 × 480, both routes.
+    photo_masks: Vec<PhotoBenchRow>,
 }
 
 #[derive(Debug, Serialize)]
@@ -143,6 +147,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         .collect::<umbra::Result<Vec<_>>>()?
         .into_iter()
         .fold((0, f64::INFINITY), |best, r| if r.1 < best.1 { r } else { best });
+    eprintln!("bench: photo masks 640 × 480 …");
+    let photo = photo_masks(&dir, 640, 480, args.repeats.max(5));
     let _ = std::fs::remove_dir_all(&dir);
     let report = BenchReport {
         machine: machine(),
@@ -154,6 +160,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             seconds_total,
             directions_per_second: evaluations as f64 / seconds_total,
         },
+        photo_masks: photo?,
     };
     let md = markdown(&report, cpu.name());
     print!("{md}");
@@ -199,6 +206,21 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
         "\nWhole command ({}): {} evaluations in {:.3} s = {:.0} directions/s.\n",
         w.description, w.evaluations, w.seconds_total, w.directions_per_second
     );
+    let _ = writeln!(s, "## Photo masks (`--mask photo`, cube, 640 × 480, CPU scorer, medians)\n");
+    let _ = writeln!(s, "| route | extraction | whole estimate | angle to the truth | repeats |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|");
+    for p in &r.photo_masks {
+        let _ = writeln!(
+            s,
+            "| {} | {:.1} ms | {:.3} s | {:.4}° | {} |",
+            p.route,
+            p.extraction_seconds * 1e3,
+            p.estimate_seconds,
+            p.angle_deg,
+            p.repeats
+        );
+    }
+    let _ = writeln!(s);
     let _ = writeln!(
         s,
         "## Thesis Table 6 beside umbra ({table6_scorer} scorer, cube, 256 × 256, one cap as the thesis timed it)\n"
