@@ -26,6 +26,7 @@
 //! object.
 
 use image::{GrayImage, Luma};
+use rayon::prelude::*;
 
 use crate::base::images::LinearImage;
 
@@ -210,13 +211,14 @@ pub fn extract_pair(
         ));
     }
     let (hw, hh) = (w / 2, h / 2);
-    for quarter in [
+    let quarters = [
         Rect { x0: 0, y0: 0, x1: hw, y1: hh },
         Rect { x0: hw, y0: 0, x1: w, y1: hh },
         Rect { x0: 0, y0: hh, x1: hw, y1: h },
         Rect { x0: hw, y0: hh, x1: w, y1: h },
-    ] {
-        let local = refine_shift(&registration, shift, quarter);
+    ];
+    let locals: Vec<Aligned> = quarters.par_iter().map(|&q| refine_shift(&registration, shift, q)).collect();
+    for local in locals {
         let off = (local.shift.0 - shift.0).hypot(local.shift.1 - shift.1);
         if local.strength >= MIN_QUARTER_STRENGTH && off > MAX_QUARTER_DISAGREEMENT_PX {
             return Err(format!(
@@ -259,13 +261,18 @@ pub fn extract_pair(
     // The umbra ratio: the median of the shadowed pixels, refined twice with the midpoint.
     // Only the object's own shadow counts: the darker regions that touch the object's margin
     // (another shadow, darker or lighter, must not move the threshold the object's edge sits on).
-    let own = |limit: f32| -> Vec<bool> {
-        let dark: Vec<bool> = (0..w * h).map(|i| (measured[i] && ratio[i] < limit) || margin[i]).collect();
+    // The regions are those of the candidates (ratio below `SHADOW_CANDIDATE`), labelled once:
+    // the darker pixels the refinements take lie inside them.
+    let (labels, touching) = {
+        let dark: Vec<bool> = (0..w * h).map(|i| (measured[i] && ratio[i] < SHADOW_CANDIDATE) || margin[i]).collect();
         let (labels, count) = super::component_labels(&dark, w);
         let mut touching = vec![false; count + 1];
         for i in (0..w * h).filter(|&i| margin[i]) {
             touching[labels[i] as usize] = true;
         }
+        (labels, touching)
+    };
+    let own = |limit: f32| -> Vec<bool> {
         (0..w * h).map(|i| measured[i] && ratio[i] < limit && touching[labels[i] as usize]).collect()
     };
     let shadowed = |limit: f32| -> Vec<f32> {
@@ -342,7 +349,7 @@ struct Registration<'a> {
     reference: &'a [f32],
     w: usize,
     h: usize,
-    background: &'a dyn Fn(usize) -> bool,
+    background: &'a (dyn Fn(usize) -> bool + Sync),
 }
 
 /// The integer shift (reference sampled at x + d) with the least absolute difference on every
@@ -383,7 +390,7 @@ fn changed_pixels(
     w: usize,
     h: usize,
     start: (f64, f64),
-    background: &dyn Fn(usize) -> bool,
+    background: &(dyn Fn(usize) -> bool + Sync),
 ) -> Vec<bool> {
     let (dx, dy) = (start.0 as i64, start.1 as i64);
     let mut changed = vec![false; w * h];

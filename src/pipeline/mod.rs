@@ -203,7 +203,12 @@ pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
     let Some(photo_path) = &scene.inputs.frame_with_object else {
         return Err(Error::input(&scene.path, field, "--mask photo needs [inputs] frame_with_object"));
     };
-    let photo = LinearImage::read(photo_path, field, scene.transfer)?;
+    // Both photos are decoded at once (decoding is most of the extraction's time).
+    let (photo, reference) = rayon::join(
+        || LinearImage::read(photo_path, field, scene.transfer),
+        || scene.inputs.frame.as_ref().map(|path| LinearImage::read(path, "inputs.frame", scene.transfer)),
+    );
+    let photo = photo?;
     let camera = &scene.camera;
     if (photo.width, photo.height) != (camera.width, camera.height) {
         return Err(Error::input(
@@ -226,7 +231,7 @@ pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
             .map(|(mask, _)| mask)
             .map_err(|message| Error::input(photo_path, field, format!("{message} (the single-photo route)")));
     };
-    let reference = LinearImage::read(reference_path, "inputs.frame", scene.transfer)?;
+    let reference = reference.unwrap_or_else(|| LinearImage::read(reference_path, "inputs.frame", scene.transfer))?;
     mask::photo::extract_pair(&photo, &reference, &object, &margin)
         .map_err(|message| Error::input(photo_path, field, format!("{message} (against {})", reference_path.display())))
 }
