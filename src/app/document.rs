@@ -33,6 +33,9 @@ pub enum Backdrop {
     Frame,
     /// The same view with a real object (`inputs.frame_with_object`), for EGT annotation.
     FrameWithObject,
+    /// The photo mask's ratio image (photo / frame, or photo / lit level on the single route),
+    /// 1 shown as mid-gray: where the light dropped, and by how much.
+    Ratio,
 }
 
 pub struct Document {
@@ -46,6 +49,8 @@ pub struct Document {
     pub prepared: Prepared,
     pub frame: Arc<Texture>,
     pub frame_with_object: Option<Arc<Texture>>,
+    /// The ratio image, when the mask is the one from the photos.
+    pub ratio: Option<Arc<Texture>>,
     /// The light the viewport shows: annotated, typed, or taken from a search.
     pub light: DVec3,
     /// True when the user set the light by hand since the last save.
@@ -73,14 +78,17 @@ impl Document {
     pub fn from_text(path: &Path, text: String, mask_choice: Option<String>) -> Result<Document> {
         let scene = crate::pipeline::scene_from_toml_str(&text, path)?;
         let prepared = pipeline::prepare(scene.clone(), mask_choice.as_deref())?;
-        let frame = match &scene.inputs.frame {
-            Some(p) => load_frame(p, "inputs.frame", &scene)?,
-            None => mask_backdrop(&prepared, &scene),
-        };
         let frame_with_object = match &scene.inputs.frame_with_object {
-            Some(p) => Some(load_frame(p, "inputs.frame_with_object", &scene)?),
+            Some(p) => Some(Arc::new(load_frame(p, "inputs.frame_with_object", &scene)?)),
             None => None,
         };
+        // A scene of one photo shows that photo.
+        let frame = match (&scene.inputs.frame, &frame_with_object) {
+            (Some(p), _) => Arc::new(load_frame(p, "inputs.frame", &scene)?),
+            (None, Some(photo)) => photo.clone(),
+            (None, None) => Arc::new(mask_backdrop(&prepared, &scene)),
+        };
+        let ratio = ratio_texture(&prepared, &scene)?;
         let light = scene.truth.map(|t| t.light).unwrap_or_else(|| DVec3::new(0.4, 0.3, 0.8).normalize());
         Ok(Document {
             saved_text: String::new(),
@@ -88,8 +96,9 @@ impl Document {
             scene,
             mask_choice,
             prepared,
-            frame: Arc::new(frame),
-            frame_with_object: frame_with_object.map(Arc::new),
+            frame,
+            frame_with_object,
+            ratio: ratio.map(Arc::new),
             light,
             light_edited: false,
             undo: Vec::new(),
@@ -253,6 +262,7 @@ impl Document {
     /// Switches to another of the scene's masks.
     pub fn choose_mask(&mut self, name: Option<String>) -> Result<()> {
         let prepared = pipeline::prepare(self.scene.clone(), name.as_deref())?;
+        self.ratio = ratio_texture(&prepared, &self.scene)?.map(Arc::new);
         self.prepared = prepared;
         self.mask_choice = name;
         self.overlay_cache = None;
@@ -260,8 +270,9 @@ impl Document {
     }
 
     pub fn backdrop(&self, which: Backdrop) -> Arc<Texture> {
-        match (which, &self.frame_with_object) {
-            (Backdrop::FrameWithObject, Some(f)) => f.clone(),
+        match (which, &self.frame_with_object, &self.ratio) {
+            (Backdrop::FrameWithObject, Some(f), _) => f.clone(),
+            (Backdrop::Ratio, _, Some(r)) => r.clone(),
             _ => self.frame.clone(),
         }
     }
@@ -336,6 +347,23 @@ fn load_frame(path: &Path, field: &str, scene: &Scene) -> Result<Texture> {
         ));
     }
     Ok(Texture { id: next_texture_id(), width: w, height: h, rgba: img.into_raw() })
+}
+
+/// The photo mask's ratio image as a texture (ratio × 128, so 1 is mid-gray), when the mask is
+/// the one from the photos. The extraction runs again for it (a fraction of a second, only
+/// when the photo mask is chosen).
+fn ratio_texture(prepared: &Prepared, scene: &Scene) -> Result<Option<Texture>> {
+    if prepared.mask_name != crate::scene::PHOTO_MASK {
+        return Ok(None);
+    }
+    let photo = pipeline::photo_mask(scene)?;
+    let (w, h) = photo.binary.dimensions();
+    let mut rgba = Vec::with_capacity(w as usize * h as usize * 4);
+    for r in &photo.ratio {
+        let g = (r * 128.0).round().clamp(0.0, 255.0) as u8;
+        rgba.extend_from_slice(&[g, g, g, 255]);
+    }
+    Ok(Some(Texture { id: next_texture_id(), width: w, height: h, rgba }))
 }
 
 /// Without a frame the viewport shows the mask, dimmed, where it covers the frame.

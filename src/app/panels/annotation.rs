@@ -64,10 +64,17 @@ pub fn annotation_panel(app: &mut UmbraApp, ui: &mut Ui) {
             ui.label("Show");
             ui.selectable_value(&mut app.backdrop, Backdrop::Frame, "frame");
             ui.selectable_value(&mut app.backdrop, Backdrop::FrameWithObject, "frame with real object");
+            if doc.ratio.is_some() {
+                ui.selectable_value(&mut app.backdrop, Backdrop::Ratio, "ratio image")
+                    .on_hover_text("where the light dropped between the photos (mid-gray: unchanged; darker: shadow)");
+            }
         });
     }
     if let Some(est) = app.live.as_ref().and_then(|l| l.estimate.as_ref()) {
-        if ui.button("Start from the search result").clicked() {
+        // With the mask from the photos this is the objective EGT, refined here by hand.
+        let from_photos = doc.prepared.mask_name == crate::scene::PHOTO_MASK;
+        let label = if from_photos { "Start from the photos' estimate" } else { "Start from the search result" };
+        if ui.button(label).clicked() {
             if let Err(e) = doc.annotate(est.result.light) {
                 failure = Some(e.to_string());
             }
