@@ -4,12 +4,14 @@
 //! The data flow, one module per stage, each using only the stages before it
 //! (docs/architecture.md): `base` (files, images, angles, small matrices, the random generator)
 //! → `scene` (scene file, camera, object) and `mask` (preprocessing to M) → `pose` (the camera
-//! pose from the marker), `shadow` (the visible-shadow scorers) and `render` (synthetic frames)
-//! → `search` (the method: candidates, caps, umbra's search) → `report` (result file, trace,
-//! overlay) → `pipeline` (one estimate end to end, scene loading included) → `synth`,
-//! `experiments`, `bench` and `app` (cargo feature `app`: the desktop UI; nothing below it
-//! knows of it). The command line (feature `cli`) lives in the binary.
+//! pose from the marker), `shadow` (the visible-shadow scorers), `render` (synthetic frames) and
+//! `annotate` (the light from clicked vertical edges and their shadows) → `search` (the method:
+//! candidates, caps, umbra's search) → `report` (result file, trace, overlay) → `pipeline` (one
+//! estimate end to end, scene loading included) → `synth`, `experiments`, `bench` and `app`
+//! (cargo feature `app`: the desktop UI; nothing below it knows of it). The command line
+//! (feature `cli`) lives in the binary.
 
+pub mod annotate;
 #[cfg(feature = "app")]
 pub mod app;
 pub mod base;

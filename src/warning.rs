@@ -39,6 +39,9 @@ pub mod code {
     pub const SHADOW_OUTSIDE_IMAGE: &str = "shadow_outside_image";
     /// Part of the object lies outside the image.
     pub const OBJECT_OUTSIDE_IMAGE: &str = "object_outside_image";
+    /// Clicked edges and their shadows (`umbra egt --edge`) give lights further apart than
+    /// their click precision allows.
+    pub const EDGES_DISAGREE: &str = "edges_disagree";
     /// Every code, in the order docs/warnings.md lists them.
     pub const ALL: &[&str] = &[
         MASK_INVERTED,
@@ -47,5 +50,6 @@ pub mod code {
         LOW_IOU,
         SHADOW_OUTSIDE_IMAGE,
         OBJECT_OUTSIDE_IMAGE,
+        EDGES_DISAGREE,
     ];
 }

@@ -16,6 +16,7 @@ const RANKS: &[(&str, u32)] = &[
     ("shadow", 3),
     ("pose", 3),
     ("render", 3),
+    ("annotate", 3),
     ("search", 4),
     ("report", 5),
     ("pipeline", 6),
