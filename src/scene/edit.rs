@@ -21,8 +21,24 @@ fn number_array(values: &[f64]) -> Array {
     values.iter().map(|&x| rounded(x)).collect()
 }
 
-/// The scene file's text with `[truth]` set to `light` (normalized) and `kind`.
+/// The scene file's text with `[truth]` set to `light` (normalized) and `kind`; a
+/// `radius90_deg` of an earlier truth is removed (it described that light, not this one).
 pub fn with_truth(text: &str, path: &Path, light: DVec3, kind: TruthKind) -> Result<String> {
+    with_truth_radius(text, path, light, kind, None)
+}
+
+/// The scene file's text with `[truth]` set to `light` (normalized), `kind` and, when given,
+/// `radius90_deg` (the light's 90 % uncertainty radius, degrees); without one, the key is removed.
+pub fn with_truth_radius(
+    text: &str,
+    path: &Path,
+    light: DVec3,
+    kind: TruthKind,
+    radius90_deg: Option<f64>,
+) -> Result<String> {
+    if let Some(r) = radius90_deg.filter(|r| !(r.is_finite() && *r > 0.0 && *r < 180.0)) {
+        return Err(Error::input(path, "truth.radius90_deg", format!("{r} is not an angle between 0 and 180 degrees")));
+    }
     if !(light.is_finite() && light.length() > 0.0) {
         return Err(Error::input(path, "truth.light", format!("{light} is not a direction")));
     }
@@ -33,6 +49,12 @@ pub fn with_truth(text: &str, path: &Path, light: DVec3, kind: TruthKind) -> Res
     let truth = table_mut(&mut doc, "truth", path)?;
     truth["light"] = value(number_array(&light.normalize().to_array()));
     truth["kind"] = value(kind.as_str());
+    match radius90_deg {
+        Some(r) => truth["radius90_deg"] = value(rounded(r)),
+        None => {
+            truth.remove("radius90_deg");
+        }
+    }
     Ok(doc.to_string())
 }
 
@@ -242,6 +264,24 @@ mod tests {
         assert_eq!(parse_pose_text("  ").unwrap(), None);
         assert!(parse_pose_text("1 2 3").unwrap_err().contains("12 numbers"));
         assert!(parse_pose_text("1 2 x").unwrap_err().contains("\"x\""));
+    }
+
+    #[test]
+    fn a_truth_radius_is_saved_read_back_and_dropped_with_a_new_light() {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/scene.toml");
+        let light = DVec3::new(0.2, -0.3, 0.9).normalize();
+        let text = with_truth_radius(DEMO, &path, light, TruthKind::Egt, Some(1.25)).unwrap();
+        let truth = crate::scene::ParsedScene::from_toml_str(&text, &path).unwrap().truth.unwrap();
+        assert_eq!(truth.radius90_deg, Some(1.25));
+        // A light set without a radius does not keep the old light's.
+        let again = with_truth(&text, &path, light, TruthKind::Egt).unwrap();
+        assert!(!again.contains("radius90_deg"), "{again}");
+        let truth = crate::scene::ParsedScene::from_toml_str(&again, &path).unwrap().truth.unwrap();
+        assert_eq!(truth.radius90_deg, None);
+        let bad = with_truth_radius(DEMO, &path, light, TruthKind::Egt, Some(f64::NAN)).unwrap_err();
+        assert!(bad.to_string().contains("truth.radius90_deg"), "{bad}");
+        let read = crate::scene::ParsedScene::from_toml_str(&text.replace("1.25", "-1"), &path).unwrap_err();
+        assert!(read.to_string().contains("truth.radius90_deg"), "{read}");
     }
 
     #[test]

@@ -119,6 +119,9 @@ pub enum TruthKindField {
 pub struct TruthTable {
     pub light: Option<[f64; 3]>,
     pub kind: Option<TruthKindField>,
+    /// The light's 90 % uncertainty radius, degrees, when the truth was estimated with one
+    /// (`umbra egt --edge`).
+    pub radius90_deg: Option<f64>,
 }
 
 /// `[search]`: parameters of the search; what is missing takes the defaults (docs/formats.md).

@@ -105,6 +105,9 @@ pub struct Truth {
     /// Unit vector in the marker frame toward the light, z > 0.
     pub light: DVec3,
     pub kind: TruthKind,
+    /// The light's 90 % uncertainty radius, degrees (`[truth] radius90_deg`), when the truth
+    /// was estimated with one (`umbra egt --edge`).
+    pub radius90_deg: Option<f64>,
 }
 
 /// `[search]` as the file gives it (one type with the file's table: the values are checked by
@@ -479,5 +482,11 @@ fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {
         Some(file::TruthKindField::Egt) => TruthKind::Egt,
         None => return Err(err("kind", "missing (\"gt\" or \"egt\")".into())),
     };
-    Ok(Truth { light, kind })
+    let radius90_deg = match t.radius90_deg {
+        Some(r) if !(r.is_finite() && r > 0.0 && r < 180.0) => {
+            return Err(err("radius90_deg", format!("must be an angle in degrees between 0 and 180, not {r}")))
+        }
+        r => r,
+    };
+    Ok(Truth { light, kind, radius90_deg })
 }
