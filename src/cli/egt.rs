@@ -3,13 +3,20 @@
 //! `frame_with_object` against `frame` (`--mask photo`), umbra's method on it, and, with
 //! `--write`, the light saved as `[truth] light`, `kind = "egt"` in the scene file, its comments
 //! and everything else kept. A known truth (`kind = "gt"`) is replaced only with `--force`.
+//!
+//! With `--edge "FX,FY TX,TY SX,SY"` (repeatable) the light comes instead from vertical edges
+//! and their shadows clicked in the frame (`umbra::annotate::edge`): no mask and no second photo,
+//! only the camera's pose. `--click-sigma PX` sets the click precision the uncertainty assumes;
+//! `--write` also saves the 90 % radius as `[truth] radius90_deg`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
+use glam::DVec2;
 
-use umbra::base::{azimuth_elevation_deg, write_atomic};
+use umbra::annotate::edge::{self, EdgeClicks, EdgeError, EdgeLight};
+use umbra::base::{angle_between, azimuth_elevation_deg, write_atomic};
 use umbra::pipeline::{self, EstimateRequest, PrepareOptions, ScorerChoice};
 use umbra::scene::{TruthKind, PHOTO_MASK};
 use umbra::search::Method;
@@ -17,25 +24,43 @@ use umbra::Error;
 
 #[derive(Debug, Args)]
 pub struct EgtArgs {
-    /// The scene file (scene.toml) with `[inputs] frame` and `frame_with_object`.
+    /// The scene file (scene.toml) with `[inputs] frame` and `frame_with_object` (with --edge:
+    /// any scene with a camera pose).
     pub scene: PathBuf,
+    /// A vertical edge clicked in the frame: its foot on the plane, its top and the tip of its
+    /// shadow, frame pixels in umbra's convention (pixel (i, j)'s centre at (i + 0.5, j + 0.5)).
+    /// Repeat for more edges. The light then comes from the edges, not from the photos.
+    #[arg(long = "edge", value_name = "FX,FY TX,TY SX,SY", value_parser = parse_edge)]
+    pub edges: Vec<EdgeClicks>,
+    /// With --edge: the click precision, pixels (standard deviation per coordinate; default 1).
+    #[arg(long, value_name = "PX")]
+    pub click_sigma: Option<f64>,
     /// Save the light as the scene's `[truth]` (kind "egt").
     #[arg(long)]
     pub write: bool,
     /// With --write: replace a known truth (kind "gt") too.
     #[arg(long)]
     pub force: bool,
-    /// Also write the estimate's result file.
+    /// Also write the estimate's result file (with --edge: the light, its uncertainty and the
+    /// edges).
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// The scorer: cpu, gpu or auto.
-    #[arg(long, value_enum, default_value_t = ScorerChoice::Auto)]
-    pub scorer: ScorerChoice,
+    /// The scorer: cpu, gpu or auto (default auto; not with --edge).
+    #[arg(long, value_enum)]
+    pub scorer: Option<ScorerChoice>,
 }
 
 pub fn run(args: EgtArgs) -> Result<()> {
     if let Some(p) = &args.json {
         super::check_output_path(p, "--json", None)?;
+    }
+    if !args.edges.is_empty() {
+        return run_edges(&args);
+    }
+    if args.click_sigma.is_some() {
+        return Err(
+            Error::input("command line", "--click-sigma", "applies only with --edge (the clicks' precision)").into()
+        );
     }
     let scene = pipeline::load_scene(&args.scene)?;
     if args.write && !args.force && scene.truth.is_some_and(|t| t.kind == TruthKind::Gt) {
@@ -47,7 +72,8 @@ pub fn run(args: EgtArgs) -> Result<()> {
         .into());
     }
     let mut prepared = pipeline::prepare_with(scene, Some(PHOTO_MASK), &PrepareOptions::default())?;
-    let request = EstimateRequest { method: Some(Method::Umbra), scorer: args.scorer, ..Default::default() };
+    let scorer = args.scorer.unwrap_or(ScorerChoice::Auto);
+    let request = EstimateRequest { method: Some(Method::Umbra), scorer, ..Default::default() };
     let result = pipeline::estimate_result(&mut prepared, &request, super::cancel_flag())?;
     if let Some(p) = &args.json {
         write_atomic(p, &serde_json::to_vec_pretty(&result)?)?;
@@ -79,6 +105,134 @@ pub fn run(args: EgtArgs) -> Result<()> {
             umbra::scene::edit::with_truth(text, path, light, TruthKind::Egt)
         })?;
         println!("wrote        [truth] light and kind = \"egt\" into {}", args.scene.display());
+    }
+    Ok(())
+}
+
+/// `--edge "FX,FY TX,TY SX,SY"`: six finite numbers, the three points separated by spaces and
+/// each point's coordinates by a comma (any mix of commas and spaces is read the same way).
+fn parse_edge(text: &str) -> Result<EdgeClicks, String> {
+    let parts: Vec<&str> = text.split(|c: char| c == ',' || c.is_whitespace()).filter(|p| !p.is_empty()).collect();
+    if parts.len() != 6 {
+        return Err(format!(
+            "expected three points \"FX,FY TX,TY SX,SY\" (the foot, the top, the shadow tip: 6 numbers), got {} \
+             number{}",
+            parts.len(),
+            if parts.len() == 1 { "" } else { "s" }
+        ));
+    }
+    let mut v = [0.0; 6];
+    for (slot, part) in v.iter_mut().zip(&parts) {
+        *slot = match part.parse::<f64>() {
+            Ok(x) if x.is_finite() => x,
+            _ => return Err(format!("{part:?} is not a finite number (pixel coordinates)")),
+        };
+    }
+    Ok(EdgeClicks { foot: DVec2::new(v[0], v[1]), top: DVec2::new(v[2], v[3]), tip: DVec2::new(v[4], v[5]) })
+}
+
+/// An edge as the command line gave it, for error messages.
+fn edge_text(e: &EdgeClicks) -> String {
+    format!("{},{} {},{} {},{}", e.foot.x, e.foot.y, e.top.x, e.top.y, e.tip.x, e.tip.y)
+}
+
+/// What `--json` writes with --edge: the scene, then the light with its uncertainty and edges.
+#[derive(serde::Serialize)]
+struct EdgeFile<'a> {
+    scene: &'a Path,
+    method: &'static str,
+    #[serde(flatten)]
+    result: &'a EdgeLight,
+    angle_to_truth_deg: Option<f64>,
+}
+
+fn run_edges(args: &EgtArgs) -> Result<()> {
+    if args.scorer.is_some() {
+        return Err(
+            Error::input("command line", "--scorer", "does not apply with --edge: the edges score no shadow").into()
+        );
+    }
+    let sigma = args.click_sigma.unwrap_or(edge::DEFAULT_CLICK_SIGMA_PX);
+    if !(sigma.is_finite() && sigma > 0.0) {
+        return Err(Error::input(
+            "command line",
+            "--click-sigma",
+            format!("must be a positive number of pixels, not {sigma}"),
+        )
+        .into());
+    }
+    // The scene needs no mask here: only the camera and its pose.
+    let text = std::fs::read_to_string(&args.scene).map_err(|error| Error::Read { path: args.scene.clone(), error })?;
+    let scene = super::pose::scene_without_mask(&text, &args.scene)?;
+    if args.write && !args.force && scene.truth.is_some_and(|t| t.kind == TruthKind::Gt) {
+        return Err(Error::input(
+            &args.scene,
+            "truth.kind",
+            "the scene's truth is known (kind = \"gt\"); --force replaces it with the estimated one",
+        )
+        .into());
+    }
+    let found =
+        edge::light_from_edges(&scene.camera, scene.distortion.as_ref(), &args.edges, sigma).map_err(|e| match e {
+            EdgeError::Edge { edge, problem } => Error::input(
+                "command line",
+                format!("--edge #{} ({})", edge + 1, edge_text(&args.edges[edge])),
+                problem.to_string(),
+            ),
+            EdgeError::ClickSigma(_) => Error::input("command line", "--click-sigma", e.to_string()),
+            EdgeError::NoEdges => Error::input("command line", "--edge", e.to_string()),
+        })?;
+    let angle_to_truth_deg = scene.truth.map(|t| angle_between(t.light, found.light).to_degrees());
+    if let Some(p) = &args.json {
+        let file = EdgeFile { scene: &args.scene, method: "edges", result: &found, angle_to_truth_deg };
+        write_atomic(p, &serde_json::to_vec_pretty(&file)?)?;
+    }
+    for w in &found.warnings {
+        eprintln!("warning: {}: {}", w.code, w.message);
+    }
+    println!("scene        {}", args.scene.display());
+    println!(
+        "edges        {}, clicks ± {} px (standard deviation per coordinate){}",
+        found.edges.len(),
+        found.click_sigma_px,
+        if scene.distortion.is_some() { ", undistorted" } else { "" }
+    );
+    for (i, e) in found.edges.iter().enumerate() {
+        let (az, el) = azimuth_elevation_deg(e.light);
+        println!(
+            "edge {:<7} height {:.4}  azimuth {az:.3}°  elevation {el:.3}°  radius90 {:.3}°  residual {:.3}° ({:.2} σ)",
+            i + 1,
+            e.height,
+            e.radius90_deg,
+            e.residual_deg,
+            e.residual_sigmas
+        );
+    }
+    let l = found.light;
+    println!(
+        "light        [{:.6}, {:.6}, {:.6}]  azimuth {:.3}°  elevation {:.3}°",
+        l.x, l.y, l.z, found.azimuth_deg, found.elevation_deg
+    );
+    let (s_az, s_el) = found.sigma_azimuth_elevation_deg();
+    println!(
+        "uncertainty  radius90 {:.3}° (√(4.605 λmax): within it with ≥ 90 %)  σ {:.3}° × {:.3}°  σ azimuth {s_az:.3}°  σ elevation {s_el:.3}°",
+        found.radius90_deg, found.sigma_deg[0], found.sigma_deg[1]
+    );
+    if let (Some(t), Some(a)) = (&scene.truth, angle_to_truth_deg) {
+        println!("truth        {} given: {a:.4}° from it", t.kind.as_str());
+    }
+    if args.write {
+        let edited =
+            umbra::scene::edit::with_truth_radius(&text, &args.scene, l, TruthKind::Egt, Some(found.radius90_deg))?;
+        // Saved only once the edited text loads as a scene (as `pipeline::edit_scene_file`
+        // does, without requiring a mask).
+        super::pose::scene_without_mask(&edited, &args.scene)?;
+        write_atomic(&args.scene, edited.as_bytes())?;
+        println!(
+            "wrote        [truth] light, kind = \"egt\" and radius90_deg = {:.3} into {}",
+            found.radius90_deg,
+            args.scene.display()
+        );
     }
     Ok(())
 }

@@ -28,21 +28,27 @@ pub struct PoseArgs {
 /// Returns the scene and the text it was read from.
 pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
     let text = std::fs::read_to_string(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
+    let scene = scene_without_mask(&text, path)?;
+    Ok((scene, text))
+}
+
+/// Validates scene text as `load_scene` does: a missing `inputs.mask` (and no
+/// `frame_with_object` to extract one from) is filled with the estimator's output file, which
+/// is not read, so a scene that only gives the camera, the marker and a frame loads.
+pub fn scene_without_mask(text: &str, path: &Path) -> Result<Scene> {
     let mut table: toml::Table =
-        toml::from_str(&text).map_err(|e| Error::input(path, "scene", format!("not valid TOML: {e}")))?;
+        toml::from_str(text).map_err(|e| Error::input(path, "scene", format!("not valid TOML: {e}")))?;
     let needs_mask = match table.get("inputs") {
         Some(toml::Value::Table(t)) => !t.contains_key("mask"),
         _ => false,
     };
-    let text = if needs_mask {
-        if let Some(toml::Value::Table(t)) = table.get_mut("inputs") {
-            t.insert("mask".into(), toml::Value::String(umbra::render::estimator_inputs::SHADOW_MASK_FILE.into()));
-        }
-        toml::to_string(&table)?
-    } else {
-        text
-    };
-    Ok((umbra::pipeline::scene_from_toml_str(&text, path)?, text))
+    if !needs_mask {
+        return Ok(umbra::pipeline::scene_from_toml_str(text, path)?);
+    }
+    if let Some(toml::Value::Table(t)) = table.get_mut("inputs") {
+        t.insert("mask".into(), toml::Value::String(umbra::render::estimator_inputs::SHADOW_MASK_FILE.into()));
+    }
+    Ok(umbra::pipeline::scene_from_toml_str(&toml::to_string(&table)?, path)?)
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {
