@@ -280,6 +280,69 @@ fn clicking_a_vertex_shadow_sets_the_light_that_casts_it() {
 }
 
 #[test]
+fn clicking_an_edge_and_its_shadow_sets_the_light_with_its_radius() {
+    let (_dir, scene) = demo_copy();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("Click an edge and its shadow").click();
+    h.step();
+    h.step();
+    let camera = h.state().doc.as_ref().unwrap().scene.camera;
+    // The cube's vertical edge nearest the camera, its shadow cast by a light other than the
+    // scene's truth.
+    let eye = camera.center();
+    let foot = [(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)]
+        .map(|(x, y)| DVec3::new(x, y, 0.0))
+        .into_iter()
+        .min_by(|a, b| a.distance(eye).total_cmp(&b.distance(eye)))
+        .unwrap();
+    let top = foot + DVec3::Z;
+    let wanted = DVec3::new(-0.3, 0.5, 0.7).normalize();
+    let tip = top - wanted * (top.z / wanted.z);
+    let before = h.state().doc.as_ref().unwrap().light;
+    assert!(angle_between(before, wanted).to_degrees() > 10.0);
+    for (i, p) in [foot, top, tip].into_iter().enumerate() {
+        let app = h.state();
+        let pixel = camera.project(p).expect("in view");
+        let screen = app.view.to_screen(app.viewport_rect.expect("viewport"), pixel);
+        click_at(&mut h, screen);
+        let app = h.state();
+        if i < 2 {
+            assert_eq!(app.annotate.edge_clicks.len(), i + 1, "click {i} collected");
+            assert_eq!(app.doc.as_ref().unwrap().light, before, "no light before the third click");
+        }
+    }
+    h.step();
+    let app = h.state();
+    assert_eq!(app.annotate.edges.len(), 1);
+    let found = app.annotate.edge_light.as_ref().expect("the edge gives a light");
+    let doc = app.doc.as_ref().unwrap();
+    // The light shown is the library's for the clicks the app received; screen positions are
+    // f32 points, so it is the wanted light to a few thousandths of a pixel.
+    let library = umbra::annotate::light_from_edges(&camera, None, &app.annotate.edges, 1.0).unwrap();
+    assert!(angle_between(doc.light, library.light) < 1e-12);
+    assert!(angle_between(doc.light, wanted).to_degrees() < 0.05, "{} vs {wanted}", doc.light);
+    assert!((found.edges[0].height - 1.0).abs() < 1e-3);
+    assert_eq!(doc.light_radius90_deg(), Some(found.radius90_deg));
+    let radius90 = found.radius90_deg;
+    let radius = format!("± {radius90:.2}° (90 %)");
+    assert!(has_label_containing(&h, &radius), "the radius is shown: {radius}");
+
+    // Saved, the light keeps its radius.
+    h.get_by_label("Save as truth (egt)").click();
+    h.step();
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let saved = pipeline::scene_from_toml_str(&text, &scene).unwrap().truth.unwrap();
+    assert_eq!(saved.kind, TruthKind::Egt);
+    assert!(angle_between(saved.light, wanted).to_degrees() < 0.05);
+    assert!((saved.radius90_deg.unwrap() - radius90).abs() < 1e-6);
+
+    h.get_by_label("Clear the edges").click();
+    h.step();
+    assert!(h.state().annotate.edges.is_empty() && h.state().annotate.edge_light.is_none());
+}
+
+#[test]
 fn a_bad_scene_is_reported_in_the_app_which_keeps_running() {
     let (dir, scene) = demo_copy();
     let bad = dir.path().join("bad.toml");

@@ -50,6 +50,9 @@ pub struct Document {
     pub light: DVec3,
     /// True when the user set the light by hand since the last save.
     pub light_edited: bool,
+    /// A light computed with an uncertainty (from edges and their shadows) and its 90 % radius,
+    /// degrees: saved as `[truth] radius90_deg` while that light is the one shown.
+    radius90: Option<(DVec3, f64)>,
     undo: Vec<DVec3>,
     redo: Vec<DVec3>,
     last_edit: Option<Instant>,
@@ -92,6 +95,7 @@ impl Document {
             frame_with_object: frame_with_object.map(Arc::new),
             light,
             light_edited: false,
+            radius90: None,
             undo: Vec::new(),
             redo: Vec::new(),
             last_edit: None,
@@ -122,6 +126,19 @@ impl Document {
         self.light_edited = true;
         self.touch();
         Ok(())
+    }
+
+    /// Sets the light by hand with its 90 % uncertainty radius (degrees), which is saved with it
+    /// as long as the light is not changed.
+    pub fn annotate_with_radius(&mut self, v: DVec3, radius90_deg: f64) -> Result<()> {
+        self.annotate(v)?;
+        self.radius90 = Some((self.light, radius90_deg));
+        Ok(())
+    }
+
+    /// The 90 % radius of the light shown, when it was computed with one.
+    pub fn light_radius90_deg(&self) -> Option<f64> {
+        self.radius90.filter(|(l, _)| (*l - self.light).length() < 1e-12).map(|(_, r)| r)
     }
 
     /// Continues an edit already on the undo stack (a drag): no new undo step.
@@ -185,10 +202,10 @@ impl Document {
     }
 
     /// The text the file would hold if saved now: the edited text, with the annotated light
-    /// as the truth (kind "egt") when the light was set by hand.
+    /// as the truth (kind "egt", and its 90 % radius when it has one) when the light was set by hand.
     pub fn text_to_save(&self) -> Result<String> {
         if self.light_edited {
-            edit::with_truth(&self.text, self.path(), self.light, TruthKind::Egt)
+            edit::with_truth_radius(&self.text, self.path(), self.light, TruthKind::Egt, self.light_radius90_deg())
         } else {
             Ok(self.text.clone())
         }
@@ -243,6 +260,7 @@ impl Document {
         next.saved_text = std::mem::take(&mut self.saved_text);
         next.light = self.light;
         next.light_edited = self.light_edited;
+        next.radius90 = self.radius90;
         next.undo = std::mem::take(&mut self.undo);
         next.redo = std::mem::take(&mut self.redo);
         next.last_edit = Some(Instant::now());

@@ -42,7 +42,7 @@ pub struct Notice {
 }
 
 /// Annotation tools' state.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct Annotate {
     /// Clicking the viewport places the shadow of `vertex`.
     pub click_mode: bool,
@@ -50,6 +50,31 @@ pub struct Annotate {
     pub vertex: usize,
     /// Clicking the viewport collects the marker's corners (the manual pose), when `Some`.
     pub corners: Option<Vec<[f64; 2]>>,
+    /// Clicking the viewport collects vertical edges: foot, top, shadow tip, edge after edge.
+    pub edge_mode: bool,
+    /// The edges clicked in full.
+    pub edges: Vec<crate::annotate::EdgeClicks>,
+    /// The clicks of the edge being clicked (fewer than three), frame pixels.
+    pub edge_clicks: Vec<glam::DVec2>,
+    /// The click precision the edges' uncertainty assumes, pixels (standard deviation).
+    pub click_sigma_px: f64,
+    /// The light of `edges`, when they give one.
+    pub edge_light: Option<crate::annotate::EdgeLight>,
+}
+
+impl Default for Annotate {
+    fn default() -> Self {
+        Annotate {
+            click_mode: false,
+            vertex: 0,
+            corners: None,
+            edge_mode: false,
+            edges: Vec::new(),
+            edge_clicks: Vec::new(),
+            click_sigma_px: crate::annotate::edge::DEFAULT_CLICK_SIGMA_PX,
+            edge_light: None,
+        }
+    }
 }
 
 /// The "New scene" form.
@@ -199,7 +224,7 @@ impl UmbraApp {
                 }
                 self.view.refit();
                 self.backdrop = Backdrop::Frame;
-                self.annotate = Annotate { click_mode: false, vertex: top_vertex(&doc.scene.mesh), corners: None };
+                self.annotate = Annotate { vertex: top_vertex(&doc.scene.mesh), ..Annotate::default() };
                 self.recent.add(path);
                 self.info(format!("opened {}", path.display()));
                 self.doc = Some(doc);

@@ -1,11 +1,14 @@
-//! The viewport panel: the frame with the object and its shadow drawn through wgpu, and the
-//! corners clicked for a manual pose.
+//! The viewport panel: the frame with the object and its shadow drawn through wgpu, the
+//! corners clicked for a manual pose, and the edges clicked for the light (with their
+//! construction drawn over the frame).
 
 use egui::{Color32, RichText, Ui};
 
+use super::annotation::{edge_click, EDGE_COLOR};
 use crate::app::viewport::{self, Scenery};
-use crate::app::UmbraApp;
+use crate::app::{Annotate, UmbraApp};
 use crate::base::azimuth_elevation_deg;
+use crate::scene::Scene;
 
 pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
     ui.horizontal(|ui| {
@@ -68,6 +71,13 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
         }
         return;
     }
+    if app.annotate.edge_mode {
+        draw_edge_construction(ui, &app.view, app.viewport_rect, &app.annotate, &doc.scene);
+        if let Some(click) = interaction.clicked {
+            edge_click(app, click);
+        }
+        return;
+    }
     if let (Some(click), Some(vertex)) = (interaction.clicked, chosen_vertex) {
         // The light that casts the chosen vertex's shadow onto the clicked point of the plane.
         match doc.scene.camera.back_project_to_plane(glam::DVec2::new(click.x, click.y)) {
@@ -104,5 +114,56 @@ fn draw_clicked_corners(ui: &Ui, view: &viewport::View, rect: Option<egui::Rect>
         if i > 0 {
             painter.line_segment([points[i - 1], *p], egui::Stroke::new(1.0, color));
         }
+    }
+}
+
+/// The edges clicked so far and their construction: each edge (foot F to top T), the line from
+/// its top to the tip S of its shadow (along the light), the shadow itself (F to S, dashed),
+/// the points labelled with the edge's number, and, once the edges give a light, a cross where
+/// that light puts each tip (so an edge that disagrees shows its miss).
+fn draw_edge_construction(ui: &Ui, view: &viewport::View, rect: Option<egui::Rect>, a: &Annotate, scene: &Scene) {
+    let Some(rect) = rect else { return };
+    let painter = ui.painter_at(rect);
+    let screen = |p: glam::DVec2| view.to_screen(rect, p);
+    let thin = egui::Stroke::new(1.5, EDGE_COLOR);
+    let mark = |p: egui::Pos2, label: String| {
+        painter.circle_stroke(p, 5.0, egui::Stroke::new(2.0, EDGE_COLOR));
+        painter.text(
+            p + egui::vec2(7.0, -7.0),
+            egui::Align2::LEFT_BOTTOM,
+            label,
+            egui::FontId::proportional(14.0),
+            EDGE_COLOR,
+        );
+    };
+    for (i, e) in a.edges.iter().enumerate() {
+        let (f, t, s) = (screen(e.foot), screen(e.top), screen(e.tip));
+        painter.line_segment([f, t], egui::Stroke::new(2.5, EDGE_COLOR));
+        painter.line_segment([t, s], thin);
+        painter.extend(egui::Shape::dashed_line(&[f, s], thin, 5.0, 4.0));
+        let n = i + 1;
+        mark(f, format!("F{n}"));
+        mark(t, format!("T{n}"));
+        mark(s, format!("S{n}"));
+    }
+    let n = a.edges.len() + 1;
+    let partial: Vec<egui::Pos2> = a.edge_clicks.iter().map(|p| screen(*p)).collect();
+    if let [f, t] = partial[..] {
+        painter.line_segment([f, t], egui::Stroke::new(2.5, EDGE_COLOR));
+    }
+    for (p, letter) in partial.iter().zip(["F", "T"]) {
+        mark(*p, format!("{letter}{n}"));
+    }
+    let Some(found) = &a.edge_light else { return };
+    let l = found.light;
+    for e in &found.edges {
+        let tip = e.top - l * (e.top.z / l.z);
+        let Some(pinhole) = scene.camera.project(tip) else { continue };
+        let seen = scene.distortion.map_or(pinhole, |d| d.distort_pixel(&scene.camera.k, pinhole));
+        let p = screen(seen);
+        let arm = egui::vec2(4.0, 4.0);
+        let stroke = egui::Stroke::new(1.5, Color32::WHITE);
+        painter.line_segment([p - arm, p + arm], stroke);
+        painter.line_segment([p + egui::vec2(-4.0, 4.0), p + egui::vec2(4.0, -4.0)], stroke);
     }
 }
