@@ -128,13 +128,11 @@ fn draw_edge_construction(ui: &Ui, view: &viewport::View, rect: Option<egui::Rec
     let thin = egui::Stroke::new(1.5, EDGE_COLOR);
     let mark = |p: egui::Pos2, label: String| {
         painter.circle_stroke(p, 5.0, egui::Stroke::new(2.0, EDGE_COLOR));
-        painter.text(
-            p + egui::vec2(7.0, -7.0),
-            egui::Align2::LEFT_BOTTOM,
-            label,
-            egui::FontId::proportional(14.0),
-            EDGE_COLOR,
-        );
+        // On a dark plate: the frame behind a label may be as bright as the label.
+        let galley = painter.layout_no_wrap(label, egui::FontId::proportional(14.0), EDGE_COLOR);
+        let at = p + egui::vec2(7.0, -7.0 - galley.size().y);
+        painter.rect_filled(egui::Rect::from_min_size(at, galley.size()).expand(2.0), 3.0, Color32::from_black_alpha(170));
+        painter.galley(at, galley, EDGE_COLOR);
     };
     for (i, e) in a.edges.iter().enumerate() {
         let (f, t, s) = (screen(e.foot), screen(e.top), screen(e.tip));
