@@ -215,7 +215,8 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
     );
     let (s_az, s_el) = found.sigma_azimuth_elevation_deg();
     println!(
-        "uncertainty  radius90 {:.3}° (√(4.605 λmax): within it with ≥ 90 %)  σ {:.3}° × {:.3}°  σ azimuth {s_az:.3}°  σ elevation {s_el:.3}°",
+        "uncertainty  radius90 {:.3}° (the light within it with ≥ 90 %)  σ major {:.3}°  minor {:.3}°  σ azimuth \
+         {s_az:.3}°  elevation {s_el:.3}°",
         found.radius90_deg, found.sigma_deg[0], found.sigma_deg[1]
     );
     if let (Some(t), Some(a)) = (&scene.truth, angle_to_truth_deg) {

@@ -131,7 +131,11 @@ fn draw_edge_construction(ui: &Ui, view: &viewport::View, rect: Option<egui::Rec
         // On a dark plate: the frame behind a label may be as bright as the label.
         let galley = painter.layout_no_wrap(label, egui::FontId::proportional(14.0), EDGE_COLOR);
         let at = p + egui::vec2(7.0, -7.0 - galley.size().y);
-        painter.rect_filled(egui::Rect::from_min_size(at, galley.size()).expand(2.0), 3.0, Color32::from_black_alpha(170));
+        painter.rect_filled(
+            egui::Rect::from_min_size(at, galley.size()).expand(2.0),
+            3.0,
+            Color32::from_black_alpha(170),
+        );
         painter.galley(at, galley, EDGE_COLOR);
     };
     for (i, e) in a.edges.iter().enumerate() {
