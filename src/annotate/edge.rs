@@ -383,16 +383,16 @@ fn construct(
     let w0 = origin - foot;
     let b = dir.z;
     let denom = 1.0 - b * b;
-    if !(denom > 1e-12) {
+    if denom.is_nan() || denom <= 1e-12 {
         return Err(EdgeProblem::AlongEdge);
     }
     let (d, e) = (dir.dot(w0), w0.z);
     let s = (b * e - d) / denom;
     let height = (e - b * d) / denom;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return Err(EdgeProblem::TopBehind);
     }
-    if !(height > 0.0) {
+    if height.is_nan() || height <= 0.0 {
         return Err(EdgeProblem::NotAbove { height });
     }
     let top = foot + DVec3::Z * height;

@@ -164,7 +164,10 @@ fn edge_section(app: &mut UmbraApp, ui: &mut Ui, failure: &mut Option<String>) {
             ))
             .color(EDGE_COLOR),
         )
-        .on_hover_text("the light from the clicked edges; the radius holds the true light with at least 90 % probability for clicks off by the click precision");
+        .on_hover_text(
+            "the light from the clicked edges; the radius holds the true light with at least 90 % probability for \
+             clicks off by the click precision",
+        );
         for (i, e) in found.edges.iter().enumerate() {
             ui.label(
                 RichText::new(format!(

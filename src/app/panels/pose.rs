@@ -47,6 +47,7 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
             {
                 app.annotate.corners = Some(Vec::new());
                 app.annotate.click_mode = false;
+                app.annotate.edge_mode = false;
             }
         }
     }
