@@ -70,9 +70,9 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
         });
         if let Some(doc) = &mut app.doc {
             let mut names: Vec<String> = doc.scene.inputs.masks.iter().map(|(n, _)| n.clone()).collect();
-            // The shadow extracted from the photos, where the scene has the pair.
-            let inputs = &doc.scene.inputs;
-            if inputs.frame.is_some() && inputs.frame_with_object.is_some() {
+            // The shadow extracted from the photos, where the scene has them (the pair, or the
+            // photo with the object alone).
+            if doc.scene.inputs.frame_with_object.is_some() {
                 names.push(crate::scene::PHOTO_MASK.to_string());
             }
             if !names.is_empty() {
