@@ -41,7 +41,8 @@ pub struct EstimateArgs {
     /// by their median, so one bad mask of three or more cannot pull the answer.
     #[arg(long, value_delimiter = ',')]
     pub ensemble: Vec<String>,
-    /// A mask named in [inputs.masks], or a mask file.
+    /// A mask named in [inputs.masks], a mask file, "photo" (the mask extracted from [inputs]
+    /// frame_with_object against frame) or "photo:NAME" (from the photos [inputs.photos.NAME]).
     #[arg(long)]
     pub mask: Option<String>,
     #[command(flatten)]

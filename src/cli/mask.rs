@@ -24,6 +24,10 @@ pub struct MaskArgs {
     /// Also write the ratio image (PNG, photo / reference: 128 = unchanged, 0 = black).
     #[arg(long)]
     pub ratio: Option<PathBuf>,
+    /// Which photos: "photo" ([inputs] frame_with_object against frame) or "photo:NAME" (the
+    /// variant [inputs.photos.NAME]).
+    #[arg(long, default_value = umbra::scene::PHOTO_MASK)]
+    pub mask: String,
 }
 
 pub fn run(args: MaskArgs) -> Result<()> {
@@ -34,7 +38,16 @@ pub fn run(args: MaskArgs) -> Result<()> {
     }
     let scene = umbra::pipeline::load_scene(&args.scene)?;
     let started = std::time::Instant::now();
-    let photo = umbra::pipeline::photo_mask(&scene)?;
+    if !umbra::scene::is_photo_mask(&args.mask) {
+        return Err(umbra::Error::input(
+            "command line",
+            "--mask",
+            format!("umbra mask extracts masks from photos: \"photo\" or \"photo:NAME\", not {:?}", args.mask),
+        )
+        .into());
+    }
+    let input = umbra::pipeline::photo_input(&scene, &args.mask)?;
+    let photo = umbra::pipeline::photo_mask_from(&scene, &input)?;
     let seconds = started.elapsed().as_secs_f64();
     write_atomic(&args.out, &png_bytes_gray(&photo.binary)?)?;
     if let Some(p) = &args.soft {
@@ -50,7 +63,8 @@ pub fn run(args: MaskArgs) -> Result<()> {
     }
     let r = &photo.report;
     println!("scene        {}", scene.path.display());
-    println!("route        {} (frame_with_object against frame), {:.3} s", r.route, seconds);
+    let against = input.reference.as_ref().map_or(String::new(), |p| format!(" against {}", p.display()));
+    println!("route        {} ({}{against}), {:.3} s", r.route, input.photo.display(), seconds);
     println!("gain         R {:.4}  G {:.4}  B {:.4}", r.gain[0], r.gain[1], r.gain[2]);
     println!("shift        {:+.3}, {:+.3} px", r.shift[0], r.shift[1]);
     println!("umbra ratio  {:.3} (threshold {:.3})", r.umbra_ratio, r.threshold);

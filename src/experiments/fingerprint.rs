@@ -50,9 +50,9 @@ pub(super) fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fn
     }
     if let Ok((name, path)) = scene.mask_path(plan.mask.as_deref()) {
         h = h.bytes(&std::fs::read(path).unwrap_or_default());
-        // The mask from the photos depends on the frame without the object too.
-        if name == crate::scene::PHOTO_MASK {
-            if let Some(frame) = &scene.inputs.frame {
+        // A mask from the photos depends on the frame without the object too.
+        if crate::scene::is_photo_mask(&name) {
+            if let Some(frame) = crate::pipeline::photo_input(scene, &name).ok().and_then(|i| i.reference) {
                 h = h.bytes(&std::fs::read(frame).unwrap_or_default());
             }
         }

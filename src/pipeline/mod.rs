@@ -16,7 +16,7 @@ use crate::base::{angle_between, azimuth_elevation_deg};
 use crate::mask::{self, ObjectRegion, Polarity, PreprocessReport, Selection, ShadowMask};
 use crate::report::result::{InitialLight, Params, PoseInfo, ResultFile, Seconds, TruthLight, UMBRA_UNUSED_PARAMS};
 use crate::scene::camera::Camera;
-use crate::scene::{Scene, PHOTO_MASK};
+use crate::scene::{is_photo_mask, Scene, PHOTO_MASK, PHOTO_VARIANT_PREFIX};
 use crate::search::candidates::shadow_points;
 use crate::search::{
     estimate_thesis, estimate_umbra, Estimate, Method, Observer, SearchParams, UmbraOptions, UmbraView,
@@ -170,12 +170,13 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
 pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
     let started = Instant::now();
     let (mask_name, mask_path) = scene.mask_path(mask_choice)?;
-    if mask_name == PHOTO_MASK {
+    if is_photo_mask(&mask_name) {
         // The mask from the photos is in the frame's pixels, white where shadow.
-        let photo = photo_mask(&scene)?;
+        let input = photo_input(&scene, &mask_name)?;
+        let photo = photo_mask_from(&scene, &input)?;
         scene.inputs.mask_region = None;
         let options = PrepareOptions { polarity: PolarityChoice::White };
-        let field = "inputs.frame_with_object".to_string();
+        let field = input.photo_field;
         let image = MaskImage { gray: photo.binary, fraction: Some(photo.soft) };
         let mut prepared = prepare_gray(scene, mask_name, mask_path, field, image, &options, started)?;
         prepared.selection_thesis.photo = Some(photo.report.clone());
@@ -195,23 +196,74 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
 /// neighbours, pixels: the pose's uncertainty and the object's anti-aliased outline.
 pub const PHOTO_OBJECT_MARGIN_PX: u32 = 2;
 
+/// The photos a photo mask is extracted from, as `photo_input` resolves a mask choice: the
+/// photo with the object, the reference without it (None: the photo alone, the single route),
+/// how their values relate to light, and the scene fields they came from, for messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotoInput {
+    pub photo: PathBuf,
+    pub reference: Option<PathBuf>,
+    pub transfer: crate::base::images::Transfer,
+    /// "inputs.frame_with_object", or "inputs.photos.NAME.frame_with_object".
+    pub photo_field: String,
+    /// "inputs.frame", or "inputs.photos.NAME.frame".
+    pub reference_field: String,
+}
+
+/// The photos of the photo mask `choice`: `photo` is `[inputs] frame_with_object` against
+/// `[inputs] frame` in `[camera] transfer`; `photo:NAME` is `[inputs.photos.NAME]`, in its own
+/// `transfer` or the camera's.
+pub fn photo_input(scene: &Scene, choice: &str) -> Result<PhotoInput> {
+    if let Some(name) = choice.strip_prefix(PHOTO_VARIANT_PREFIX) {
+        let v = scene.photo_variant(name)?;
+        let field = |key: &str| format!("inputs.photos.{name}.{key}");
+        return Ok(PhotoInput {
+            photo: v.frame_with_object.clone(),
+            reference: v.frame.clone(),
+            transfer: v.transfer.unwrap_or(scene.transfer),
+            photo_field: field("frame_with_object"),
+            reference_field: field("frame"),
+        });
+    }
+    if choice != PHOTO_MASK {
+        return Err(Error::input(&scene.path, "--mask", format!("{choice:?} is not a mask from the photos")));
+    }
+    let Some(photo) = &scene.inputs.frame_with_object else {
+        return Err(Error::input(
+            &scene.path,
+            "inputs.frame_with_object",
+            "--mask photo needs [inputs] frame_with_object",
+        ));
+    };
+    Ok(PhotoInput {
+        photo: photo.clone(),
+        reference: scene.inputs.frame.clone(),
+        transfer: scene.transfer,
+        photo_field: "inputs.frame_with_object".into(),
+        reference_field: "inputs.frame".into(),
+    })
+}
+
 /// The shadow mask extracted from the scene's photos (`--mask photo`, `umbra mask`): the pair
 /// route, `frame_with_object` against `frame`, in linear light (`[camera] transfer`).
 pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
-    let field = "inputs.frame_with_object";
-    let Some(photo_path) = &scene.inputs.frame_with_object else {
-        return Err(Error::input(&scene.path, field, "--mask photo needs [inputs] frame_with_object"));
-    };
-    let Some(reference_path) = &scene.inputs.frame else {
+    photo_mask_from(scene, &photo_input(scene, PHOTO_MASK)?)
+}
+
+/// The shadow mask extracted from the photos `input` (see `photo_input`).
+pub fn photo_mask_from(scene: &Scene, input: &PhotoInput) -> Result<mask::photo::PhotoMask> {
+    let field = input.photo_field.as_str();
+    let photo_path = &input.photo;
+    let Some(reference_path) = &input.reference else {
         return Err(Error::input(
             &scene.path,
-            "inputs.frame",
+            &input.reference_field,
             "the mask from one photo alone (no [inputs] frame to compare with) is not available yet: give the frame \
              without the object, or a mask file",
         ));
     };
-    let photo = LinearImage::read(photo_path, field, scene.transfer)?;
-    let reference = LinearImage::read(reference_path, "inputs.frame", scene.transfer)?;
+    let photo = LinearImage::read(photo_path, field, input.transfer)?;
+    let reference = LinearImage::read(reference_path, &input.reference_field, input.transfer)?;
     let camera = &scene.camera;
     if (photo.width, photo.height) != (camera.width, camera.height) {
         return Err(Error::input(

@@ -272,6 +272,9 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
         None => inputs.remove("mask_region"),
     };
     inputs.remove("masks");
+    // The photo variants' paths are relative to the original scene's folder, and the prepared
+    // scene's mask is the estimator's, not one from photos.
+    inputs.remove("photos");
     inputs.insert("frame".into(), path_value(frame_path));
     if let Some(p) = &scene.inputs.frame_with_object {
         inputs.insert("frame_with_object".into(), path_value(p));

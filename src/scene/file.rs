@@ -103,6 +103,21 @@ pub struct InputsTable {
     pub mask_polarity: Option<MaskPolarityField>,
     pub frame: Option<String>,
     pub frame_with_object: Option<String>,
+    /// Named photo variants (`[inputs.photos.NAME]`, `--mask photo:NAME`), ordered by name.
+    pub photos: Option<BTreeMap<String, PhotoTable>>,
+}
+
+/// `[inputs.photos.NAME]`: another photo of the view to extract the shadow mask from (a
+/// nuisance of a synthetic set, a second exposure): the photo with the object and, for the pair
+/// route, the reference without it.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PhotoTable {
+    pub frame_with_object: Option<String>,
+    /// Absent: the photo alone (the single route).
+    pub frame: Option<String>,
+    /// How these photos' values relate to light; absent: `[camera] transfer`.
+    pub transfer: Option<crate::base::images::Transfer>,
 }
 
 /// How the true light of a scene is known.
@@ -160,7 +175,7 @@ fn locate_error(table: &toml::Table, file: &Path) -> Option<Error> {
             "camera" => probe::<CameraTable>(section, value),
             "marker" => probe::<MarkerTable>(section, value),
             "object" => probe::<ObjectTable>(section, value),
-            "inputs" => probe::<InputsTable>(section, value),
+            "inputs" => probe::<InputsTable>(section, value).map(|found| probe_photos(value).unwrap_or(found)),
             "truth" => probe::<TruthTable>(section, value),
             "search" => probe::<SearchSection>(section, value),
             _ => Some((
@@ -189,6 +204,14 @@ fn probe<T: DeserializeOwned>(section: &str, value: &toml::Value) -> Option<(Str
             .err()
             .map(|e| (format!("{section}.{key}"), suggest_known_key(key, e.message().trim_end())))
     })
+}
+
+/// The key at fault inside `[inputs.photos.NAME]` ("inputs.photos.NAME.key", or
+/// "inputs.photos.NAME" for a variant that is not a table), which `probe` on `[inputs]` can only
+/// call "inputs.photos".
+fn probe_photos(inputs: &toml::Value) -> Option<(String, String)> {
+    let photos = inputs.get("photos")?.as_table()?;
+    photos.iter().find_map(|(name, variant)| probe::<PhotoTable>(&format!("inputs.photos.{name}"), variant))
 }
 
 /// The sections a scene file may have.

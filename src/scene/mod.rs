@@ -64,6 +64,41 @@ pub struct Marker {
 /// `[inputs.masks]` may not use it.
 pub const PHOTO_MASK: &str = "photo";
 
+/// The prefix of the mask names that choose a named photo variant (`--mask photo:NAME`,
+/// `[inputs.photos.NAME]`); reserved in `[inputs.masks]` as `photo` is.
+pub const PHOTO_VARIANT_PREFIX: &str = "photo:";
+
+/// Whether a mask name (as `--mask` or a result's `mask` name gives it) is a mask extracted from
+/// photos: `photo` or `photo:NAME`.
+pub fn is_photo_mask(name: &str) -> bool {
+    name == PHOTO_MASK || name.starts_with(PHOTO_VARIANT_PREFIX)
+}
+
+/// Why `name` cannot name a photo variant (`[inputs.photos.NAME]`), or `None`: a name is
+/// letters, digits, `_`, `-` and `.`, so that `photo:NAME` needs no quoting in a comma-separated
+/// `--masks` list and stays readable as a folder name.
+pub fn photo_variant_name_error(name: &str) -> Option<String> {
+    if name.is_empty() {
+        return Some("a photo variant needs a name".into());
+    }
+    name.chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || "_-.".contains(*c)))
+        .map(|c| format!("the name {name:?} holds {c:?}: use letters, digits, '_', '-' and '.'"))
+}
+
+/// `[inputs.photos.NAME]`: a named photo variant, paths resolved relative to the scene file's
+/// folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotoVariant {
+    pub name: String,
+    /// The photo with the object.
+    pub frame_with_object: PathBuf,
+    /// The reference without it; `None`: the photo alone (the single route).
+    pub frame: Option<PathBuf>,
+    /// How its values relate to light; `None`: the scene's `[camera] transfer`.
+    pub transfer: Option<crate::base::images::Transfer>,
+}
+
 /// `[inputs]`, paths resolved relative to the scene file's folder.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Inputs {
@@ -78,6 +113,8 @@ pub struct Inputs {
     pub mask_black: bool,
     pub frame: Option<PathBuf>,
     pub frame_with_object: Option<PathBuf>,
+    /// Named photo variants (`[inputs.photos.NAME]`), ordered by name.
+    pub photos: Vec<PhotoVariant>,
 }
 
 /// How the true light is known.
@@ -235,6 +272,9 @@ impl Scene {
                 )),
             };
         }
+        if let Some(name) = wanted.strip_prefix(PHOTO_VARIANT_PREFIX) {
+            return self.photo_variant(name).map(|v| (wanted.to_string(), v.frame_with_object.clone()));
+        }
         if let Some((name, path)) = self.inputs.masks.iter().find(|(n, _)| n == wanted) {
             return Ok((name.clone(), path.clone()));
         }
@@ -249,6 +289,23 @@ impl Scene {
             "--mask",
             format!("no mask named {wanted} in [inputs.masks] (known: {known}) and no such file"),
         ))
+    }
+}
+
+impl Scene {
+    /// The photo variant `[inputs.photos.NAME]` (`--mask photo:NAME`); an error lists the
+    /// variants the scene declares.
+    pub fn photo_variant(&self, name: &str) -> Result<&PhotoVariant> {
+        self.inputs.photos.iter().find(|v| v.name == name).ok_or_else(|| {
+            let known: Vec<String> =
+                self.inputs.photos.iter().map(|v| format!("{PHOTO_VARIANT_PREFIX}{}", v.name)).collect();
+            let known = if known.is_empty() { "none".to_string() } else { known.join(", ") };
+            Error::input(
+                &self.path,
+                "--mask",
+                format!("no photo variant named {name:?} in [inputs.photos] (known: {known})"),
+            )
+        })
     }
 }
 
@@ -429,10 +486,13 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
             return Err(err("mask", "missing (the shadow mask image, or frame_with_object to extract it from)".into()))
         }
     };
-    if t.masks.iter().flatten().any(|(name, _)| name == PHOTO_MASK) {
+    if let Some((name, _)) = t.masks.iter().flatten().find(|(name, _)| is_photo_mask(name)) {
         return Err(err(
-            &format!("masks.{PHOTO_MASK}"),
-            format!("\"{PHOTO_MASK}\" is reserved for the mask extracted from the photos (--mask {PHOTO_MASK})"),
+            &format!("masks.{name}"),
+            format!(
+                "\"{PHOTO_MASK}\" and names starting with \"{PHOTO_VARIANT_PREFIX}\" are reserved for the masks \
+                 extracted from the photos (--mask {PHOTO_MASK}, --mask {PHOTO_VARIANT_PREFIX}NAME)"
+            ),
         ));
     }
     let masks = t
@@ -456,6 +516,27 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
         mask_black: t.mask_polarity == Some(file::MaskPolarityField::Black),
         frame: t.frame.as_deref().map(|p| resolve("frame", p)).transpose()?,
         frame_with_object: t.frame_with_object.as_deref().map(|p| resolve("frame_with_object", p)).transpose()?,
+        photos: t
+            .photos
+            .iter()
+            .flatten()
+            .map(|(name, v)| {
+                let field = |key: &str| format!("photos.{name}.{key}");
+                if let Some(message) = photo_variant_name_error(name) {
+                    return Err(err(&format!("photos.{name}"), message));
+                }
+                let photo = v
+                    .frame_with_object
+                    .as_deref()
+                    .ok_or_else(|| err(&field("frame_with_object"), "missing (the photo with the object)".into()))?;
+                Ok(PhotoVariant {
+                    name: name.clone(),
+                    frame_with_object: resolve(&field("frame_with_object"), photo)?,
+                    frame: v.frame.as_deref().map(|p| resolve(&field("frame"), p)).transpose()?,
+                    transfer: v.transfer,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?,
     })
 }
 

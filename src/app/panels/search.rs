@@ -75,6 +75,8 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
             if inputs.frame.is_some() && inputs.frame_with_object.is_some() {
                 names.push(crate::scene::PHOTO_MASK.to_string());
             }
+            // The scene's named photo variants ([inputs.photos.NAME]).
+            names.extend(inputs.photos.iter().map(|v| format!("{}{}", crate::scene::PHOTO_VARIANT_PREFIX, v.name)));
             if !names.is_empty() {
                 let mut choice = doc.mask_choice.clone();
                 ui.horizontal(|ui| {
@@ -86,6 +88,8 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
                             for n in &names {
                                 let label = if n == crate::scene::PHOTO_MASK {
                                     "photo (shadow from the photos)".to_string()
+                                } else if let Some(v) = n.strip_prefix(crate::scene::PHOTO_VARIANT_PREFIX) {
+                                    format!("{n} (shadow from the photos {v})")
                                 } else {
                                     n.clone()
                                 };
