@@ -51,7 +51,7 @@ fn render(cam: &Camera, tag: &TagPattern, blur: f32, noise: f64, seed: u64) -> R
     };
     let scenery = Scenery { ground: &ground, object_color: [0.8, 0.5, 0.3], shadow_factor: 0.5, sky: [0.6, 0.7, 0.8] };
     let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
-    let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z };
+    let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
     let mut img = render_frame_with(cam, &empty, style, &scenery);
     if blur > 0.0 {
         img = imageproc::filter::gaussian_blur_f32(&img, blur);
@@ -320,7 +320,7 @@ fn several_markers_pick_the_scene_id_else_the_largest() {
     let img = render_frame_with(
         &cam,
         &empty,
-        FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z },
+        FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None },
         &scenery,
     );
     let (_d, path) = write_scene(&img, &cam, "", "");

@@ -42,8 +42,10 @@ pub fn run(args: MakeDemoArgs) -> Result<()> {
     let light = from_az_el(35.0, 42.0);
     let mesh = box_mesh(DVec3::ONE);
 
-    let frame = render_frame(&camera, &mesh, FrameStyle { with_object: false, marker_size: 1.0, light });
-    let with_object = render_frame(&camera, &mesh, FrameStyle { with_object: true, marker_size: 1.0, light });
+    let frame =
+        render_frame(&camera, &mesh, FrameStyle { with_object: false, marker_size: 1.0, light, sun_radius_deg: None });
+    let with_object =
+        render_frame(&camera, &mesh, FrameStyle { with_object: true, marker_size: 1.0, light, sun_radius_deg: None });
     let shadow = CpuScorer::new(&camera, &mesh, &vec![false; (w * h) as usize]).visible_shadow(light);
     let exact = GrayImage::from_fn(w, h, |x, y| Luma([if shadow[(y * w + x) as usize] { 255 } else { 0 }]));
     // An estimator-like mask: soft edges, and a dim false blob the preprocessing must drop.

@@ -11,6 +11,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use umbra::synth::errors::ErrorKind;
+use umbra::synth::photos::PhotoKind;
 use umbra::synth::{generate_set, GroundChoice, ObjectKind, SynthOptions};
 use umbra::Error;
 
@@ -44,6 +45,11 @@ pub struct SynthArgs {
     /// Ground: solid, textured, or both (solid and textured scenes alternate).
     #[arg(long, default_value = "both")]
     pub ground: String,
+    /// Photo variants of every scene, comma-separated (or "all"): exposure, white-balance, noise,
+    /// jpeg, shift, distractor, sun, photo-like, single; each declared as [inputs.photos.NAME]
+    /// (--mask photo:NAME) with its drawn parameters in set.json. Default: none.
+    #[arg(long, default_value = "none")]
+    pub photos: String,
     /// Replace the scenes and set.json of a folder that already holds a set.
     #[arg(long)]
     pub overwrite: bool,
@@ -69,6 +75,23 @@ pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
     let models =
         list(&args.models, "--models", "rotated, scaled, soft, blobs, holes, missing, none", ErrorKind::parse)?;
     let objects = list(&args.objects, "--objects", "cube, box, cylinder, sphere, gltf", ObjectKind::parse)?;
+    let photo_names: Vec<&str> = PhotoKind::ALL.iter().map(|k| k.name()).collect();
+    let mut photos: Vec<PhotoKind> = Vec::new();
+    let known = format!("{}, all, none", photo_names.join(", "));
+    for kind in list(&args.photos, "--photos", &known, |s| {
+        if s == "all" {
+            Some(PhotoKind::ALL.to_vec())
+        } else {
+            PhotoKind::parse(s).map(|k| vec![k])
+        }
+    })?
+    .into_iter()
+    .flatten()
+    {
+        if !photos.contains(&kind) {
+            photos.push(kind);
+        }
+    }
     let ground = match args.ground.as_str() {
         "solid" => GroundChoice::Solid,
         "textured" => GroundChoice::Textured,
@@ -85,6 +108,7 @@ pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
         models,
         objects,
         ground,
+        photos,
     };
     options.validate()?;
     Ok(options)
@@ -114,8 +138,12 @@ pub fn run(args: SynthArgs) -> Result<()> {
         Err(e) => return Err(e.into()),
     };
     let masks = set.scenes.first().map_or(0, |s| s.masks.len());
+    let photos = match set.options.photos.len() {
+        0 => String::new(),
+        n => format!(", {n} photo variants"),
+    };
     println!(
-        "wrote {} scenes ({} masks each) to {} (seed {}) in {:.2} s",
+        "wrote {} scenes ({} masks{photos} each) to {} (seed {}) in {:.2} s",
         set.scenes.len(),
         masks,
         args.out.display(),

@@ -38,13 +38,16 @@
 //! - `objects`: the objects' measurements, the shipped L-shaped block, their specification;
 //! - `options` and `records`: what a set asks for, and what set.json records;
 //! - `errors`, `ground`, `marker`: the error models of the estimated masks, the grounds, the
-//!   tag36h11 marker.
+//!   tag36h11 marker;
+//! - `photos`: the photo variants of `--photos` (exposure, noise, JPEG, a nudged tripod, another
+//!   shadow, a sun disk, …), each a documented model applied to the rendered frames.
 //!
 //! Everything public is re-exported here: users name `synth::X`.
 
 pub mod errors;
 pub mod ground;
 pub mod marker;
+pub mod photos;
 
 mod checks;
 mod draw;

@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use super::errors::{ErrorKind, ErrorModel};
+use super::photos::PhotoKind;
 use crate::{Error, Result};
 
 /// The objects a set can hold.
@@ -68,6 +69,10 @@ pub struct SynthOptions {
     /// Objects, used in turn: scene i holds `objects[i % len]`.
     pub objects: Vec<ObjectKind>,
     pub ground: GroundChoice,
+    /// Photo variants of every scene (`--photos`, `photos`); none by default, and then set.json
+    /// does not name them, so a set without them is the set it always was.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub photos: Vec<PhotoKind>,
 }
 
 impl Default for SynthOptions {
@@ -82,6 +87,7 @@ impl Default for SynthOptions {
             models: ErrorKind::ALL.to_vec(),
             objects: ObjectKind::ALL.to_vec(),
             ground: GroundChoice::Both,
+            photos: Vec::new(),
         }
     }
 }

@@ -84,6 +84,9 @@ pub struct SceneRecord {
     /// Visible over cast shadow pixels outside the object's plan (full frame).
     pub visible_fraction: f64,
     pub masks: Vec<MaskRecord>,
+    /// The photo variants (`--photos`) with what each drew; absent without them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub photos: Vec<super::photos::PhotoRecord>,
 }
 
 /// set.json.

@@ -16,10 +16,11 @@ use super::errors::{self, ErrorModel, MaskSetting};
 use super::marker;
 use super::objects::{object_spec, L_BLOCK_FILE, L_BLOCK_GLTF};
 use super::options::{ObjectKind, SynthOptions, CROP_SIZE, MARKER_SIZE};
+use super::photos::{write_photos, Rendered};
 use super::records::{MarkerRecord, MaskRecord, SceneRecord};
 use super::scene_file::{mask_file, scene_toml};
 use crate::base::{azimuth_elevation_deg, write_atomic, SplitMix64};
-use crate::render::{render_frame_with, FrameStyle, Scenery};
+use crate::render::{render_linear, FrameStyle, LinearFrame, Scenery};
 use crate::scene::Scene;
 use crate::{Error, Result};
 
@@ -49,9 +50,12 @@ pub fn generate_scene(options: &SynthOptions, index: usize, dir: &Path) -> Resul
     }
     let view = find_view(&draw, options, &models, &root, dir)?;
     let light = view.scene.truth.map_or(view.candidate.light, |t| t.light);
-    write_frames(dir, &draw, &view.scene, light)?;
+    let (frame, with_object) = write_frames(dir, &draw, &view.scene, light)?;
     let masks = write_masks(dir, options, &view, light, &models, &root)?;
-    let record = scene_record(&draw, &view, light, options, masks);
+    let rendered = Rendered { draw: &draw, scene: &view.scene, light, frame, with_object };
+    let photos = write_photos(dir, &options.photos, &rendered, &root)?;
+    let mut record = scene_record(&draw, &view, light, options, masks);
+    record.photos = photos;
     Ok(GeneratedScene { record, toml: view.toml })
 }
 
@@ -119,25 +123,25 @@ fn find_view(
     ))
 }
 
-/// Renders and writes the two frames: without and with the object.
-fn write_frames(dir: &Path, draw: &Draw, scene: &Scene, light: DVec3) -> Result<()> {
+/// The scene's look for the renderer, with the ground (marker included) `ground`.
+pub(super) fn scenery<'a>(draw: &Draw, ground: &'a (dyn Fn(DVec2) -> [f64; 3] + Sync)) -> Scenery<'a> {
+    Scenery { ground, object_color: draw.object_color, shadow_factor: draw.shadow_factor, sky: [0.62, 0.7, 0.8] }
+}
+
+/// Renders and writes the two frames: without and with the object. Returns them in linear
+/// light, for the photo variants.
+fn write_frames(dir: &Path, draw: &Draw, scene: &Scene, light: DVec3) -> Result<(LinearFrame, LinearFrame)> {
     let ground_fn = |q: DVec2| draw.tag.color_at(q, MARKER_SIZE).unwrap_or_else(|| draw.ground.color(q));
-    let scenery = Scenery {
-        ground: &ground_fn,
-        object_color: draw.object_color,
-        shadow_factor: draw.shadow_factor,
-        sky: [0.62, 0.7, 0.8],
+    let scenery = scenery(draw, &ground_fn);
+    let render = |file: &str, with_object: bool| -> Result<LinearFrame> {
+        let style = FrameStyle { with_object, marker_size: MARKER_SIZE, light, sun_radius_deg: None };
+        let frame = render_linear(&scene.camera, &scene.mesh, style, &scenery, 2);
+        write_png(&dir.join(file), frame.to_rgb8().into())?;
+        Ok(frame)
     };
-    for (file, with_object) in [("frame.png", false), ("frame_with_object.png", true)] {
-        let img = render_frame_with(
-            &scene.camera,
-            &scene.mesh,
-            FrameStyle { with_object, marker_size: MARKER_SIZE, light },
-            &scenery,
-        );
-        write_png(&dir.join(file), img.into())?;
-    }
-    Ok(())
+    let frame = render("frame.png", false)?;
+    let with_object = render("frame_with_object.png", true)?;
+    Ok((frame, with_object))
 }
 
 /// Renders and writes the masks, in the mask's camera (the crop's with `--crop256`): the
@@ -201,11 +205,12 @@ fn scene_record(draw: &Draw, view: &View, light: DVec3, options: &SynthOptions, 
         rejections: view.rejections.clone(),
         visible_fraction: view.visible_fraction,
         masks,
+        photos: Vec::new(),
     }
 }
 
 /// Encodes `img` as PNG and writes it to `path` atomically.
-fn write_png(path: &Path, img: image::DynamicImage) -> Result<()> {
+pub(super) fn write_png(path: &Path, img: image::DynamicImage) -> Result<()> {
     let mut out = std::io::Cursor::new(Vec::new());
     img.write_to(&mut out, ImageFormat::Png)
         .map_err(|e| Error::Write { path: path.to_path_buf(), error: std::io::Error::other(e.to_string()) })?;

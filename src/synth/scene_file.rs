@@ -85,6 +85,24 @@ pub(super) fn scene_toml(
         masks.insert_formatted(&quoted_key(&name), value(mask_file(&name)));
     }
     inputs.insert("masks", Item::Table(masks));
+    if !options.photos.is_empty() {
+        // [inputs.photos.NAME] for each variant (no [inputs.photos] header of its own).
+        let mut photos = Table::new();
+        photos.set_implicit(true);
+        for kind in &options.photos {
+            let (photo, frame, transfer) = kind.files();
+            let mut t = Table::new();
+            t.insert("frame_with_object", value(photo));
+            if let Some(f) = frame {
+                t.insert("frame", value(f));
+            }
+            if let Some(tr) = transfer {
+                t.insert("transfer", value(transfer_name(tr)));
+            }
+            photos.insert(kind.name(), Item::Table(t));
+        }
+        inputs.insert("photos", Item::Table(photos));
+    }
 
     let mut truth = Table::new();
     truth.insert("light", value(floats(cand.light.to_array())));
@@ -135,7 +153,20 @@ fn header_comment(draw: &Draw, cand: &Candidate, options: &SynthOptions, models:
         };
         text += &format!("#   {}: {what} (severity {t})\n", model.name());
     }
+    if !options.photos.is_empty() {
+        let names: Vec<&str> = options.photos.iter().map(|k| k.name()).collect();
+        text += "# Photo variants ([inputs.photos], --mask photo:NAME; the models in src/synth/photos.rs, what\n";
+        text += &format!("# each drew in set.json): {}\n", names.join(", "));
+    }
     text + "\n"
+}
+
+/// `[camera] transfer`'s spelling of a transfer.
+fn transfer_name(t: crate::base::images::Transfer) -> &'static str {
+    match t {
+        crate::base::images::Transfer::Srgb => "srgb",
+        crate::base::images::Transfer::Linear => "linear",
+    }
 }
 
 /// A TOML float that reads back as the same f64, in Rust's shortest round-trip form (`{:?}`:
