@@ -249,7 +249,8 @@ fn comparison_flags_are_checked() {
     let set = tiny_set(tmp.path());
     let out = tmp.path().join("x");
     for (args, says) in [
-        (vec!["--masks", "gt"], "needs --compare"),
+        (vec!["--mask", "gt", "--masks", "gt"], "not both"),
+        (vec!["--masks", "gt", "--shard", "1/2"], "shards one eval"),
         (vec!["--method", "thesis", "--confidence"], "option of umbra's method"),
         (vec!["--method", "umbra,nope"], "invalid value 'nope' for '--method"),
         (vec!["--method", "umbra,umbra"], "compares exactly umbra and thesis"),

@@ -8,7 +8,7 @@ use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use umbra::experiments::compare::{self, ComparePlan};
-use umbra::experiments::{self, eval, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
+use umbra::experiments::{self, eval, masks, Plan, Progress, RunCounts, RunOptions, SceneSet, Shard};
 use umbra::pipeline::ScorerChoice;
 use umbra::search::Method;
 use umbra::Error;
@@ -62,7 +62,8 @@ pub struct EvalArgs {
     /// same inputs and parameters are skipped.
     #[arg(long)]
     pub out: PathBuf,
-    /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
+    /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask), "photo"
+    /// (the mask extracted from each scene's photos) or "photo:NAME" (from [inputs.photos.NAME]).
     #[arg(long)]
     pub mask: Option<String>,
     #[command(flatten)]
@@ -82,8 +83,12 @@ pub struct EvalArgs {
     /// compare_scenes.csv and compare.json in OUT (same as `--method umbra,thesis`).
     #[arg(long)]
     pub compare: bool,
-    /// With --compare: the mask kinds to compare, comma-separated names from [inputs.masks]
-    /// ("mask" = each scene's [inputs] mask; "all" = every name each scene lists).
+    /// Several mask kinds, comma-separated: names from [inputs.masks], "mask" (each scene's
+    /// [inputs] mask), "photo", "photo:NAME", "all" (every [inputs.masks] name each scene lists;
+    /// no photo masks) and "photos" ("photo" and every photo:NAME a scene declares; a scene
+    /// without a variant is left out of its eval). Each mask kind is an eval of its own in
+    /// OUT/MASK/, side by side in OUT/masks.md, masks.csv and masks.json; with --compare, the
+    /// kinds compared.
     #[arg(long, value_delimiter = ',')]
     pub masks: Vec<String>,
 }
@@ -109,7 +114,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
         return run_compare(&args, &set);
     }
     if !args.masks.is_empty() {
-        return Err(Error::input("command line", "--masks", "needs --compare (one eval takes one --mask)").into());
+        return run_masks(&args, &set);
     }
     if args.search.method()? == Method::Umbra {
         super::refuse_thesis_only(
@@ -162,25 +167,69 @@ pub fn run(args: EvalArgs) -> Result<()> {
     Ok(())
 }
 
+/// `--masks` without `--compare`: the one method's eval on each mask kind, each in its own
+/// folder, then the reports side by side (`umbra::experiments::masks`).
+fn run_masks(args: &EvalArgs, set: &SceneSet) -> Result<()> {
+    if args.mask.is_some() {
+        return Err(Error::input("command line", "--masks", "give --mask or --masks, not both").into());
+    }
+    if args.shard.is_some() {
+        return Err(Error::input(
+            "command line",
+            "--shard",
+            "shards one eval: with --masks, shard each mask kind's eval (--mask NAME --out OUT/NAME) and merge them",
+        )
+        .into());
+    }
+    let method = args.search.method()?;
+    if method == Method::Umbra {
+        super::refuse_thesis_only(
+            &args.search.params.thesis_only(),
+            "--method thesis, or --compare, which passes it to the thesis's runs",
+        )?;
+    }
+    let params = args.search.params.params()?;
+    let kinds = masks::expand(set, &args.masks)?;
+    let runs = masks::runs(&kinds);
+    for (kind, run) in kinds.iter().zip(&runs) {
+        let mut plan = eval::plan(set, method, kind.mask.as_deref(), params, !args.no_pictures);
+        plan.scenes = kind.scenes.clone();
+        apply_umbra_options(&mut plan, &args.search.flags.umbra)?;
+        let dir = args.out.join(&run.dir);
+        eprintln!("eval         {} on mask {} → {}", method.name(), masks::label(run.mask.as_deref()), dir.display());
+        run_plan(&mut plan, set, &dir, args.force, None, args.search.flags.scorer)?;
+        eval::write_reports(&dir, &plan)?;
+    }
+    let s = masks::write_reports(&args.out, set, &runs)?;
+    let deg = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.3}°"));
+    println!("eval         {} scenes, {} mask kinds, method {}", s.scenes, s.masks.len(), s.method);
+    for m in &s.masks {
+        println!(
+            "{:20} {} scenes{}: angle mean {}, median {}, max {}",
+            m.mask,
+            m.scenes,
+            if m.failed > 0 { format!(" ({} failed)", m.failed) } else { String::new() },
+            deg(m.mean_angle_deg),
+            deg(m.median_angle_deg),
+            deg(m.max_angle_deg)
+        );
+    }
+    println!("report       {}", args.out.join("masks.md").display());
+    Ok(())
+}
+
 /// `--compare`: the eval of each method on each mask kind, then the comparison's reports.
 fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
     if args.mask.is_some() && !args.masks.is_empty() {
         return Err(Error::input("command line", "--masks", "give --mask or --masks, not both").into());
     }
-    let masks: Vec<Option<String>> = if args.masks.iter().any(|m| m == "all") {
-        compare::all_masks(set)?
-    } else if !args.masks.is_empty() {
-        let mut masks: Vec<Option<String>> = Vec::new();
-        for m in &args.masks {
-            let m = if m == "mask" { None } else { Some(m.clone()) };
-            if !masks.contains(&m) {
-                masks.push(m);
-            }
-        }
-        masks
+    let named: Vec<String> = if args.masks.is_empty() {
+        vec![args.mask.clone().unwrap_or_else(|| "mask".into())]
     } else {
-        vec![args.mask.clone()]
+        args.masks.clone()
     };
+    let kinds = masks::expand(set, &named)?;
+    let masks: Vec<Option<String>> = kinds.iter().map(|k| k.mask.clone()).collect();
     let params = args.search.params.params()?;
     args.search.flags.umbra.gap()?;
     let cplan = ComparePlan::new(set, &masks);
@@ -191,6 +240,10 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
         let method = Method::parse(&run.method)
             .ok_or_else(|| Error::input("compare plan", "method", format!("unknown method {:?}", run.method)))?;
         let mut plan = eval::plan(set, method, run.mask.as_deref(), params, !args.no_pictures);
+        // A mask kind runs on the scenes that have it (a photo variant some scenes lack).
+        if let Some(kind) = kinds.iter().find(|k| k.mask == run.mask) {
+            plan.scenes = kind.scenes.clone();
+        }
         if method == Method::Umbra {
             apply_umbra_options(&mut plan, &args.search.flags.umbra)?;
         }
@@ -239,9 +292,10 @@ fn run_compare(args: &EvalArgs, set: &SceneSet) -> Result<()> {
 /// Runs a comparison's evals scene by scene: each scene with every run before the next
 /// scene, the methods' order alternating from scene to scene, so that a change in the machine's
 /// load (other work on shared cores) or a warm file cache favours neither method's times. Each
-/// scene of a run is its one-scene shard (`--shard k/N`, N = scenes: the round-robin deal gives
-/// shard k exactly scene k); the shards' plan files are replaced by the run's `plan.json`, and
-/// each run's reports are written at the end. Returns the number of items resumed.
+/// scene of a run is its one-scene shard (`--shard k/N`, N = the run's scenes, k the scene's
+/// place among them: the round-robin deal gives shard k exactly scene k; a run without the
+/// scene skips it); the shards' plan files are replaced by the run's `plan.json`, and each run's
+/// reports are written at the end. Returns the number of items resumed.
 fn run_interleaved(
     runs: &mut [(compare::CompareRun, Plan, PathBuf)],
     set: &SceneSet,
@@ -249,6 +303,7 @@ fn run_interleaved(
     scorer: ScorerChoice,
 ) -> Result<usize> {
     let n = set.scenes.len() as u32;
+    let items_total: u64 = runs.iter().map(|(_, plan, _)| plan.scenes.len() as u64).sum();
     for (_, plan, _) in runs.iter_mut() {
         for c in &plan.configs {
             c.params.validate()?;
@@ -258,7 +313,7 @@ fn run_interleaved(
     }
     let cancel = super::cancel_flag();
     let multi = MultiProgress::with_draw_target(ProgressDrawTarget::stderr());
-    let items = multi.add(ProgressBar::new(runs.len() as u64 * n as u64));
+    let items = multi.add(ProgressBar::new(items_total));
     items.set_style(
         ProgressStyle::with_template("{prefix:9} [{bar:30}] {pos}/{len} items, {elapsed} ({eta} left)  {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -281,9 +336,12 @@ fn run_interleaved(
                 pair.reverse();
             }
         }
+        let scene = &set.scenes[k as usize - 1].name;
         for i in order {
             let (run, plan, dir) = &runs[i];
-            let part = Plan { shard: Some(Shard { index: k, count: n }), ..plan.clone() };
+            let Some(place) = plan.scenes.iter().position(|s| s == scene) else { continue };
+            let shard = Shard { index: place as u32 + 1, count: plan.scenes.len() as u32 };
+            let part = Plan { shard: Some(shard), ..plan.clone() };
             let label = format!("{} {}", compare::mask_label(run.mask.as_deref()), run.method);
             let result =
                 experiments::run_plan(&part, set, dir, &RunOptions { force, cancel }, &mut |p: &Progress| match p {

@@ -79,22 +79,30 @@ fn dir_name(label: &str) -> String {
     }
 }
 
+/// A folder name for each of `labels` (`dir_name`), two labels that sanitize alike getting
+/// numbered folders.
+pub(super) fn dir_names(labels: &[String]) -> Vec<String> {
+    let mut used: Vec<String> = Vec::new();
+    for label in labels {
+        let mut dir = dir_name(label);
+        let base = dir.clone();
+        let mut k = 2;
+        while used.contains(&dir) {
+            dir = format!("{base}_{k}");
+            k += 1;
+        }
+        used.push(dir);
+    }
+    used
+}
+
 impl ComparePlan {
     /// The thesis's method against umbra's on `masks`.
     pub fn new(set: &SceneSet, masks: &[Option<String>]) -> ComparePlan {
         let methods = [Method::Thesis, Method::Umbra];
         let mut runs = Vec::new();
-        let mut used: Vec<String> = Vec::new();
-        for mask in masks {
-            // Two labels that sanitize alike get a numbered folder.
-            let mut dir = dir_name(&mask_label(mask.as_deref()));
-            let base = dir.clone();
-            let mut k = 2;
-            while used.contains(&dir) {
-                dir = format!("{base}_{k}");
-                k += 1;
-            }
-            used.push(dir.clone());
+        let labels: Vec<String> = masks.iter().map(|m| mask_label(m.as_deref())).collect();
+        for (mask, dir) in masks.iter().zip(dir_names(&labels)) {
             for m in methods {
                 runs.push(CompareRun {
                     mask: mask.clone(),

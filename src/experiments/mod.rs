@@ -22,6 +22,7 @@ pub mod charts;
 pub mod compare;
 pub mod eval;
 pub mod heatmap;
+pub mod masks;
 pub mod merge;
 pub mod report;
 pub mod shard;

@@ -85,7 +85,7 @@ pub fn run_plan(
     let mut counts = RunCounts { items: owned.len(), ..RunCounts::default() };
     for &i in &owned {
         let (s, c) = plan.item(i);
-        let entry = digests.entry(s).or_insert_with(|| load_scene(&set.scenes[s], plan));
+        let entry = digests.entry(s).or_insert_with(|| load_scene(set, &plan.scenes[s], plan));
         let done = match (entry, options.force) {
             (Ok((_, digest, _)), false) => {
                 let fingerprint = item_fingerprint(*digest, &plan.configs[c].params);
@@ -120,7 +120,7 @@ pub fn run_plan(
         if current.as_ref().map(|(cs, _)| *cs) != Some(s) {
             current = None;
             // Loaded again for timing: the per-scene time includes loading the scene file.
-            match load_scene(&set.scenes[s], plan) {
+            match load_scene(set, &plan.scenes[s], plan) {
                 Ok((scene, digest, seconds_load)) => {
                     current = Some((
                         s,
@@ -178,9 +178,16 @@ pub(super) fn pictures_present(out: &Path, plan: &Plan, row: &Row) -> bool {
         && [&o.overlay, &o.heatmap].iter().all(|p| p.as_ref().is_none_or(|p| out.join(p).is_file()))
 }
 
-/// Loads a scene and its digest; the error as text (it goes into a row).
-pub(super) fn load_scene(entry: &SetScene, plan: &Plan) -> std::result::Result<(Scene, Fnv, f64), String> {
+/// Loads the set's scene `name` and its digest; the error as text (it goes into a row). By name,
+/// not by index: a plan may run on some of the set's scenes only (a photo variant that not
+/// every scene declares).
+pub(super) fn load_scene(set: &SceneSet, name: &str, plan: &Plan) -> std::result::Result<(Scene, Fnv, f64), String> {
     let started = Instant::now();
+    let entry = set
+        .scenes
+        .iter()
+        .find(|e| e.name == name)
+        .ok_or_else(|| format!("{}: no scene {name} in the set", set.dir.display()))?;
     let bytes = std::fs::read(&entry.path).map_err(|e| format!("{}: cannot read: {e}", entry.path.display()))?;
     let scene = crate::pipeline::load_scene(&entry.path).map_err(|e| e.to_string())?;
     let digest = scene_digest(&scene, &bytes, plan);
