@@ -234,7 +234,7 @@ pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Resul
     let scene = bench_scene(BenchObject::Cube, width, height);
     let marker_size = 1.6;
     for (file, with_object) in [("frame.png", false), ("frame_with_object.png", true)] {
-        let style = crate::render::FrameStyle { with_object, marker_size, light: scene.light };
+        let style = crate::render::FrameStyle { with_object, marker_size, light: scene.light, sun_radius_deg: None };
         let img = crate::render::render_frame(&scene.camera, &scene.mesh, style);
         let mut png = std::io::Cursor::new(Vec::new());
         img.write_to(&mut png, image::ImageFormat::Png)
