@@ -131,10 +131,9 @@ fn photo_names_are_reserved_in_masks_and_unknown_variants_are_listed() {
     let err = refused(estimate(&scene, "photo:unknown"));
     assert!(err.contains("photo:unknown") || err.contains("\"unknown\""), "{err}");
     assert!(err.contains("known: photo:a, photo:b"), "{err}");
-    // A variant without a reference is the single route (another stage's work): refused for now,
-    // naming the variant's frame.
-    let err = refused(estimate(&scene, "photo:a"));
-    assert!(err.contains("inputs.photos.a.frame"), "{err}");
+    // A variant without a reference takes the single route.
+    let out = estimate(&scene, "photo:a");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -333,10 +332,11 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
         assert!(out.join(&row["dir"]).join("summary.json").is_file(), "{}", row["dir"]);
         let mask = row["mask"].as_str();
         match mask {
-            // The single route is not there yet: each scene fails, and says so.
+            // The single route on the sun photo alone.
             "photo:single" => {
-                assert_eq!(row["failed"], "3", "{row:?}");
-                assert!(row["errors"].contains("inputs.photos.single.frame"), "{row:?}");
+                assert_eq!(row["failed"], "0", "{row:?}");
+                let max: f64 = row["max_angle_deg"].parse().expect("angle");
+                assert!(max < 0.5, "single: max angle {max}°");
             }
             // Noise makes the marker's black cells (ratios of values near the extraction's
             // darkness limit) speckle into shadow beside the object, and photo-like adds clipping

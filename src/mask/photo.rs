@@ -41,6 +41,13 @@ pub const MAX_QUARTER_DISAGREEMENT_PX: f64 = 0.5;
 /// Reference pixels darker than this (linear luminance) give no ratio: the marker's black.
 const DARK: f32 = 0.02;
 
+/// A channel at or above this (linear, of 1) is taken as clipped by the sensor.
+pub(super) const CLIPPED: f32 = 0.985;
+
+pub(super) fn is_clipped(p: [f32; 3]) -> bool {
+    p.iter().any(|&v| v >= CLIPPED)
+}
+
 /// Ratios within this of the gain count as unchanged background when fitting gain and shift.
 const UNCHANGED: f32 = 0.15;
 
@@ -170,7 +177,13 @@ pub fn extract_pair(
     }
     let photo_lum: Vec<f32> = photo.pixels.iter().map(|&p| luminance(p)).collect();
     let ref_lum: Vec<f32> = reference.pixels.iter().map(|&p| luminance(p)).collect();
-    let background = |i: usize| !object[i] && !margin[i] && ref_lum[i] > DARK;
+    // A clipped value (the sensor's white) says only "at least this bright": no ratio, no
+    // evidence of gain or shift. A pixel clipped in the photo with the object is lit (a shadow
+    // halves the light; a clipped pixel is brighter than the reference's expectation of it).
+    let photo_clipped: Vec<bool> = photo.pixels.iter().map(|p| is_clipped(*p)).collect();
+    let clipped: Vec<bool> =
+        photo_clipped.iter().zip(&reference.pixels).map(|(&a, &r)| a || is_clipped(r)).collect();
+    let background = |i: usize| !object[i] && !margin[i] && ref_lum[i] > DARK && !clipped[i];
 
     // 1. First per-channel gains, without a shift (sub-pixel shifts barely move a median); the
     //    alignment then compares the photo with the reference in the photo's colour balance, so
@@ -252,7 +265,7 @@ pub fn extract_pair(
     let mut measured = vec![false; w * h];
     for i in 0..w * h {
         let expected = luminance([gain[0] * shifted[0][i], gain[1] * shifted[1][i], gain[2] * shifted[2][i]]);
-        if !object[i] && !margin[i] && expected.is_finite() && expected > DARK * gain0 {
+        if !object[i] && !margin[i] && !clipped[i] && expected.is_finite() && expected > DARK * gain0 {
             ratio[i] = photo_lum[i] / expected;
             measured[i] = true;
         }
@@ -297,8 +310,13 @@ pub fn extract_pair(
     let threshold = (1.0 + umbra) / 2.0;
 
     // 4. The masks; unmeasured pixels take their measured neighbours' majority.
-    let mut shadow: Vec<Option<bool>> =
-        (0..w * h).map(|i| if measured[i] { Some(ratio[i] < threshold) } else { None }).collect();
+    let mut shadow: Vec<Option<bool>> = (0..w * h)
+        .map(|i| match (measured[i], photo_clipped[i] && !object[i]) {
+            (true, _) => Some(ratio[i] < threshold),
+            (false, true) => Some(false),
+            (false, false) => None,
+        })
+        .collect();
     let unmeasured_px = (0..w * h).filter(|&i| shadow[i].is_none() && !object[i] && !margin[i]).count();
     fill_unmeasured(&mut shadow, object, w, h);
     let binary = GrayImage::from_fn(w as u32, h as u32, |x, y| {

@@ -425,7 +425,10 @@ pub fn extract_single(
         let shrunk = erode(&black, w, h, 1);
         grown.iter().zip(&shrunk).map(|(&g, &s)| g && !s).collect()
     };
-    let valid: Vec<bool> = (0..w * h).map(|i| !object[i] && !margin[i] && !print_edge[i] && lum[i] > 1e-5).collect();
+    // A clipped pixel (the sensor's white) is no measure of a ratio; it is lit.
+    let clipped: Vec<bool> = photo.pixels.iter().map(|p| super::photo::is_clipped(*p)).collect();
+    let valid: Vec<bool> =
+        (0..w * h).map(|i| !object[i] && !margin[i] && !print_edge[i] && !clipped[i] && lum[i] > 1e-5).collect();
     let class: Vec<u8> = black.iter().map(|&b| u8::from(b)).collect();
     let log: Vec<f32> = lum.iter().map(|&v| v.max(1e-5).ln()).collect();
     let evidence = Evidence { w, h, log, valid, class };
@@ -506,6 +509,9 @@ pub fn extract_single(
         if core[i] {
             shadow[i] = Some(true);
             fraction[i] = 1.0;
+            continue;
+        }
+        if clipped[i] {
             continue;
         }
         let c = class[i] as usize;
