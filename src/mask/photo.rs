@@ -375,6 +375,7 @@ struct Registration<'a> {
 fn integer_shift(r: &Registration) -> (f64, f64) {
     let Registration { photo, reference, w, h, background } = *r;
     let mut best = (f32::INFINITY, (0.0, 0.0));
+    let mut still = f32::INFINITY;
     let m = SEARCH_PX as usize;
     for dy in -SEARCH_PX..=SEARCH_PX {
         for dx in -SEARCH_PX..=SEARCH_PX {
@@ -395,10 +396,21 @@ fn integer_shift(r: &Registration) -> (f64, f64) {
             if cost < best.0 {
                 best = (cost, (f64::from(dx), f64::from(dy)));
             }
+            if (dx, dy) == (0, 0) {
+                still = cost;
+            }
         }
+    }
+    // A plain ground under noise matches every shift about equally: the camera stays where a
+    // tripod put it unless another shift is clearly better.
+    if best.0 > still * (1.0 - INTEGER_SHIFT_MARGIN) {
+        return (0.0, 0.0);
     }
     best.1
 }
+
+/// How much lower (relative) another integer shift's cost must be than no shift's to be taken.
+const INTEGER_SHIFT_MARGIN: f32 = 0.05;
 
 /// Pixels where `photo` left the range of `reference`'s 3 × 3 neighbourhood at the integer
 /// shift `start` by more than `UNCHANGED`, grown by `CHANGE_GROWTH_PX` (see `extract_pair`).
