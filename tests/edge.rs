@@ -221,7 +221,12 @@ fn render(camera: &Camera, light: DVec3) -> RgbImage {
     let ground = |_: DVec2| [GROUND; 3];
     let scenery =
         Scenery { ground: &ground, object_color: [0.85, 0.55, 0.25], shadow_factor: SHADOW_FACTOR, sky: [0.5; 3] };
-    render_frame_with(camera, &scene_mesh(), FrameStyle { with_object: true, marker_size: 0.1, light, sun_radius_deg: None }, &scenery)
+    render_frame_with(
+        camera,
+        &scene_mesh(),
+        FrameStyle { with_object: true, marker_size: 0.1, light, sun_radius_deg: None },
+        &scenery,
+    )
 }
 
 /// The red value of the pixel that holds the image point `p`.

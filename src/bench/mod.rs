@@ -275,7 +275,8 @@ pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Resul
             crate::pipeline::photo_mask(&loaded)?;
             extraction.push(started.elapsed().as_secs_f64());
             let started = Instant::now();
-            let prepared = crate::pipeline::prepare(crate::pipeline::load_scene(&path)?, Some(crate::scene::PHOTO_MASK))?;
+            let prepared =
+                crate::pipeline::prepare(crate::pipeline::load_scene(&path)?, Some(crate::scene::PHOTO_MASK))?;
             let estimate = crate::pipeline::run(
                 &prepared,
                 crate::search::Method::Umbra,

@@ -12,7 +12,8 @@ use serde::Serialize;
 
 use umbra::base::write_atomic;
 use umbra::bench::{
-    bench_scene, measure, photo_masks, table6, whole_command, BenchObject, BenchRow, BenchScene, PhotoBenchRow, Table6Row,
+    bench_scene, measure, photo_masks, table6, whole_command, BenchObject, BenchRow, BenchScene, PhotoBenchRow,
+    Table6Row,
 };
 use umbra::shadow::{CpuScorer, GpuScorer, Scorer};
 

@@ -63,14 +63,7 @@ pub fn run(args: EgtArgs) -> Result<()> {
         );
     }
     let scene = pipeline::load_scene(&args.scene)?;
-    if args.write && !args.force && scene.truth.is_some_and(|t| t.kind == TruthKind::Gt) {
-        return Err(Error::input(
-            &args.scene,
-            "truth.kind",
-            "the scene's truth is known (kind = \"gt\"); --force replaces it with the estimated one",
-        )
-        .into());
-    }
+    refuse_to_replace_a_known_truth(&args, &scene)?;
     let mut prepared = pipeline::prepare_with(scene, Some(PHOTO_MASK), &PrepareOptions::default())?;
     let scorer = args.scorer.unwrap_or(ScorerChoice::Auto);
     let request = EstimateRequest { method: Some(Method::Umbra), scorer, ..Default::default() };
@@ -161,14 +154,7 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
     // The scene needs no mask here: only the camera and its pose.
     let text = std::fs::read_to_string(&args.scene).map_err(|error| Error::Read { path: args.scene.clone(), error })?;
     let scene = super::pose::scene_without_mask(&text, &args.scene)?;
-    if args.write && !args.force && scene.truth.is_some_and(|t| t.kind == TruthKind::Gt) {
-        return Err(Error::input(
-            &args.scene,
-            "truth.kind",
-            "the scene's truth is known (kind = \"gt\"); --force replaces it with the estimated one",
-        )
-        .into());
-    }
+    refuse_to_replace_a_known_truth(&args, &scene)?;
     let found =
         edge::light_from_edges(&scene.camera, scene.distortion.as_ref(), &args.edges, sigma).map_err(|e| match e {
             EdgeError::Edge { edge, problem } => Error::input(
@@ -231,6 +217,19 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
             found.radius90_deg,
             args.scene.display()
         );
+    }
+    Ok(())
+}
+
+/// `--write` over a known truth (`kind = "gt"`) needs `--force`.
+fn refuse_to_replace_a_known_truth(args: &EgtArgs, scene: &umbra::scene::Scene) -> Result<()> {
+    if args.write && !args.force && scene.truth.is_some_and(|t| t.kind == TruthKind::Gt) {
+        return Err(Error::input(
+            &args.scene,
+            "truth.kind",
+            "the scene's truth is known (kind = \"gt\"); --force replaces it with the estimated one",
+        )
+        .into());
     }
     Ok(())
 }

@@ -181,8 +181,7 @@ pub fn extract_pair(
     // evidence of gain or shift. A pixel clipped in the photo with the object is lit (a shadow
     // halves the light; a clipped pixel is brighter than the reference's expectation of it).
     let photo_clipped: Vec<bool> = photo.pixels.iter().map(|p| is_clipped(*p)).collect();
-    let clipped: Vec<bool> =
-        photo_clipped.iter().zip(&reference.pixels).map(|(&a, &r)| a || is_clipped(r)).collect();
+    let clipped: Vec<bool> = photo_clipped.iter().zip(&reference.pixels).map(|(&a, &r)| a || is_clipped(r)).collect();
     let background = |i: usize| !object[i] && !margin[i] && ref_lum[i] > DARK && !clipped[i];
 
     // 1. First per-channel gains, without a shift (sub-pixel shifts barely move a median); the

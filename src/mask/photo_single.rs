@@ -148,7 +148,8 @@ impl Evidence {
             let n = (length / step).ceil().max(1.0) as usize;
             for j in 0..n {
                 let q = a + edge * ((j as f64 + 0.5) / n as f64);
-                let (Some((outside, a)), Some((inside, b))) = (self.at(q + normal * offset), self.at(q - normal * offset))
+                let (Some((outside, a)), Some((inside, b))) =
+                    (self.at(q + normal * offset), self.at(q - normal * offset))
                 else {
                     continue;
                 };
@@ -181,9 +182,7 @@ fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVe
     let coarse_offset = 6.0;
     let scored: Vec<(f64, f64, f64)> = grid
         .par_iter()
-        .filter_map(|&(az, el)| {
-            evidence.contrast(geometry, direction(az, el), coarse_offset, 2.0).map(|s| (az, el, s))
-        })
+        .filter_map(|&(az, el)| evidence.contrast(geometry, direction(az, el), coarse_offset, 2.0).map(|s| (az, el, s)))
         .collect();
     if scored.is_empty() {
         return None;
@@ -201,10 +200,7 @@ fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVe
             seeds.push(v);
         }
     }
-    seeds
-        .par_iter()
-        .filter_map(|&seed| refine(evidence, geometry, seed))
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+    seeds.par_iter().filter_map(|&seed| refine(evidence, geometry, seed)).max_by(|a, b| a.1.total_cmp(&b.1))
 }
 
 /// Pattern search in azimuth and elevation from `seed`, the sampling offset shrinking with the
@@ -225,7 +221,8 @@ fn refine(evidence: &Evidence, geometry: &dyn ShadowGeometry, seed: DVec3) -> Op
         while step >= end_step {
             let az_step = step / at.1.to_radians().cos().max(0.05);
             let mut moved = false;
-            for (da, de) in [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+            for (da, de) in
+                [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
             {
                 let (az, el) = (at.0 + da * az_step, at.1 + de * step);
                 let s = score(az, el);
@@ -304,7 +301,8 @@ impl Outline {
                     let j = (y as i64 + dy) as usize * w + (x as i64 + dx) as usize;
                     if inside && !pixels[j] {
                         let p = centre + DVec2::new(dx as f64, dy as f64) * 0.5;
-                        let cell = (p.y as usize / Self::CELL).min(rows - 1) * columns + (p.x as usize / Self::CELL).min(columns - 1);
+                        let cell = (p.y as usize / Self::CELL).min(rows - 1) * columns
+                            + (p.x as usize / Self::CELL).min(columns - 1);
                         out.cells[cell].push(out.points.len() as u32);
                         out.points.push(p);
                     }
@@ -467,8 +465,11 @@ pub fn extract_single(
         let centre = erode(&cast, w, h, 1);
         shadow_sample = (0..w * h).map(|i| valid[i] && centre[i]).collect();
     }
-    let pick = |keep: &[bool], c: u8| -> Vec<f32> { (0..w * h).filter(|&i| keep[i] && class[i] == c).map(|i| log[i]).collect() };
-    let (Some(global_lit), Some(global_shadow)) = (median(&mut pick(&lit_sample, 0)), median(&mut pick(&shadow_sample, 0)))
+    let pick = |keep: &[bool], c: u8| -> Vec<f32> {
+        (0..w * h).filter(|&i| keep[i] && class[i] == c).map(|i| log[i]).collect()
+    };
+    let (Some(global_lit), Some(global_shadow)) =
+        (median(&mut pick(&lit_sample, 0)), median(&mut pick(&shadow_sample, 0)))
     else {
         return Err("no shadow found: the object's shadow leaves too little ground in view to measure".into());
     };
@@ -497,7 +498,8 @@ pub fn extract_single(
         })
         .collect();
 
-    let across = Across { outline: &Outline::of(&cast, w, h), cast: &cast, valid: &valid, class: &class, log: &log, w, h };
+    let across =
+        Across { outline: &Outline::of(&cast, w, h), cast: &cast, valid: &valid, class: &class, log: &log, w, h };
 
     let mut shadow: Vec<Option<bool>> = vec![Some(false); w * h];
     let mut fraction = vec![0f32; w * h];
@@ -538,14 +540,24 @@ pub fn extract_single(
     });
     let soft = GrayImage::from_fn(w as u32, h as u32, |x, y| {
         let i = y as usize * w + x as usize;
-        let f = if valid[i] { fraction[i] } else if shadow[i] == Some(true) { 1.0 } else { 0.0 };
+        let f = if valid[i] {
+            fraction[i]
+        } else if shadow[i] == Some(true) {
+            1.0
+        } else {
+            0.0
+        };
         Luma([(f * 255.0).round() as u8])
     });
     let umbra = (global_shadow - global_lit).exp();
     let ratio: Vec<f32> = (0..w * h)
         .map(|i| {
             let l = &levels[class[i] as usize];
-            if valid[i] && l.lit_count[i] > 0 { (log[i] - l.lit_mean[i]).exp() } else { 1.0 }
+            if valid[i] && l.lit_count[i] > 0 {
+                (log[i] - l.lit_mean[i]).exp()
+            } else {
+                1.0
+            }
         })
         .collect();
     let shadow_px = shadow.iter().filter(|s| **s == Some(true)).count();

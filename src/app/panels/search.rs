@@ -76,7 +76,9 @@ pub fn search_panel(app: &mut UmbraApp, ui: &mut Ui) {
                 names.push(crate::scene::PHOTO_MASK.to_string());
             }
             // The scene's named photo variants ([inputs.photos.NAME]).
-            names.extend(doc.scene.inputs.photos.iter().map(|v| format!("{}{}", crate::scene::PHOTO_VARIANT_PREFIX, v.name)));
+            names.extend(
+                doc.scene.inputs.photos.iter().map(|v| format!("{}{}", crate::scene::PHOTO_VARIANT_PREFIX, v.name)),
+            );
             if !names.is_empty() {
                 let mut choice = doc.mask_choice.clone();
                 ui.horizontal(|ui| {
