@@ -119,18 +119,15 @@ impl LinearImage {
     /// Decodes an image's values with `transfer` (8- and 16-bit alike: the image crate scales both
     /// to [0, 1] first; alpha is ignored).
     pub fn from_image(image: &DynamicImage, transfer: Transfer) -> LinearImage {
-        let rgb = image.to_rgb32f();
         // 8-bit images take a table: 256 values instead of a power per pixel and channel.
-        let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
-        let eight_bit = matches!(image.color().bytes_per_pixel() / image.color().channel_count(), 1);
-        let decode = |v: f32| {
-            if eight_bit {
-                table[(v * 255.0).round().clamp(0.0, 255.0) as usize]
-            } else {
-                transfer.to_linear(v)
-            }
-        };
-        let pixels = rgb.pixels().map(|p| [decode(p.0[0]), decode(p.0[1]), decode(p.0[2])]).collect();
+        if image.color().bytes_per_pixel() / image.color().channel_count() == 1 {
+            let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
+            let rgb = image.to_rgb8();
+            let pixels = rgb.pixels().map(|p| p.0.map(|v| table[v as usize])).collect();
+            return LinearImage { width: rgb.width(), height: rgb.height(), pixels };
+        }
+        let rgb = image.to_rgb32f();
+        let pixels = rgb.pixels().map(|p| p.0.map(|v| transfer.to_linear(v))).collect();
         LinearImage { width: rgb.width(), height: rgb.height(), pixels }
     }
 

@@ -118,22 +118,43 @@ impl ObjectRegion {
 /// `pixels` grown by `r` pixels in chessboard distance: a (2r + 1)-square max filter, done as
 /// a row pass and a column pass over running counts, so the cost does not grow with `r`.
 pub fn dilate(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
-    let pass = |src: &[bool], len: usize, lines: usize, at: &dyn Fn(usize, usize) -> usize| {
-        let mut out = vec![false; src.len()];
-        let mut prefix = vec![0u32; len + 1];
-        for line in 0..lines {
-            for k in 0..len {
-                prefix[k + 1] = prefix[k] + src[at(line, k)] as u32;
-            }
-            for k in 0..len {
-                let (lo, hi) = (k.saturating_sub(r), (k + r + 1).min(len));
-                out[at(line, k)] = prefix[hi] > prefix[lo];
+    // Along the rows: a prefix count per row says whether a set pixel lies within r.
+    let mut rows = vec![false; pixels.len()];
+    let mut prefix = vec![0u32; w + 1];
+    for (src, out) in pixels.chunks(w).zip(rows.chunks_mut(w)) {
+        for k in 0..w {
+            prefix[k + 1] = prefix[k] + src[k] as u32;
+        }
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = prefix[(k + r + 1).min(w)] > prefix[k.saturating_sub(r)];
+        }
+    }
+    // Along the columns, a row at a time (memory in order): a running count per column of the
+    // set pixels in rows y − r ..= y + r.
+    let mut out = vec![false; pixels.len()];
+    let mut count = vec![0u32; w];
+    let row = |y: usize| &rows[y * w..(y + 1) * w];
+    for y in 0..r.min(h) {
+        for (c, &v) in count.iter_mut().zip(row(y)) {
+            *c += v as u32;
+        }
+    }
+    for y in 0..h {
+        if y + r < h {
+            for (c, &v) in count.iter_mut().zip(row(y + r)) {
+                *c += v as u32;
             }
         }
-        out
-    };
-    let rows = pass(pixels, w, h, &|y, x| y * w + x);
-    pass(&rows, h, w, &|x, y| y * w + x)
+        if y > r {
+            for (c, &v) in count.iter_mut().zip(row(y - r - 1)) {
+                *c -= v as u32;
+            }
+        }
+        for (o, &c) in out[y * w..(y + 1) * w].iter_mut().zip(&count) {
+            *o = c > 0;
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -150,6 +171,28 @@ mod tests {
             for x in 0..w {
                 let inside = (x as i64 - 10).abs() <= 3 && (y as i64 - 7).abs() <= 3;
                 assert_eq!(d[y * w + x], inside, "pixel ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn dilation_matches_the_definition_at_the_borders_and_for_any_radius() {
+        let (w, h) = (11usize, 7usize);
+        let mut state = 12345u64;
+        let pixels: Vec<bool> = (0..w * h)
+            .map(|_| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                (state >> 33) % 9 == 0
+            })
+            .collect();
+        for r in [0, 1, 2, 5, 20] {
+            let d = dilate(&pixels, w, h, r);
+            for y in 0..h {
+                for x in 0..w {
+                    let near = (0..h)
+                        .any(|yy| (0..w).any(|xx| pixels[yy * w + xx] && xx.abs_diff(x) <= r && yy.abs_diff(y) <= r));
+                    assert_eq!(d[y * w + x], near, "r {r}, pixel ({x}, {y})");
+                }
             }
         }
     }

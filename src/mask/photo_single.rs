@@ -60,10 +60,13 @@ const MIN_SAMPLES: usize = 24;
 /// Candidate lights: elevations from this up (below it shadows leave any frame), degrees.
 const MIN_ELEVATION_DEG: f64 = 3.0;
 
-/// The coarse grid's spacing on the sky, degrees, and how many of its best local maxima are
-/// refined.
-const GRID_DEG: f64 = 1.5;
-const REFINED_CANDIDATES: usize = 6;
+/// The coarse grid's spacing on the sky, degrees, the spacing of its samples along the
+/// outline, pixels, and how many of its best local maxima are refined. Measured on 32 single
+/// photos (`umbra synth` seeds 5 and 21, and the `single` photos of a `--photos all` set): 1.5°
+/// and 2 px find the same lights at three times the cost; 2.5° misses one on a wood ground.
+const GRID_DEG: f64 = 2.0;
+const GRID_SAMPLE_PX: f64 = 3.0;
+const REFINED_CANDIDATES: usize = 8;
 
 /// The median contrast along the found outline (log luminance) below which the photo is said to
 /// show no shadow of the object: 0.1 is a tenth darker inside, a weak sun's shadow is darker by
@@ -83,9 +86,36 @@ struct Evidence {
     log: Vec<f32>,
     valid: Vec<bool>,
     class: Vec<u8>,
+    /// Per pixel (x, y): the class of the 2 × 2 block from (x, y) to (x + 1, y + 1) when all
+    /// four pixels are evidence of that one class, else `MIXED`. The contrast search reads
+    /// millions of bilinear samples; one byte decides each instead of eight.
+    quad: Vec<u8>,
 }
 
+/// `Evidence::quad` of a block that mixes classes or holds a pixel that is no evidence.
+const MIXED: u8 = u8::MAX;
+
 impl Evidence {
+    fn new(w: usize, h: usize, log: Vec<f32>, valid: Vec<bool>, class: Vec<u8>) -> Evidence {
+        let quad = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let (x, y) = (i % w, i / w);
+                if x + 1 >= w || y + 1 >= h {
+                    return MIXED;
+                }
+                let block = [i, i + 1, i + w, i + w + 1];
+                let c = class[i];
+                if block.iter().all(|&k| valid[k] && class[k] == c) {
+                    c
+                } else {
+                    MIXED
+                }
+            })
+            .collect();
+        Evidence { w, h, log, valid, class, quad }
+    }
+
     /// Bilinear log luminance at continuous pixel coordinates and its class, when the four
     /// pixels around the point are all evidence of one class.
     fn at(&self, p: DVec2) -> Option<(f32, u8)> {
@@ -96,14 +126,13 @@ impl Evidence {
         let (x0, y0) = (u as usize, v as usize);
         let (fx, fy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
         let i = y0 * self.w + x0;
-        let idx = [i, i + 1, i + self.w, i + self.w + 1];
-        let class = self.class[i];
-        if idx.iter().any(|&k| !self.valid[k] || self.class[k] != class) {
+        let class = self.quad[i];
+        if class == MIXED {
             return None;
         }
         let l = &self.log;
-        let top = l[idx[0]] * (1.0 - fx) + l[idx[1]] * fx;
-        let bottom = l[idx[2]] * (1.0 - fx) + l[idx[3]] * fx;
+        let top = l[i] * (1.0 - fx) + l[i + 1] * fx;
+        let bottom = l[i + self.w] * (1.0 - fx) + l[i + self.w + 1] * fx;
         Some((top * (1.0 - fy) + bottom * fy, class))
     }
 
@@ -182,12 +211,14 @@ fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVe
     let coarse_offset = 6.0;
     let scored: Vec<(f64, f64, f64)> = grid
         .par_iter()
-        .filter_map(|&(az, el)| evidence.contrast(geometry, direction(az, el), coarse_offset, 2.0).map(|s| (az, el, s)))
+        .filter_map(|&(az, el)| {
+            evidence.contrast(geometry, direction(az, el), coarse_offset, GRID_SAMPLE_PX).map(|s| (az, el, s))
+        })
         .collect();
     if scored.is_empty() {
         return None;
     }
-    // The best local maxima, at least 4 grid steps apart.
+    // The best local maxima, at least 3 grid steps apart.
     let mut order: Vec<usize> = (0..scored.len()).collect();
     order.sort_by(|&a, &b| scored[b].2.total_cmp(&scored[a].2));
     let mut seeds: Vec<DVec3> = Vec::new();
@@ -196,50 +227,80 @@ fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVe
         if scored[i].2 <= 0.0 || seeds.len() >= REFINED_CANDIDATES {
             break;
         }
-        if seeds.iter().all(|s| s.angle_between(v).to_degrees() > 4.0 * GRID_DEG) {
+        if seeds.iter().all(|s| s.angle_between(v).to_degrees() > 3.0 * GRID_DEG) {
             seeds.push(v);
         }
     }
-    seeds.par_iter().filter_map(|&seed| refine(evidence, geometry, seed)).max_by(|a, b| a.1.total_cmp(&b.1))
+    // Every seed climbs the first stage; the best few go on to the narrow offsets.
+    let angles = |v: DVec3| (v.y.atan2(v.x).to_degrees(), v.z.clamp(-1.0, 1.0).asin().to_degrees());
+    let mut climbed: Vec<((f64, f64), f64)> =
+        seeds.par_iter().filter_map(|&seed| climb(evidence, geometry, angles(seed), STAGES[0])).collect();
+    climbed.sort_by(|a, b| b.1.total_cmp(&a.1));
+    climbed.truncate(FINE_CANDIDATES);
+    climbed
+        .par_iter()
+        .filter_map(|&(at, _)| {
+            STAGES[1..].iter().try_fold((at, f64::NEG_INFINITY), |(at, _), &stage| climb(evidence, geometry, at, stage))
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(at, score)| (direction(at.0, at.1), score))
 }
 
-/// Pattern search in azimuth and elevation from `seed`, the sampling offset shrinking with the
-/// step (a wide offset sees a boundary a few pixels away, a narrow one places it).
-fn refine(evidence: &Evidence, geometry: &dyn ShadowGeometry, seed: DVec3) -> Option<(DVec3, f64)> {
-    let el0 = seed.z.clamp(-1.0, 1.0).asin().to_degrees();
-    let mut at = (seed.y.atan2(seed.x).to_degrees(), el0);
-    let mut result = None;
-    for (offset, start_step, end_step) in [(6.0, 1.0, 0.25), (3.0, 0.25, 0.05), (1.5, 0.05, 0.002)] {
-        let score = |az: f64, el: f64| -> f64 {
-            if !(MIN_ELEVATION_DEG * 0.5..=89.99).contains(&el) {
-                return f64::NEG_INFINITY;
-            }
-            evidence.contrast(geometry, direction(az, el), offset, 1.0).unwrap_or(f64::NEG_INFINITY)
-        };
-        let mut best = score(at.0, at.1);
-        let mut step = start_step;
-        while step >= end_step {
-            let az_step = step / at.1.to_radians().cos().max(0.05);
-            let mut moved = false;
-            for (da, de) in
-                [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
-            {
-                let (az, el) = (at.0 + da * az_step, at.1 + de * step);
-                let s = score(az, el);
-                if s > best {
-                    (best, at, moved) = (s, (az, el), true);
-                }
-            }
-            if !moved {
-                step /= 2.0;
+/// One stage of the pattern search in azimuth and elevation: the sampling offset across the
+/// outline and the spacing of the samples along it, pixels, and the step, degrees, from which it
+/// halves to the end step. A wide offset sees a boundary a few pixels away, a narrow one places
+/// it.
+#[derive(Debug, Clone, Copy)]
+struct Stage {
+    offset_px: f64,
+    sample_px: f64,
+    start_step_deg: f64,
+    end_step_deg: f64,
+}
+
+/// The stages every seed climbs (the first) and the best `FINE_CANDIDATES` go on through (the
+/// rest). The light only places the band the mask is cut in (the estimate then refines the light
+/// on the mask), so the last stage stops at a hundredth of a degree.
+const STAGES: [Stage; 3] = [
+    Stage { offset_px: 6.0, sample_px: 1.0, start_step_deg: 1.0, end_step_deg: 0.25 },
+    Stage { offset_px: 3.0, sample_px: 1.0, start_step_deg: 0.25, end_step_deg: 0.05 },
+    Stage { offset_px: 1.5, sample_px: 1.0, start_step_deg: 0.05, end_step_deg: 0.01 },
+];
+const FINE_CANDIDATES: usize = 3;
+
+/// Climbs `stage` from (azimuth, elevation) `at`, degrees: the point reached and its score.
+fn climb(
+    evidence: &Evidence,
+    geometry: &dyn ShadowGeometry,
+    at: (f64, f64),
+    stage: Stage,
+) -> Option<((f64, f64), f64)> {
+    let score = |az: f64, el: f64| -> f64 {
+        if !(MIN_ELEVATION_DEG * 0.5..=89.99).contains(&el) {
+            return f64::NEG_INFINITY;
+        }
+        evidence.contrast(geometry, direction(az, el), stage.offset_px, stage.sample_px).unwrap_or(f64::NEG_INFINITY)
+    };
+    let mut at = at;
+    let mut best = score(at.0, at.1);
+    let mut step = stage.start_step_deg;
+    while step >= stage.end_step_deg {
+        let az_step = step / at.1.to_radians().cos().max(0.05);
+        let mut moved = false;
+        for (da, de) in
+            [(1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)]
+        {
+            let (az, el) = (at.0 + da * az_step, at.1 + de * step);
+            let s = score(az, el);
+            if s > best {
+                (best, at, moved) = (s, (az, el), true);
             }
         }
-        if !best.is_finite() {
-            return None;
+        if !moved {
+            step /= 2.0;
         }
-        result = Some((direction(at.0, at.1), best));
     }
-    result
+    best.is_finite().then_some((at, best))
 }
 
 /// Box sums over a (2r + 1)-square window of `values` where `keep`, with their counts, by
@@ -394,6 +455,57 @@ impl ClassLevels {
     }
 }
 
+/// How far around the cast shadow the mask's cutting reads: the far lit samples
+/// (`LEVEL_FAR_PX`) and the windows their levels are averaged over (`LEVEL_WINDOW_PX`), and a
+/// pixel to spare.
+const CROP_PAD_PX: usize = LEVEL_FAR_PX + LEVEL_WINDOW_PX + 2;
+
+/// A rectangle of the photo (whole pixels, clipped to it) and the copies into and out of it.
+struct Crop {
+    x0: usize,
+    y0: usize,
+    w: usize,
+    h: usize,
+    full_w: usize,
+    full_h: usize,
+}
+
+impl Crop {
+    /// The bounding box of `a` ∪ `b` grown by `pad` pixels, its corner on the `Outline` cells'
+    /// grid (so the nearest outline points are the ones the whole image gives); the whole image
+    /// when both are empty.
+    fn around(a: &[bool], b: &[bool], w: usize, h: usize, pad: usize) -> Crop {
+        let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
+        for (i, _) in a.iter().zip(b).enumerate().filter(|(_, (&p, &q))| p || q) {
+            let (x, y) = (i % w, i / w);
+            (x0, y0, x1, y1) = (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1));
+        }
+        if x1 <= x0 || y1 <= y0 {
+            return Crop { x0: 0, y0: 0, w, h, full_w: w, full_h: h };
+        }
+        let cell = Outline::CELL;
+        let (x0, y0) = (x0.saturating_sub(pad) / cell * cell, y0.saturating_sub(pad) / cell * cell);
+        let (x1, y1) = ((x1 + pad).min(w), (y1 + pad).min(h));
+        Crop { x0, y0, w: x1 - x0, h: y1 - y0, full_w: w, full_h: h }
+    }
+
+    fn take<T: Copy>(&self, full: &[T]) -> Vec<T> {
+        (self.y0..self.y0 + self.h)
+            .flat_map(|y| full[y * self.full_w + self.x0..y * self.full_w + self.x0 + self.w].iter().copied())
+            .collect()
+    }
+
+    /// The whole image with `part` in the crop and `fill` elsewhere.
+    fn put<T: Copy>(&self, part: &[T], fill: T) -> Vec<T> {
+        let mut full = vec![fill; self.full_w * self.full_h];
+        for (y, row) in part.chunks(self.w).enumerate() {
+            let start = (self.y0 + y) * self.full_w + self.x0;
+            full[start..start + self.w].copy_from_slice(row);
+        }
+        full
+    }
+}
+
 /// `pixels` shrunk by `r` pixels (chessboard distance).
 fn erode(pixels: &[bool], w: usize, h: usize, r: usize) -> Vec<bool> {
     let outside: Vec<bool> = pixels.iter().map(|&p| !p).collect();
@@ -415,21 +527,29 @@ pub fn extract_single(
     if w < 16 || h < 16 || object.len() != w * h || margin.len() != w * h {
         return Err(format!("the photo is too small ({w} × {h}) to find a shadow in"));
     }
-    let lum: Vec<f32> = photo.pixels.iter().map(|&p| luminance(p)).collect();
-    let black = marker_black(&lum, object, marker, w, h);
-    // The print's edges mix both albedos: within a pixel of them nothing is evidence.
-    let print_edge: Vec<bool> = {
-        let grown = super::dilate(&black, w, h, 1);
-        let shrunk = erode(&black, w, h, 1);
-        grown.iter().zip(&shrunk).map(|(&g, &s)| g && !s).collect()
+    let lum: Vec<f32> = photo.pixels.par_iter().map(|&p| luminance(p)).collect();
+    // The marker's black cells and the print's edges, which mix both albedos (within a pixel of
+    // them nothing is evidence), found near the marker only.
+    let (black, print_edge) = if marker.len() != w * h {
+        (vec![false; w * h], vec![false; w * h])
+    } else {
+        let near = Crop::around(marker, marker, w, h, 4);
+        let (lum, object, marker) = (near.take(&lum), near.take(object), near.take(marker));
+        let black = marker_black(&lum, &object, &marker, near.w, near.h);
+        let grown = super::dilate(&black, near.w, near.h, 1);
+        let shrunk = erode(&black, near.w, near.h, 1);
+        let edge: Vec<bool> = grown.iter().zip(&shrunk).map(|(&g, &s)| g && !s).collect();
+        (near.put(&black, false), near.put(&edge, false))
     };
     // A clipped pixel (the sensor's white) is no measure of a ratio; it is lit.
-    let clipped: Vec<bool> = photo.pixels.iter().map(|p| super::photo::is_clipped(*p)).collect();
-    let valid: Vec<bool> =
-        (0..w * h).map(|i| !object[i] && !margin[i] && !print_edge[i] && !clipped[i] && lum[i] > 1e-5).collect();
-    let class: Vec<u8> = black.iter().map(|&b| u8::from(b)).collect();
-    let log: Vec<f32> = lum.iter().map(|&v| v.max(1e-5).ln()).collect();
-    let evidence = Evidence { w, h, log, valid, class };
+    let clipped: Vec<bool> = photo.pixels.par_iter().map(|p| super::photo::is_clipped(*p)).collect();
+    let valid: Vec<bool> = (0..w * h)
+        .into_par_iter()
+        .map(|i| !object[i] && !margin[i] && !print_edge[i] && !clipped[i] && lum[i] > 1e-5)
+        .collect();
+    let class: Vec<u8> = black.par_iter().map(|&b| u8::from(b)).collect();
+    let log: Vec<f32> = lum.par_iter().map(|&v| v.max(1e-5).ln()).collect();
+    let evidence = Evidence::new(w, h, log, valid, class);
 
     let Some((light, _)) = find_light(&evidence, geometry) else {
         return Err("no shadow found: no light makes the object's shadow darker than the ground around it".into());
@@ -449,9 +569,23 @@ pub fn extract_single(
     }
     let Evidence { log, valid, class, .. } = evidence;
 
-    // 2. The mask near the refined outline.
+    // 2. The mask near the refined outline. Everything it reads lies within `CROP_PAD_PX` of
+    //    the cast shadow (and the object), so it works on that part of the image only: the
+    //    same figures, a fraction of the time.
     let cast = geometry.cast(light);
-    let cast_visible: Vec<bool> = cast.iter().zip(object).map(|(&c, &o)| c && !o).collect();
+    let (full_w, full_h) = (w, h);
+    let crop = Crop::around(&cast, object, w, h, CROP_PAD_PX);
+    let (w, h) = (crop.w, crop.h);
+    let (cast, object, valid, class, log, lum, clipped) = (
+        crop.take(&cast),
+        crop.take(object),
+        crop.take(&valid),
+        crop.take(&class),
+        crop.take(&log),
+        crop.take(&lum),
+        crop.take(&clipped),
+    );
+    let cast_visible: Vec<bool> = cast.iter().zip(&object).map(|(&c, &o)| c && !o).collect();
     let core = erode(&cast, w, h, BAND_PX);
     let reach = super::dilate(&cast, w, h, BAND_PX);
     let inner_near = erode(&cast, w, h, LEVEL_NEAR_PX);
@@ -534,7 +668,21 @@ pub fn extract_single(
         shadow[i] = Some(value < (lit + dark) / 2.0);
         fraction[i] = ((lit - value) / (lit - dark)).clamp(0.0, 1.0);
     }
-    fill_unmeasured(&mut shadow, object, w, h);
+    fill_unmeasured(&mut shadow, &object, w, h);
+    let ratio: Vec<f32> = (0..w * h)
+        .map(|i| {
+            let l = &levels[class[i] as usize];
+            if valid[i] && l.lit_count[i] > 0 {
+                (log[i] - l.lit_mean[i]).exp()
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    // Back to the whole photo: outside the crop nothing is shadow and every ratio is 1.
+    let (shadow, fraction, valid, ratio) =
+        (crop.put(&shadow, Some(false)), crop.put(&fraction, 0.0), crop.put(&valid, false), crop.put(&ratio, 1.0));
+    let (w, h) = (full_w, full_h);
     let binary = GrayImage::from_fn(w as u32, h as u32, |x, y| {
         Luma([if shadow[y as usize * w + x as usize] == Some(true) { 255 } else { 0 }])
     });
@@ -550,16 +698,6 @@ pub fn extract_single(
         Luma([(f * 255.0).round() as u8])
     });
     let umbra = (global_shadow - global_lit).exp();
-    let ratio: Vec<f32> = (0..w * h)
-        .map(|i| {
-            let l = &levels[class[i] as usize];
-            if valid[i] && l.lit_count[i] > 0 {
-                (log[i] - l.lit_mean[i]).exp()
-            } else {
-                1.0
-            }
-        })
-        .collect();
     let shadow_px = shadow.iter().filter(|s| **s == Some(true)).count();
     let report = PhotoReport {
         route: "single",
