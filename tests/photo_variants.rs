@@ -411,3 +411,33 @@ fn eval_compare_takes_the_photo_variants_as_mask_kinds() {
     }
     assert!(out.join("photo_extra/umbra/summary.json").is_file());
 }
+
+#[test]
+fn umbra_egt_takes_a_photo_variant_and_refuses_a_mask_file() {
+    // The variant is the single photo: egt's light must be the single route's, saved as egt.
+    let (_dir, scene) = demo_with("\n[inputs.photos.alone]\nframe_with_object = \"frame_with_object.png\"\n");
+    let json_path = scene.with_file_name("egt.json");
+    let text = ok(run(&[
+        "egt",
+        p(&scene),
+        "--mask",
+        "photo:alone",
+        "--scorer",
+        "cpu",
+        "--json",
+        p(&json_path),
+        "--write",
+        "--force",
+    ]));
+    assert!(text.contains("single route"), "{text}");
+    let result = json(&json_path);
+    assert_eq!(result["mask_preprocessing"]["route"], "single", "{result}");
+    let after = std::fs::read_to_string(&scene).expect("read");
+    assert!(after.contains("kind = \"egt\""), "{after}");
+    // A mask that is not made from photos is refused, naming the flag.
+    let err = refused(run(&["egt", p(&scene), "--mask", "gt", "--scorer", "cpu"]));
+    assert!(err.contains("--mask") && err.contains("photo:NAME"), "{err}");
+    // And the variant must exist.
+    let err = refused(run(&["egt", p(&scene), "--mask", "photo:nowhere", "--scorer", "cpu"]));
+    assert!(err.contains("nowhere"), "{err}");
+}

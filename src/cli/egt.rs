@@ -1,4 +1,4 @@
-//! `umbra egt SCENE [--write [--force]] [--json PATH]`: an objective estimated ground truth
+//! `umbra egt SCENE [--mask photo[:NAME]] [--write [--force]] [--json PATH]`: an objective estimated ground truth
 //! (the thesis's EGT, 5.1.1) from the scene's own photos: the shadow extracted from
 //! `frame_with_object` against `frame` (`--mask photo`), umbra's method on it, and, with
 //! `--write`, the light saved as `[truth] light`, `kind = "egt"` in the scene file, its comments
@@ -48,6 +48,10 @@ pub struct EgtArgs {
     /// The scorer: cpu, gpu or auto (default auto; not with --edge).
     #[arg(long, value_enum)]
     pub scorer: Option<ScorerChoice>,
+    /// Which photos: "photo" ([inputs] frame_with_object, against frame when the scene has it)
+    /// or "photo:NAME" (the variant [inputs.photos.NAME]). Not with --edge.
+    #[arg(long, default_value = PHOTO_MASK)]
+    pub mask: String,
 }
 
 pub fn run(args: EgtArgs) -> Result<()> {
@@ -62,9 +66,17 @@ pub fn run(args: EgtArgs) -> Result<()> {
             Error::input("command line", "--click-sigma", "applies only with --edge (the clicks' precision)").into()
         );
     }
+    if !umbra::scene::is_photo_mask(&args.mask) {
+        return Err(Error::input(
+            "command line",
+            "--mask",
+            format!("umbra egt estimates from photos: \"photo\" or \"photo:NAME\", not {:?}", args.mask),
+        )
+        .into());
+    }
     let scene = pipeline::load_scene(&args.scene)?;
     refuse_to_replace_a_known_truth(&args, &scene)?;
-    let mut prepared = pipeline::prepare_with(scene, Some(PHOTO_MASK), &PrepareOptions::default())?;
+    let mut prepared = pipeline::prepare_with(scene, Some(&args.mask), &PrepareOptions::default())?;
     let scorer = args.scorer.unwrap_or(ScorerChoice::Auto);
     let request = EstimateRequest { method: Some(Method::Umbra), scorer, ..Default::default() };
     let result = pipeline::estimate_result(&mut prepared, &request, super::cancel_flag())?;
@@ -140,6 +152,11 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
     if args.scorer.is_some() {
         return Err(
             Error::input("command line", "--scorer", "does not apply with --edge: the edges score no shadow").into()
+        );
+    }
+    if args.mask != PHOTO_MASK {
+        return Err(
+            Error::input("command line", "--mask", "does not apply with --edge: the edges need no photos").into()
         );
     }
     let sigma = args.click_sigma.unwrap_or(edge::DEFAULT_CLICK_SIGMA_PX);
