@@ -62,10 +62,13 @@ const MIN_ELEVATION_DEG: f64 = 3.0;
 
 /// The coarse grid's spacing on the sky, degrees, the spacing of its samples along the
 /// outline, pixels, and how many of its best local maxima are refined. Measured on 32 single
-/// photos (`umbra synth` seeds 5 and 21, and the `single` photos of a `--photos all` set): 1.5°
-/// and 2 px find the same lights at three times the cost; 2.5° misses one on a wood ground.
+/// photos at 640 × 480 (`umbra synth` seeds 5 and 21, and the `single` photos of a `--photos
+/// all` set): 1.5° finds the same lights at twice the cost; 2.5° misses one on a wood ground.
+/// The samples are 3 px apart at 640 × 480 (2 px found the same lights at 1.5 times the cost),
+/// closer in smaller photos, down to 2 px: at 320 × 240 samples 3 px apart (half as many along
+/// the shorter outline) missed a light by 24°.
 const GRID_DEG: f64 = 2.0;
-const GRID_SAMPLE_PX: f64 = 3.0;
+const GRID_SAMPLE_PX: (f64, f64) = (2.0, 3.0);
 const REFINED_CANDIDATES: usize = 8;
 
 /// The median contrast along the found outline (log luminance) below which the photo is said to
@@ -209,10 +212,12 @@ fn find_light(evidence: &Evidence, geometry: &dyn ShadowGeometry) -> Option<(DVe
         el += GRID_DEG;
     }
     let coarse_offset = 6.0;
+    let diagonal = (evidence.w as f64).hypot(evidence.h as f64);
+    let sample_px = (GRID_SAMPLE_PX.1 * diagonal / 800.0).clamp(GRID_SAMPLE_PX.0, GRID_SAMPLE_PX.1);
     let scored: Vec<(f64, f64, f64)> = grid
         .par_iter()
         .filter_map(|&(az, el)| {
-            evidence.contrast(geometry, direction(az, el), coarse_offset, GRID_SAMPLE_PX).map(|s| (az, el, s))
+            evidence.contrast(geometry, direction(az, el), coarse_offset, sample_px).map(|s| (az, el, s))
         })
         .collect();
     if scored.is_empty() {
