@@ -630,8 +630,11 @@ fn refine_shift(r: &Registration, start: (f64, f64), evidence: &[u32], noise: f6
             ]
         };
         let add = |a: [f64; 7], b: [f64; 7]| -> [f64; 7] { std::array::from_fn(|k| a[k] + b[k]) };
-        let [a11, a12, a22, b1, b2, ee, n] =
-            evidence.par_chunks(4096).map(|chunk| chunk.iter().fold([0.0; 7], normal)).reduce(|| [0.0; 7], add);
+        // Chunks summed in parallel, then added in order: the same sums, to the last bit, on
+        // every run whatever the threads did (a resumed eval compares results).
+        let partial: Vec<[f64; 7]> =
+            evidence.par_chunks(4096).map(|chunk| chunk.iter().fold([0.0; 7], normal)).collect();
+        let [a11, a12, a22, b1, b2, ee, n] = partial.into_iter().fold([0.0; 7], add);
         // Σ g e holds n·σ²·E[g v] of noise alone (e = photo − v): taken out, the shift follows
         // the texture only.
         let (b1, b2) = (
