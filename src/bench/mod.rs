@@ -183,10 +183,7 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     let (w, h) = (scene.camera.width, scene.camera.height);
     let img =
         image::GrayImage::from_fn(w, h, |x, y| image::Luma([if scene.mask[(y * w + x) as usize] { 255 } else { 0 }]));
-    let mut png = std::io::Cursor::new(Vec::new());
-    img.write_to(&mut png, image::ImageFormat::Png)
-        .map_err(|e| crate::Error::Write { path: dir.join("mask.png"), error: std::io::Error::other(e) })?;
-    write_atomic(&dir.join("mask.png"), png.get_ref())?;
+    write_atomic(&dir.join("mask.png"), &crate::report::overlay::png_bytes_gray(&img)?)?;
     let rows = crate::base::mat3_rows;
     let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);
     let (k, r) = (rows(scene.camera.k), rows(scene.camera.r));
@@ -197,16 +194,19 @@ pub fn whole_command(dir: &Path, scene: &BenchScene) -> Result<(u64, f64)> {
     let path = dir.join("scene.toml");
     write_atomic(&path, toml.as_bytes())?;
     let started = Instant::now();
-    let loaded = crate::pipeline::load_scene(&path)?;
-    let prepared = crate::pipeline::prepare(loaded, None)?;
-    let estimate = crate::pipeline::run(
-        &prepared,
-        crate::search::Method::Thesis,
-        &SearchParams::default(),
-        &AtomicBool::new(false),
-        &mut |_| {},
-    )?;
+    let estimate = estimate_from_file(&path, None, crate::search::Method::Thesis)?;
     Ok((estimate.evaluations, started.elapsed().as_secs_f64()))
+}
+
+/// What `umbra estimate SCENE [--mask MASK] --method METHOD` computes with default parameters,
+/// from the scene file: loading, preparing and the search, not cancelled, unobserved.
+fn estimate_from_file(
+    path: &Path,
+    mask: Option<&str>,
+    method: crate::search::Method,
+) -> Result<crate::search::Estimate> {
+    let prepared = crate::pipeline::prepare(crate::pipeline::load_scene(path)?, mask)?;
+    crate::pipeline::run(&prepared, method, &SearchParams::default(), &AtomicBool::new(false), &mut |_| {})
 }
 
 /// The photo masks' figures (`--mask photo`): one route on one rendered scene.
@@ -236,10 +236,7 @@ pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Resul
     for (file, with_object) in [("frame.png", false), ("frame_with_object.png", true)] {
         let style = crate::render::FrameStyle { with_object, marker_size, light: scene.light, sun_radius_deg: None };
         let img = crate::render::render_frame(&scene.camera, &scene.mesh, style);
-        let mut png = std::io::Cursor::new(Vec::new());
-        img.write_to(&mut png, image::ImageFormat::Png)
-            .map_err(|e| crate::Error::Write { path: dir.join(file), error: std::io::Error::other(e) })?;
-        write_atomic(&dir.join(file), png.get_ref())?;
+        write_atomic(&dir.join(file), &crate::report::overlay::png_bytes(&img)?)?;
     }
     let rows = crate::base::mat3_rows;
     let fmt = |r: [f64; 3]| format!("[{}, {}, {}]", r[0], r[1], r[2]);
@@ -275,15 +272,7 @@ pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Resul
             crate::pipeline::photo_mask(&loaded)?;
             extraction.push(started.elapsed().as_secs_f64());
             let started = Instant::now();
-            let prepared =
-                crate::pipeline::prepare(crate::pipeline::load_scene(&path)?, Some(crate::scene::PHOTO_MASK))?;
-            let estimate = crate::pipeline::run(
-                &prepared,
-                crate::search::Method::Umbra,
-                &SearchParams::default(),
-                &AtomicBool::new(false),
-                &mut |_| {},
-            )?;
+            let estimate = estimate_from_file(&path, Some(crate::scene::PHOTO_MASK), crate::search::Method::Umbra)?;
             whole.push(started.elapsed().as_secs_f64());
             angle_deg = crate::base::angle_between(estimate.result.light, l).to_degrees();
         }

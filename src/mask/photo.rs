@@ -192,8 +192,9 @@ pub fn extract_pair(
     let clipped: Vec<bool> = photo_clipped.iter().zip(&reference.pixels).map(|(&a, &r)| a || is_clipped(r)).collect();
     // Where most of the ground is clipped, what is left to fit the gain on is mostly the shadow
     // itself, and the shadow would measure as no change: say so instead.
-    let ground = (0..w * h).filter(|&i| !object[i] && !margin[i]).count();
-    let clipped_ground = (0..w * h).filter(|&i| !object[i] && !margin[i] && photo_clipped[i]).count();
+    let (ground, clipped_ground) = (0..w * h)
+        .filter(|&i| !object[i] && !margin[i])
+        .fold((0usize, 0usize), |(n, c), i| (n + 1, c + usize::from(photo_clipped[i])));
     if clipped_ground as f64 > MAX_CLIPPED_FRACTION * ground as f64 {
         return Err(format!(
             "the photo with the object is overexposed: {:.0} % of it outside the object is clipped to white (more than \
