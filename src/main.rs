@@ -20,6 +20,7 @@ fn main() {
         cli::Command::Merge(a) => cli::merge::run(a),
         cli::Command::Synth(a) => cli::synth::run(a),
         cli::Command::Pose(a) => cli::pose::run(a),
+        cli::Command::Marker(a) => cli::marker::run(a),
         cli::Command::Mask(a) => cli::mask::run(a),
         cli::Command::Egt(a) => cli::egt::run(a),
         cli::Command::Prepare(a) => cli::prepare::run(a),

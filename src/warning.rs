@@ -42,6 +42,9 @@ pub mod code {
     /// Clicked edges and their shadows (`umbra egt --edge`) give lights further apart than
     /// their click precision allows.
     pub const EDGES_DISAGREE: &str = "edges_disagree";
+    /// The camera's intrinsics come from the frame's EXIF focal length (no K, field of view or
+    /// calibration in the scene): good to a few per cent, where a calibration is exact.
+    pub const INTRINSICS_FROM_EXIF: &str = "intrinsics_from_exif";
     /// Every code, in the order docs/warnings.md lists them.
     pub const ALL: &[&str] = &[
         MASK_INVERTED,
@@ -51,5 +54,6 @@ pub mod code {
         SHADOW_OUTSIDE_IMAGE,
         OBJECT_OUTSIDE_IMAGE,
         EDGES_DISAGREE,
+        INTRINSICS_FROM_EXIF,
     ];
 }

@@ -211,7 +211,8 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
                 input.reference.as_ref().map(|r| r.file_name().map(|f| f.to_owned())),
                 v["frame"].as_str().map(|f| Some(f.into()))
             );
-            let transfer = if v["transfer"] == "srgb" { Transfer::Srgb } else { Transfer::Linear };
+            // The frames are sRGB-encoded PNGs (the camera's transfer) unless a variant says otherwise.
+            let transfer = if v["transfer"] == "linear" { Transfer::Linear } else { Transfer::Srgb };
             assert_eq!(input.transfer, transfer, "{name}");
             let photo = read(&input.photo, transfer);
             assert_eq!((photo.width, photo.height), (320, 240), "{name}");
@@ -219,8 +220,8 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
                 read(r, transfer);
             }
         }
-        let clean = read(&dir.join("frame_with_object.png"), Transfer::Linear);
-        let frame = read(&dir.join("frame.png"), Transfer::Linear);
+        let clean = read(&dir.join("frame_with_object.png"), Transfer::Srgb);
+        let frame = read(&dir.join("frame.png"), Transfer::Srgb);
 
         // exposure and white balance: the measured gain is the drawn one where nothing clipped.
         let e = by_name("exposure");
@@ -240,17 +241,22 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
         }
 
         // noise: the photo minus the clean one has the model's spread (σ² = a·v + b², and the
-        // 8-bit steps' 1/12).
+        // 8-bit sRGB steps' 1/12, in linear light: the step times the decoding's slope).
         let n = &by_name("noise")["noise"];
         let (a, b) = (f(&n["shot"]), f(&n["read"]));
-        let noisy = read(&dir.join("photo_noise.png"), Transfer::Linear);
+        let noisy = read(&dir.join("photo_noise.png"), Transfer::Srgb);
+        let step = |v: f64| {
+            let e = umbra::base::images::srgb_encode(v);
+            let up = |x: f64| f64::from(Transfer::Srgb.to_linear(x as f32));
+            (up(e + 0.5 / 255.0) - up(e - 0.5 / 255.0)).abs()
+        };
         let (mut measured, mut expected) = (0.0, 0.0);
         for (q, c) in noisy.pixels.iter().zip(&clean.pixels) {
             for k in 0..3 {
                 let v = c[k] as f64;
                 if v > 0.05 && v < 0.9 {
                     measured += (q[k] as f64 - v).powi(2);
-                    expected += a * v + b * b + 1.0 / 12.0 / 255.0 / 255.0;
+                    expected += a * v + b * b + step(v).powi(2) / 12.0;
                 }
             }
         }
@@ -280,7 +286,7 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
         // distractor: as many darker pixels as the record says it placed.
         let d = &by_name("distractor")["distractor"];
         if d["kind"] != "none" {
-            let photo = read(&dir.join("photo_distractor.png"), Transfer::Linear);
+            let photo = read(&dir.join("photo_distractor.png"), Transfer::Srgb);
             let darker =
                 photo.pixels.iter().zip(&clean.pixels).filter(|(p, c)| luminance(**p) < 0.9 * luminance(**c)).count();
             let recorded = f(&d["pixels"]);
@@ -290,7 +296,7 @@ fn synth_photo_variants_model_what_they_say_and_eval_reports_each() {
         // sun: a penumbra. The sun photo differs from the point light's only along the shadow's
         // edge (a pixel with shadow and lit ground within two pixels), where it takes values
         // between the umbra's and the lit ground's: the fraction of the disk each point sees.
-        let sun = read(&dir.join("photo_sun.png"), Transfer::Linear);
+        let sun = read(&dir.join("photo_sun.png"), Transfer::Srgb);
         let (w, h) = (clean.width as i64, clean.height as i64);
         let ratio = |img: &LinearImage, i: usize| luminance(img.pixels[i]) / luminance(frame.pixels[i]).max(1e-3);
         let (mut differ, mut on_edge) = (0, 0);

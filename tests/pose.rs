@@ -16,7 +16,9 @@ use glam::{DMat3, DVec2, DVec3};
 use image::{GrayImage, RgbImage};
 use umbra::base::mat3_rows;
 use umbra::pose::{self, detect};
-use umbra::render::{render_frame_with, FrameStyle, Scenery};
+use umbra::base::images::{srgb_encode, Transfer};
+use umbra::pose::refine::GrayF;
+use umbra::render::{render_frame_with, render_linear, FrameStyle, Scenery};
 use umbra::scene::camera::Camera;
 use umbra::scene::lens::Distortion;
 use umbra::scene::mesh::Mesh;
@@ -40,8 +42,9 @@ fn camera(distance: f64, elevation_deg: f64, azimuth_deg: f64, fov_y_deg: f64, a
     Camera::look_at(eye, aim, Camera::k_from_fov_y(fov_y_deg, W, H), W, H)
 }
 
-/// A frame of the tag on a mid-gray floor with a faint texture; `blur` (Gaussian σ, px) and
-/// `noise` (Gaussian σ, gray levels) applied after rendering.
+/// A frame of the tag on a mid-gray floor with a faint texture, stored as a camera stores it:
+/// rendered in linear light, blurred there (`blur`: Gaussian σ, px, the lens), then sRGB-encoded
+/// to 8 bits with Gaussian noise of σ `noise` gray levels.
 fn render(cam: &Camera, tag: &TagPattern, blur: f32, noise: f64, seed: u64) -> RgbImage {
     let ground = |q: DVec2| {
         tag.color_at(q, SIZE).unwrap_or_else(|| {
@@ -52,20 +55,20 @@ fn render(cam: &Camera, tag: &TagPattern, blur: f32, noise: f64, seed: u64) -> R
     let scenery = Scenery { ground: &ground, object_color: [0.8, 0.5, 0.3], shadow_factor: 0.5, sky: [0.6, 0.7, 0.8] };
     let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
     let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
-    let mut img = render_frame_with(cam, &empty, style, &scenery);
+    let linear = render_linear(cam, &empty, style, &scenery, 2);
+    let mut light = image::Rgb32FImage::from_fn(W, H, |x, y| {
+        image::Rgb(linear.pixels[(y * W + x) as usize].map(|v| v as f32))
+    });
     if blur > 0.0 {
-        img = imageproc::filter::gaussian_blur_f32(&img, blur);
+        light = imageproc::filter::gaussian_blur_f32(&light, blur);
     }
-    if noise > 0.0 {
-        let mut rng = common::Rng::new(seed);
-        for p in img.pixels_mut() {
-            let n = gaussian(&mut rng) * noise;
-            for c in p.0.iter_mut() {
-                *c = (f64::from(*c) + n).round().clamp(0.0, 255.0) as u8;
-            }
-        }
-    }
-    img
+    let mut rng = common::Rng::new(seed);
+    RgbImage::from_fn(W, H, |x, y| {
+        let n = if noise > 0.0 { gaussian(&mut rng) * noise } else { 0.0 };
+        image::Rgb(light.get_pixel(x, y).0.map(|v| {
+            (srgb_encode(f64::from(v)) * 255.0 + n).round().clamp(0.0, 255.0) as u8
+        }))
+    })
 }
 
 fn gaussian(rng: &mut common::Rng) -> f64 {
@@ -100,11 +103,15 @@ struct FrameErrors {
     raw_corner: f64,
     raw_rot: f64,
     raw_trans: f64,
+    /// The reported σ: rotation (deg) and the translation's (% of distance, length of the 3 σ's).
+    rot_sigma: f64,
+    trans_sigma: f64,
 }
 
 fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
-    let gray: GrayImage = image::DynamicImage::ImageRgb8(img.clone()).to_luma8();
-    let found = detect::detect(&gray, &["tag36h11"]).expect("detector runs");
+    let frame = image::DynamicImage::ImageRgb8(img.clone());
+    let gray: GrayImage = frame.to_luma8();
+    let found = detect::detect(&gray, &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"]).expect("detector runs");
     let m = found.iter().find(|m| m.id == id).unwrap_or_else(|| panic!("tag {id} not found ({} found)", found.len()));
     assert!(m.refined.is_some(), "refinement failed");
     let truth = true_corners(cam);
@@ -115,7 +122,18 @@ fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
     };
     let (rot, trans) = solve(&m.corners());
     let (raw_rot, raw_trans) = solve(&m.raw_corners);
-    FrameErrors { rot, trans, corner: err(&m.corners()), raw_corner: err(&m.raw_corners), raw_rot, raw_trans }
+    let sigma = pose::uncertainty::from_lines(&cam.k, None, SIZE, m.lines.as_ref().expect("lines")).expect("σ");
+    let trans_sigma = DVec3::from_array(sigma.translation_sigma).length() / cam.t.length() * 100.0;
+    FrameErrors {
+        rot,
+        trans,
+        corner: err(&m.corners()),
+        raw_corner: err(&m.raw_corners),
+        raw_rot,
+        raw_trans,
+        rot_sigma: sigma.rotation_sigma_deg,
+        trans_sigma,
+    }
 }
 
 /// The sweep: 5 distances × 4 elevations × 3 image conditions, azimuth, field of view, aim and
@@ -152,8 +170,8 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
         (col(&|e| e.raw_rot), col(&|e| e.raw_trans), col(&|e| e.raw_corner));
     for (name, e) in &results {
         eprintln!(
-            "{name}: rot {:.4}° trans {:.3}% corner {:.3} px (kornia raw: {:.3} px, rot {:.3}°, trans {:.3}%)",
-            e.rot, e.trans, e.corner, e.raw_corner, e.raw_rot, e.raw_trans
+            "{name}: rot {:.4}° (σ {:.4}°) trans {:.3}% (σ {:.3}%) corner {:.3} px (kornia raw: {:.3} px, rot {:.3}°, trans {:.3}%)",
+            e.rot, e.rot_sigma, e.trans, e.trans_sigma, e.corner, e.raw_corner, e.raw_rot, e.raw_trans
         );
     }
     let (max_rot, max_trans, max_corner) = (max(&rot), max(&trans), max(&corner));
@@ -171,11 +189,25 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
         median(&mut raw_trans),
         median(&mut raw_corner)
     );
-    assert!(mr <= 0.13, "median rotation error {mr}°");
-    assert!(mt <= 0.55, "median translation error {mt}%");
+    // Edges located in linear light: no scale bias (on the encoded values every edge moves
+    // outward, and the translation's median error was several times this).
+    assert!(mr <= 0.1, "median rotation error {mr}°");
+    assert!(mt <= 0.1, "median translation error {mt}%");
     assert!(max_rot <= 0.6, "max rotation error {max_rot}°");
     assert!(max_trans <= 2.0, "max translation error {max_trans}%");
     assert!(mc <= 0.1, "median corner error {mc} px");
+
+    // The reported σ's measure the errors: the error in σ's has a median near 1 (the rotation's
+    // RMS angle against its own: about 0.9 for a Gaussian), and most frames fall within 2 σ
+    // (systematic errors of the renderer's 2 × 2 antialiasing make the tail heavier).
+    let mut rot_z = col(&|e| e.rot / e.rot_sigma);
+    let mut trans_z = col(&|e| e.trans / e.trans_sigma);
+    let within = |v: &[f64]| v.iter().filter(|z| **z <= 2.0).count() as f64 / v.len() as f64;
+    let (rw, tw) = (within(&rot_z), within(&trans_z));
+    let (rz, tz) = (median(&mut rot_z), median(&mut trans_z));
+    eprintln!("errors in σ's: rotation median {rz:.2} ({:.0} % within 2σ), translation median {tz:.2} ({:.0} % within 2σ)", rw * 100.0, tw * 100.0);
+    assert!((0.4..=1.6).contains(&rz) && (0.4..=1.6).contains(&tz), "median errors in σ's: {rz}, {tz}");
+    assert!(rw >= 0.7 && tw >= 0.7, "within 2σ: {rw}, {tw}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -486,4 +518,68 @@ fn pose_and_prepare_commands() {
     assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
     assert!(scene.inputs.mask_region.is_some());
     assert!(scene.inputs.mask.as_ref().unwrap().ends_with("shadow_mask.png"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Tags printed from OpenCV's images: the official image turned by 180°.
+
+#[test]
+fn opencv_orientation_gives_the_frame_of_the_turned_print() {
+    let cam = camera(0.6, 50.0, 120.0, 50.0, DVec3::ZERO);
+    let tag = TagPattern::tag36h11(5).unwrap();
+    // OpenCV's image of the tag is the official one turned by 180°: its point q shows the
+    // official tag's −q. The scene's marker frame is the print's own (x to its right).
+    let ground = |q: DVec2| tag.color_at(-q, SIZE).unwrap_or([0.45, 0.45, 0.45]);
+    let scenery = Scenery { ground: &ground, object_color: [0.5; 3], shadow_factor: 0.5, sky: [0.6; 3] };
+    let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
+    let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
+    let img = render_linear(&cam, &empty, style, &scenery, 2).to_srgb8();
+    let (_d, path) = write_scene(&img, &cam, "orientation = \"opencv\"", "");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose");
+    assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2, "opencv frame off by {}°", angle_deg(&scene.camera.r, &cam.r));
+    assert!((scene.camera.t - cam.t).length() / cam.t.length() < 0.003);
+    // Read as an official print, the same frame is turned by 180° about z.
+    let (_d, path) = write_scene(&img, &cam, "", "");
+    let official = umbra::pipeline::load_scene(&path).expect("pose");
+    let turned = cam.r * DMat3::from_rotation_z(std::f64::consts::PI);
+    assert!(angle_deg(&official.camera.r, &turned) < 0.2, "{}°", angle_deg(&official.camera.r, &turned));
+    // Anything else is refused, naming the field.
+    let (_d, path) = write_scene(&img, &cam, "orientation = \"aruco\"", "");
+    let (field, message) = input_error(&path);
+    assert_eq!(field, "marker.orientation");
+    assert!(message.contains("opencv"), "{message}");
+}
+
+/// `umbra pose --json` reports the pose's standard errors and where K came from.
+#[test]
+fn pose_json_reports_sigmas_and_intrinsics() {
+    let (cam, img) = test_frame(3);
+    let (dir, path) = write_scene(&img, &cam, "", "");
+    let json = dir.path().join("pose.json");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_umbra"))
+        .args(["pose", &path.display().to_string(), "--json", &json.display().to_string()])
+        .output()
+        .expect("run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(v["intrinsics"], "file");
+    let rot = v["rotation_sigma_deg"].as_f64().expect("rotation σ");
+    let t: Vec<f64> = v["translation_sigma"].as_array().expect("t σ").iter().map(|x| x.as_f64().unwrap()).collect();
+    let c: Vec<f64> = v["corner_sigma_px"].as_array().expect("corner σ").iter().map(|x| x.as_f64().unwrap()).collect();
+    assert_eq!((t.len(), c.len()), (3, 4));
+    assert!(rot > 0.0 && rot < 1.0, "rotation σ {rot}°");
+    assert!(c.iter().all(|s| *s > 0.0 && *s < 0.5), "corner σ {c:?}");
+    // Depth is the least certain axis of a marker seen from 0.7 m.
+    assert!(t[2] > t[0] && t[2] > t[1], "t σ {t:?}");
+    // Clicked corners: 1 px per coordinate.
+    let corners = true_corners(&cam).map(|c| [c.x, c.y]);
+    let (dir2, path) = write_scene(&img, &cam, &format!("corners = {corners:?}"), "fov_y_deg = 50.0");
+    let _ = dir2;
+    let text = std::fs::read_to_string(&path).unwrap();
+    let text = text.lines().filter(|l| !l.starts_with("K = ")).collect::<Vec<_>>().join("\n");
+    std::fs::write(&path, text).unwrap();
+    let scene = umbra::pipeline::load_scene(&path).expect("scene");
+    let report = scene.pose.expect("pose");
+    assert_eq!(report.intrinsics, pose::IntrinsicsSource::Fov);
+    assert!(report.corner_sigma_px.unwrap().iter().all(|s| (s - 1.0).abs() < 1e-9));
 }

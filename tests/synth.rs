@@ -605,9 +605,11 @@ fn the_frame_with_the_object_is_shadowed_where_the_gt_mask_says() {
             let (a, b) = (plain.get_pixel(x, y).0, with.get_pixel(x, y).0);
             if gt[k] && !near_edge[k] {
                 inside += 1;
+                // The frames are sRGB-encoded: shadow darkens the light, so compare decoded values.
+                let light = |v: u8| f64::from(umbra::base::images::Transfer::Srgb.to_linear(f32::from(v) / 255.0)) * 255.0;
                 for c in 0..3 {
                     assert!(
-                        b[c] as f64 <= a[c] as f64 * 0.62 + 2.0,
+                        light(b[c]) <= light(a[c]) * 0.62 + 2.0,
                         "scene {i}: ({x}, {y}) in the mask is not in shadow: {a:?} vs {b:?}"
                     );
                 }

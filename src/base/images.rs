@@ -28,6 +28,10 @@ pub fn image_size_error(width: u64, height: u64) -> Option<String> {
 /// Reads an image of any supported format (PNG, JPEG; guessed from the content, not the
 /// extension), refusing empty images and images over [`MAX_IMAGE_PIXELS`] from the header, before
 /// decoding. `field` is the scene field the path came from; errors name the file and that field.
+///
+/// The image comes upright: an EXIF orientation (phones store a portrait photo as a landscape
+/// image with "rotate 90°" in its EXIF) is applied, so sizes, K, corners and masks all refer to
+/// the image as it is shown. HEIC/HEIF files are refused with the command that converts them.
 pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     let read_err = |source: std::io::Error| Error::input(path, field, format!("cannot read: {source}"));
     let decode_err = |e: ImageError| match e {
@@ -40,6 +44,9 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     let open = || -> Result<ImageReader<std::io::BufReader<std::fs::File>>> {
         let reader = ImageReader::open(path).map_err(read_err)?.with_guessed_format().map_err(read_err)?;
         if reader.format().is_none() {
+            if let Some(message) = heif_message(path) {
+                return Err(Error::input(path, field, message));
+            }
             return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
         }
         Ok(reader)
@@ -62,7 +69,11 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_IMAGE_PIXELS * 8 + (64 << 20));
     reader.limits(limits);
-    let image = reader.decode().map_err(decode_err)?;
+    let mut decoder = reader.into_decoder().map_err(decode_err)?;
+    // An unreadable orientation tag is no reason to refuse the pixels: they are taken as stored.
+    let orientation = image::ImageDecoder::orientation(&mut decoder).unwrap_or(image::metadata::Orientation::NoTransforms);
+    let mut image = DynamicImage::from_decoder(decoder).map_err(decode_err)?;
+    image.apply_orientation(orientation);
     // The JPEG decoder fills a cut file's missing rows with gray instead of failing: refuse a
     // JPEG whose last scan has no end-of-image marker.
     if format == Some(image::ImageFormat::Jpeg) {
@@ -72,6 +83,71 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
         }
     }
     Ok(image)
+}
+
+/// The EXIF orientation of an image file, if it has one that turns or flips it.
+pub fn stored_orientation(path: &Path) -> Option<image::metadata::Orientation> {
+    let reader = ImageReader::open(path).ok()?.with_guessed_format().ok()?;
+    let mut decoder = reader.into_decoder().ok()?;
+    let o = image::ImageDecoder::orientation(&mut decoder).ok()?;
+    (o != image::metadata::Orientation::NoTransforms).then_some(o)
+}
+
+/// Whether an orientation swaps width and height (a quarter turn).
+pub fn swaps_sides(o: image::metadata::Orientation) -> bool {
+    use image::metadata::Orientation::*;
+    matches!(o, Rotate90 | Rotate270 | Rotate90FlipH | Rotate270FlipH)
+}
+
+/// A sentence for a size mismatch: when `frame` is stored turned (EXIF) and `w` × `h` is the
+/// upright `width` × `height` with its sides swapped, the image was made from the frame's
+/// stored pixels, before its orientation was applied. Empty otherwise.
+pub fn unrotated_hint(frame: Option<&Path>, w: u32, h: u32, width: u32, height: u32) -> String {
+    let turned = frame.and_then(stored_orientation).is_some_and(swaps_sides);
+    if turned && (w, h) == (height, width) {
+        format!(
+            " ({w} × {h} is the frame before its EXIF orientation is applied: umbra shows {} upright, \
+             {width} × {height}; turn this image the same way)",
+            frame.map(|f| f.display().to_string()).unwrap_or_default()
+        )
+    } else {
+        String::new()
+    }
+}
+
+/// The refusal for a HEIC/HEIF file (an ISO-BMFF `ftyp` box with a HEIF brand), `None` for
+/// anything else.
+fn heif_message(path: &Path) -> Option<String> {
+    use std::io::Read;
+    let mut head = [0u8; 12];
+    std::fs::File::open(path).ok()?.read_exact(&mut head).ok()?;
+    let brand = &head[8..12];
+    let heif = &head[4..8] == b"ftyp"
+        && [b"heic", b"heix", b"hevc", b"hevx", b"heim", b"heis", b"mif1", b"msf1", b"avif"].iter().any(|b| brand == *b);
+    heif.then(|| {
+        "a HEIC/HEIF photo, which umbra cannot read: convert it to JPEG first, keeping its EXIF, e.g. \
+         `heif-convert photo.heic photo.jpg` (Debian/Ubuntu package libheif-examples) or `magick photo.heic \
+         photo.jpg`; on an iPhone, Settings → Camera → Formats → Most Compatible takes JPEGs"
+            .to_string()
+    })
+}
+
+/// The focal length in 35 mm film equivalent (EXIF FocalLengthIn35mmFilm, millimetres) of an
+/// image file, if its EXIF gives one.
+pub fn exif_focal_35mm(path: &Path) -> Option<f64> {
+    let file = std::fs::File::open(path).ok()?;
+    let exif = exif::Reader::new().read_from_container(&mut std::io::BufReader::new(file)).ok()?;
+    let field = exif.get_field(exif::Tag::FocalLengthIn35mmFilm, exif::In::PRIMARY)?;
+    let mm = f64::from(field.value.get_uint(0)?);
+    (mm > 0.0).then_some(mm)
+}
+
+/// Focal length in pixels for an image of `width` × `height` from its 35 mm equivalent: the
+/// equivalence is by the diagonal (CIPA DC-008, as EXIF defines FocalLengthIn35mmFilm), so
+/// f_px = f35 × diagonal_px / 43.27 mm, the diagonal of the 36 × 24 mm frame.
+pub fn focal_px_from_35mm(f35_mm: f64, width: u32, height: u32) -> f64 {
+    let diagonal_px = f64::from(width).hypot(f64::from(height));
+    f35_mm * diagonal_px / 36f64.hypot(24.0)
 }
 
 /// True when a JPEG has no EOI marker (FF D9) after its last start-of-scan (FF DA). Inside
@@ -104,6 +180,17 @@ impl Transfer {
             Transfer::Srgb if v <= 0.04045 => v / 12.92,
             Transfer::Srgb => ((v + 0.055) / 1.055).powf(2.4),
         }
+    }
+}
+
+/// The sRGB encoding (IEC 61966-2-1) of a linear value, clipped to [0, 1]: the inverse of
+/// [`Transfer::to_linear`] for `Srgb`.
+pub fn srgb_encode(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
     }
 }
 

@@ -7,6 +7,7 @@ pub mod demo;
 pub mod egt;
 pub mod estimate;
 pub mod eval;
+pub mod marker;
 pub mod mask;
 pub mod merge;
 pub mod pose;
@@ -49,6 +50,8 @@ pub enum Command {
     Merge(merge::MergeArgs),
     /// Solve the camera pose from the marker (detected in the frame, or clicked corners).
     Pose(pose::PoseArgs),
+    /// Write a printable marker (SVG or PNG) at its exact size, with its quiet zone and a scale bar.
+    Marker(marker::MarkerArgs),
     /// Extract the shadow mask from the scene's photos (frame_with_object against frame).
     Mask(mask::MaskArgs),
     /// Estimate the light from the scene's photos (an objective EGT) and optionally save it as its truth.

@@ -85,6 +85,22 @@ fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&pipeline::Sc
     println!("t            [{:.6}, {:.6}, {:.6}]", r.t[0], r.t[1], r.t[2]);
     let alt = r.alternative_error_px.map_or("none".to_string(), |e| format!("{e:.4} px"));
     println!("reprojection {:.4} px RMS (other solution of the planar ambiguity: {alt})", r.reprojection_error_px);
+    if let (Some(rot), Some(t), Some(c)) = (r.rotation_sigma_deg, r.translation_sigma, r.corner_sigma_px) {
+        let distance = r.translation().length().max(f64::MIN_POSITIVE);
+        let depth = t[2] / distance * 100.0;
+        println!(
+            "uncertainty  rotation σ {rot:.4}°, t σ [{:.5}, {:.5}, {:.5}] ({depth:.3} % of the distance in depth), \
+             corner σ [{:.3}, {:.3}, {:.3}, {:.3}] px",
+            t[0], t[1], t[2], c[0], c[1], c[2], c[3]
+        );
+    }
+    let intrinsics = match r.intrinsics {
+        pose::IntrinsicsSource::File => "K in the scene file",
+        pose::IntrinsicsSource::Fov => "fov_y_deg in the scene file",
+        pose::IntrinsicsSource::Calibration => "the calibration file",
+        pose::IntrinsicsSource::Exif => "the frame's EXIF focal length (a calibration is better)",
+    };
+    println!("intrinsics   from {intrinsics}");
     if let Some(d) = difference {
         println!(
             "scene pose   rotation differs by {:.4}°, translation by {:.3} %",

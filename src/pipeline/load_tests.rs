@@ -106,7 +106,10 @@ fn the_design_example_loads() {
     assert_eq!(cam.t, DVec3::new(-0.447214, 0.498273, 10.027548));
     assert!(cam.center().z > 0.0);
 
-    assert_eq!(scene.marker, Marker { size: 1.0, family: None, id: None, corners: None });
+    assert_eq!(
+        scene.marker,
+        Marker { size: 1.0, family: None, id: None, corners: None, orientation: MarkerOrientation::AprilTag }
+    );
     assert_eq!(scene.object.shape, Shape::Box { size: DVec3::ONE });
     assert_eq!(scene.mesh.vertices.len(), 8);
     assert_eq!(scene.mesh.triangles.len(), 12);

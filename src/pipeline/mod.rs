@@ -328,9 +328,17 @@ fn prepare_gray(
                     &mask_path,
                     field,
                     format!(
-                        "the mask is {w} × {h} pixels but camera.image_size is {} × {}; \
+                        "the mask is {w} × {h} pixels but camera.image_size is {} × {}{}; \
                          resize it or declare inputs.mask_region",
-                        scene.camera.width, scene.camera.height
+                        scene.camera.width,
+                        scene.camera.height,
+                        crate::base::images::unrotated_hint(
+                            scene.inputs.frame.as_deref().or(scene.inputs.frame_with_object.as_deref()),
+                            w,
+                            h,
+                            scene.camera.width,
+                            scene.camera.height
+                        )
                     ),
                 ));
             }
@@ -387,6 +395,16 @@ fn prepare_gray(
     let mut warnings = mask::checks::mask_warnings(&pre.report, polarity, &label);
     if let Some(w) = object_outside_image(&scene) {
         warnings.push(w);
+    }
+    if scene.intrinsics == crate::scene::pose_report::IntrinsicsSource::Exif {
+        warnings.push(Warning::new(
+            crate::warning::code::INTRINSICS_FROM_EXIF,
+            format!(
+                "K comes from the frame's EXIF focal length (f = {:.1} px, principal point at the centre); \
+                 a calibration ([camera] calibration) is better: see docs/calibration.md",
+                scene.camera.k.x_axis.x
+            ),
+        ));
     }
     let b = shadow_points(&camera, &pre.mask.pixels);
     if b.is_empty() {
@@ -755,6 +773,8 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
             let report = crate::pose::solve_scene_pose(&crate::pose::PoseInputs {
                 scene_file: &scene.path,
                 k: scene.camera.k,
+                intrinsics: scene.intrinsics,
+                transfer: scene.transfer,
                 width: scene.camera.width,
                 height: scene.camera.height,
                 distortion: scene.distortion.as_ref(),

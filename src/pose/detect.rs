@@ -16,7 +16,7 @@ use kornia_apriltag::family::{TagFamily, TagFamilyKind};
 use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
 use kornia_image::{Image, ImageSize};
 
-use super::refine::{refine_corners, GrayF};
+use super::refine::{refine_corners, EdgeLine, GrayF};
 
 /// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
 /// square is a black border on white (which the edge refinement measures).
@@ -67,6 +67,8 @@ pub struct Detected {
     pub refined: Option<[DVec2; 4]>,
     /// RMS distance of the edge points to the fitted lines, pixels.
     pub edge_rms_px: Option<f64>,
+    /// The refinement's edge lines with their uncertainties.
+    pub lines: Option<[EdgeLine; 4]>,
     /// Area of the corners' quadrilateral, square pixels.
     pub area_px: f64,
 }
@@ -83,39 +85,66 @@ pub fn quad_area(c: &[DVec2; 4]) -> f64 {
     (0..4).map(|i| c[i].perp_dot(c[(i + 1) % 4])).sum::<f64>().abs() / 2.0
 }
 
-/// Detects every marker of `family_names` in `gray`; the corners of black-bordered families are
-/// refined. Errors carry kornia's message.
-pub fn detect(gray: &image::GrayImage, family_names: &[&str]) -> Result<Vec<Detected>, String> {
+/// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
+/// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
+/// families are refined on `linear`. Errors carry kornia's message.
+///
+/// The detector thresholds and decodes both images and the two lists are merged: on
+/// sRGB-encoded frames with noise, kornia misses some small, blurred tags that it finds in the
+/// linear image (4 of 60 frames of `tests/pose.rs`'s sweep with 5 gray levels of noise), and a
+/// tag in deep shade is clearer in the encoded values.
+pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Vec<Detected>, String> {
     let infos: Vec<FamilyInfo> = family_names
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
         .collect::<Result<_, _>>()?;
-    let config = DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
+    let mut config =
+        DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
+    // AprilTag's own test settings, not kornia's defaults: the full image (kornia halves it) and
+    // the threshold halfway between a tile's extremes (kornia's 0.33 splits nearer the dark).
+    // On AprilTag's three outdoor test photos (tests/apriltag_photos.rs) kornia's defaults find
+    // 22 of the 47 tags the C library lists; these find 41, with no false detection.
+    config.downscale_factor = 1;
+    config.threshold_split = 0.5;
     let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
     let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
-    let image = Image::<u8, 1>::new(size, gray.as_raw().clone()).map_err(|e| e.to_string())?;
-    let found = decoder.decode(&image).map_err(|e| e.to_string())?;
-    let gray_f = GrayF::from_luma(gray);
-    let mut out = Vec::with_capacity(found.len());
-    for d in found {
-        let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
-        let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
-        let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
-            let c = d.quad.homography_project(x, y);
-            DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
-        });
-        let refined = if family.reversed_border { None } else { refine_corners(&gray_f, raw, family.width_at_border) };
-        let corners = refined.map_or(raw, |r| r.corners);
-        out.push(Detected {
-            family: info.name.to_string(),
-            id: u32::from(d.id),
-            hamming: d.hamming,
-            decision_margin: d.decision_margin,
-            raw_corners: raw,
-            refined: refined.map(|r| r.corners),
-            edge_rms_px: refined.map(|r| r.edge_rms_px),
-            area_px: quad_area(&corners),
-        });
+    let linear8: Vec<u8> = linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+    let mut out: Vec<Detected> = Vec::new();
+    for pixels in [gray.as_raw().clone(), linear8] {
+        let image = Image::<u8, 1>::new(size, pixels).map_err(|e| e.to_string())?;
+        let found = decoder.decode(&image).map_err(|e| e.to_string())?;
+        decoder.clear();
+        for d in found {
+            let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
+            let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
+                let c = d.quad.homography_project(x, y);
+                DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
+            });
+            let id = u32::from(d.id);
+            let center = raw.iter().copied().sum::<DVec2>() / 4.0;
+            let seen = out.iter().any(|m| {
+                let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
+                m.family == info.name && m.id == id && other.distance(center) < 0.25 * m.area_px.sqrt()
+            });
+            if seen {
+                continue;
+            }
+            let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
+            let refined =
+                if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
+            let corners = refined.map_or(raw, |r| r.corners);
+            out.push(Detected {
+                family: info.name.to_string(),
+                id,
+                hamming: d.hamming,
+                decision_margin: d.decision_margin,
+                raw_corners: raw,
+                refined: refined.map(|r| r.corners),
+                edge_rms_px: refined.map(|r| r.edge_rms_px),
+                lines: refined.map(|r| r.lines),
+                area_px: quad_area(&corners),
+            });
+        }
     }
     Ok(out)
 }

@@ -9,13 +9,16 @@
 pub mod detect;
 pub mod refine;
 pub mod solve;
+pub mod tags;
+pub mod uncertainty;
 
 use std::path::Path;
 
 use glam::{DMat3, DVec2};
 
 use crate::scene::lens::Distortion;
-pub use crate::scene::pose_report::{FoundMarker, PoseReport, PoseSource};
+use refine::GrayF;
+pub use crate::scene::pose_report::{FoundMarker, IntrinsicsSource, PoseReport, PoseSource};
 use crate::scene::{ParsedScene, Scene};
 pub use solve::{SolveError, SquarePose};
 
@@ -49,6 +52,8 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
     let report = solve_scene_pose(&PoseInputs {
         scene_file: &parsed.path,
         k: parsed.k,
+        intrinsics: parsed.intrinsics,
+        transfer: parsed.transfer,
         width: parsed.width,
         height: parsed.height,
         distortion: parsed.distortion.as_ref(),
@@ -71,6 +76,10 @@ pub struct PoseInputs<'a> {
     /// The scene file, named in errors.
     pub scene_file: &'a Path,
     pub k: DMat3,
+    /// Where `k` came from (reported).
+    pub intrinsics: IntrinsicsSource,
+    /// How the frame's values relate to light (the edges are located in linear light).
+    pub transfer: crate::base::images::Transfer,
     pub width: u32,
     pub height: u32,
     pub distortion: Option<&'a Distortion>,
@@ -79,6 +88,10 @@ pub struct PoseInputs<'a> {
     /// The frame's field, named in errors.
     pub frame_field: &'static str,
 }
+
+/// Standard deviation, pixels per coordinate, assumed for corners clicked by hand (as for
+/// clicked edges, `annotate::edge`).
+pub const CLICK_SIGMA_PX: f64 = 1.0;
 
 /// Margin, pixels, a marker's corners must keep from the frame's edge.
 pub const EDGE_MARGIN_PX: f64 = 1.0;
@@ -116,6 +129,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         let pose = pose_from_corners(&p.k, p.distortion, size, &corners)
             .map_err(|e| Error::input(file, "marker.corners", e.to_string()))?;
         let (r, t, err, alt) = to_report(&pose);
+        let sigma = uncertainty::from_clicks(&p.k, p.distortion, size, &corners, CLICK_SIGMA_PX);
         return Ok(PoseReport {
             source: PoseSource::Corners,
             r,
@@ -129,6 +143,10 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             edge_rms_px: None,
             chosen_by: "scene corners".into(),
             markers_found: Vec::new(),
+            rotation_sigma_deg: sigma.map(|s| s.rotation_sigma_deg),
+            translation_sigma: sigma.map(|s| s.translation_sigma),
+            corner_sigma_px: sigma.map(|s| s.corner_sigma_px),
+            intrinsics: p.intrinsics,
         });
     }
 
@@ -142,11 +160,16 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let img = crate::base::images::read_image(frame, p.frame_field)?;
     let gray = img.to_luma8();
     if gray.dimensions() != (p.width, p.height) {
+        let upright = if crate::base::images::stored_orientation(frame).is_some() {
+            " (upright, after its EXIF orientation: camera.image_size is the upright size)"
+        } else {
+            ""
+        };
         return Err(Error::input(
             file,
             p.frame_field,
             format!(
-                "the frame is {} × {} pixels but camera.image_size is {} × {}",
+                "the frame is {} × {} pixels{upright} but camera.image_size is {} × {}",
                 gray.width(),
                 gray.height(),
                 p.width,
@@ -154,6 +177,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             ),
         ));
     }
+    let linear = GrayF::from_image(&img, p.transfer);
     let family_names: Vec<&str> = match &p.marker.family {
         Some(name) => {
             let info = detect::family_by_name(name).ok_or_else(|| {
@@ -164,13 +188,14 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         }
         None => detect::DEFAULT_FAMILIES.to_vec(),
     };
-    let found = detect::detect(&gray, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
+    let found = detect::detect(&gray, &linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
     let frame_name = frame.display().to_string();
     if found.is_empty() {
         // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
         // edges it often is, which tells the two failures apart.
         let pad = (p.width.max(p.height) / 8).max(16);
-        let cut = detect::detect(&detect::padded(&gray, pad), &family_names).unwrap_or_default();
+        let padded = detect::padded(&gray, pad);
+        let cut = detect::detect(&padded, &GrayF::from_luma(&padded), &family_names).unwrap_or_default();
         if let Some(m) = cut.first() {
             return Err(Error::input(
                 file,
@@ -221,11 +246,20 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             ),
         ));
     }
-    let corners = corners.map(|c| c.to_array());
+    // A tag printed from OpenCV's image is the official one turned by 180°: its frame's corner
+    // (−, −) is the official (+, +), and so on around.
+    let turn = match p.marker.orientation {
+        crate::scene::MarkerOrientation::AprilTag => 0,
+        crate::scene::MarkerOrientation::OpenCv => 2,
+    };
+    let corners: [[f64; 2]; 4] = std::array::from_fn(|i| corners[(i + turn) % 4].to_array());
+    let raw_corners: [[f64; 2]; 4] = std::array::from_fn(|i| chosen.raw_corners[(i + turn) % 4].to_array());
+    let lines = chosen.lines.map(|l| -> [refine::EdgeLine; 4] { std::array::from_fn(|i| l[(i + turn) % 4]) });
     let pose = pose_from_corners(&p.k, p.distortion, size, &corners).map_err(|e| {
         Error::input(file, p.frame_field, format!("{frame_name}: marker {} id {}: {e}", chosen.family, chosen.id))
     })?;
     let (r, t, err, alt) = to_report(&pose);
+    let sigma = lines.as_ref().and_then(|lines| uncertainty::from_lines(&p.k, p.distortion, size, lines));
     Ok(PoseReport {
         source: PoseSource::Detected,
         r,
@@ -235,9 +269,13 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         family: Some(chosen.family.clone()),
         id: Some(chosen.id),
         corners,
-        detector_corners: Some(chosen.raw_corners.map(|c| c.to_array())),
+        detector_corners: Some(raw_corners),
         edge_rms_px: chosen.edge_rms_px,
         chosen_by,
         markers_found,
+        rotation_sigma_deg: sigma.map(|s| s.rotation_sigma_deg),
+        translation_sigma: sigma.map(|s| s.translation_sigma),
+        corner_sigma_px: sigma.map(|s| s.corner_sigma_px),
+        intrinsics: p.intrinsics,
     })
 }

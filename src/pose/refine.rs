@@ -14,10 +14,21 @@
 //! the medians of the profiles' ends over the whole edge. A total-least-squares line through the
 //! edge points (one pass of outlier rejection) gives each side; adjacent sides meet at the
 //! corners. Two rounds: the second samples along the first round's lines.
+//!
+//! The values must be proportional to light: an edge's area is preserved by blur in linear
+//! light only. On gamma-encoded values the bright side weighs more, every edge moves outward
+//! and the marker looks larger (nearer) than it is, by about 0.1 px per edge for a typical blur.
+//! [`GrayF::from_image`] decodes the frame's transfer function first.
+//!
+//! Each line's uncertainty comes from the scatter of its points: the offset's standard error
+//! is the RMS residual over √N_eff and the angle's over √Σt² (t: the point's position along
+//! the line), N_eff counting the points about one pixel apart (neighbouring profiles share
+//! pixels through the bilinear samples, so their errors are correlated).
 
 use glam::{DMat3, DVec2, DVec3};
 
 use super::solve::homography;
+use crate::base::images::{LinearImage, Transfer};
 
 /// A gray image as f32 values, pixel (i, j) centered at (i + 0.5, j + 0.5).
 pub struct GrayF {
@@ -33,6 +44,18 @@ impl GrayF {
             height: img.height() as usize,
             data: img.as_raw().iter().map(|&v| f32::from(v)).collect(),
         }
+    }
+
+    /// The frame's luminance in linear light, scaled to 0–255: each channel decoded with
+    /// `transfer`, then weighted as Rec. 709 / sRGB luminance.
+    pub fn from_image(img: &image::DynamicImage, transfer: Transfer) -> GrayF {
+        let linear = LinearImage::from_image(img, transfer);
+        let data = linear
+            .pixels
+            .iter()
+            .map(|p| 255.0 * (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]))
+            .collect();
+        GrayF { width: linear.width as usize, height: linear.height as usize, data }
     }
 
     /// Bilinear value at continuous coordinates (umbra's pixel-center convention); `None`
@@ -59,10 +82,54 @@ impl GrayF {
     }
 }
 
+/// One fitted edge line and its uncertainty.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EdgeLine {
+    /// The centroid of the edge points.
+    pub point: DVec2,
+    /// Unit direction.
+    pub direction: DVec2,
+    /// Standard error of the line's offset along its normal at `point`, pixels.
+    pub offset_sigma_px: f64,
+    /// Standard error of its angle about `point`, radians.
+    pub angle_sigma: f64,
+}
+
+impl EdgeLine {
+    /// The line moved `offset` px along its normal and turned `angle` radians about its point.
+    pub fn moved(&self, offset: f64, angle: f64) -> EdgeLine {
+        let (s, c) = angle.sin_cos();
+        let d = self.direction;
+        EdgeLine {
+            point: self.point + d.perp() * offset,
+            direction: DVec2::new(c * d.x - s * d.y, s * d.x + c * d.y),
+            ..*self
+        }
+    }
+}
+
+/// The corners where adjacent lines meet: corner i joins line i−1 (into it) and line i (out
+/// of it). `None` when two adjacent lines are parallel.
+pub fn corners_of(lines: &[EdgeLine; 4]) -> Option<[DVec2; 4]> {
+    let mut out = [DVec2::ZERO; 4];
+    for (i, c) in out.iter_mut().enumerate() {
+        let (a, b) = (lines[(i + 3) % 4], lines[i]);
+        let den = a.direction.perp_dot(b.direction);
+        if den.abs() < 1e-9 {
+            return None;
+        }
+        let s = (b.point - a.point).perp_dot(b.direction) / den;
+        *c = a.point + a.direction * s;
+    }
+    Some(out)
+}
+
 /// The refined corners and what the fit saw.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Refined {
     pub corners: [DVec2; 4],
+    /// The four edge lines, edge i running from corner i to corner i + 1.
+    pub lines: [EdgeLine; 4],
     /// RMS distance of the edge points to their lines, pixels, over all four edges.
     pub edge_rms_px: f64,
     /// Edge points used, all four edges.
@@ -97,7 +164,7 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
     };
     let cell = 1.0 / cells as f64;
     let center = corners.iter().copied().sum::<DVec2>() / 4.0;
-    let mut lines: Vec<(DVec2, DVec2)> = Vec::with_capacity(4); // (point, unit direction)
+    let mut lines: Vec<EdgeLine> = Vec::with_capacity(4);
     let mut sq_sum = 0.0;
     let mut count = 0usize;
     for e in 0..4 {
@@ -179,33 +246,45 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
                 *p + normal * (a - integral)
             })
             .collect();
-        let (point, direction, rms) = fit_line(&points)?;
-        sq_sum += rms * rms * points.len() as f64;
+        let fit = fit_line(&points)?;
+        sq_sum += fit.rms * fit.rms * points.len() as f64;
         count += points.len();
-        lines.push((point, direction));
+        // Points closer than a pixel share pixels: count them a pixel apart.
+        let spacing = length * 0.7 / n_samples as f64;
+        let independent = spacing.min(1.0);
+        let n_eff = (fit.kept as f64 * independent).max(2.0);
+        let spread = (fit.sum_t2 * independent).max(1e-12);
+        lines.push(EdgeLine {
+            point: fit.point,
+            direction: fit.direction,
+            offset_sigma_px: fit.rms / n_eff.sqrt(),
+            angle_sigma: fit.rms / spread.sqrt(),
+        });
     }
-    let mut out = [DVec2::ZERO; 4];
-    for (i, c) in out.iter_mut().enumerate() {
-        // Corner i joins edge i−1 (into it) and edge i (out of it).
-        let (p1, d1) = lines[(i + 3) % 4];
-        let (p2, d2) = lines[i];
-        let den = d1.perp_dot(d2);
-        if den.abs() < 1e-9 {
+    let lines: [EdgeLine; 4] = lines.try_into().ok()?;
+    let out = corners_of(&lines)?;
+    for (c, start) in out.iter().zip(&corners) {
+        if !c.is_finite() || c.distance(*start) > 3.0 + 0.1 * start.distance(center) {
             return None;
         }
-        let s = (p2 - p1).perp_dot(d2) / den;
-        *c = p1 + d1 * s;
-        if !c.is_finite() || c.distance(corners[i]) > 3.0 + 0.1 * corners[i].distance(center) {
-            return None;
-        }
     }
-    Some(Refined { corners: out, edge_rms_px: (sq_sum / count.max(1) as f64).sqrt(), points: count })
+    Some(Refined { corners: out, lines, edge_rms_px: (sq_sum / count.max(1) as f64).sqrt(), points: count })
 }
 
-/// Total-least-squares line: (centroid, unit direction, RMS residual), after dropping points
-/// farther than 3 × the RMS (at least 0.3 px) from a first fit.
-fn fit_line(points: &[DVec2]) -> Option<(DVec2, DVec2, f64)> {
-    let fit = |pts: &[DVec2]| -> Option<(DVec2, DVec2, f64)> {
+/// A fitted line: centroid, unit direction, RMS residual, the points kept and Σt² of their
+/// positions along the line from the centroid.
+struct LineFit {
+    point: DVec2,
+    direction: DVec2,
+    rms: f64,
+    kept: usize,
+    sum_t2: f64,
+}
+
+/// Total-least-squares line, after dropping points farther than 3 × the RMS (at least 0.3 px)
+/// from a first fit.
+fn fit_line(points: &[DVec2]) -> Option<LineFit> {
+    let fit = |pts: &[DVec2]| -> Option<LineFit> {
         if pts.len() < 2 {
             return None;
         }
@@ -220,13 +299,15 @@ fn fit_line(points: &[DVec2]) -> Option<(DVec2, DVec2, f64)> {
         let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
         let dir = DVec2::new(angle.cos(), angle.sin());
         let rms = (pts.iter().map(|p| (*p - c).perp_dot(dir).powi(2)).sum::<f64>() / pts.len() as f64).sqrt();
-        Some((c, dir, rms))
+        let sum_t2 = pts.iter().map(|p| (*p - c).dot(dir).powi(2)).sum();
+        Some(LineFit { point: c, direction: dir, rms, kept: pts.len(), sum_t2 })
     };
-    let (c, dir, rms) = fit(points)?;
-    let limit = (3.0 * rms).max(0.3);
-    let kept: Vec<DVec2> = points.iter().copied().filter(|p| (*p - c).perp_dot(dir).abs() <= limit).collect();
+    let first = fit(points)?;
+    let limit = (3.0 * first.rms).max(0.3);
+    let kept: Vec<DVec2> =
+        points.iter().copied().filter(|p| (*p - first.point).perp_dot(first.direction).abs() <= limit).collect();
     if kept.len() < points.len() / 2 {
-        return Some((c, dir, rms));
+        return Some(first);
     }
     fit(&kept)
 }

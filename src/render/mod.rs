@@ -263,8 +263,17 @@ pub struct LinearFrame {
 impl LinearFrame {
     /// The frame stored as 8-bit values of linear light (clipped to [0, 1], rounded).
     pub fn to_rgb8(&self) -> RgbImage {
-        let raw: Vec<u8> =
-            self.pixels.iter().flat_map(|p| p.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u8)).collect();
+        self.stored(|v| v.clamp(0.0, 1.0))
+    }
+
+    /// The frame stored as a camera stores it: 8-bit sRGB-encoded values (`[camera] transfer =
+    /// "srgb"`).
+    pub fn to_srgb8(&self) -> RgbImage {
+        self.stored(crate::base::images::srgb_encode)
+    }
+
+    fn stored(&self, encode: impl Fn(f64) -> f64) -> RgbImage {
+        let raw: Vec<u8> = self.pixels.iter().flat_map(|p| p.map(|v| (encode(v) * 255.0).round() as u8)).collect();
         // The buffer has exactly w × h × 3 bytes by construction.
         RgbImage::from_raw(self.width, self.height, raw).unwrap_or_else(|| RgbImage::new(self.width, self.height))
     }

@@ -58,6 +58,9 @@ pub struct MarkerTable {
     pub family: Option<String>,
     pub id: Option<u32>,
     pub corners: Option<Vec<[f64; 2]>>,
+    /// Whose tag image was printed: "apriltag" (the official images, the default) or "opencv"
+    /// (OpenCV's, turned by 180°).
+    pub orientation: Option<String>,
 }
 
 /// The kinds of object a scene can hold.

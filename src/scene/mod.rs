@@ -36,6 +36,8 @@ pub struct Scene {
     pub distortion: Option<lens::Distortion>,
     /// How the frames' values relate to light (`[camera] transfer`).
     pub transfer: crate::base::images::Transfer,
+    /// Where `camera.k` came from.
+    pub intrinsics: pose_report::IntrinsicsSource,
     /// How the pose was solved, when the file gave no `R` and `t`.
     pub pose: Option<pose_report::PoseReport>,
     pub marker: Marker,
@@ -58,6 +60,20 @@ pub struct Marker {
     /// Four clicked corners, pixel coordinates in umbra's convention, in marker-frame order
     /// (−, −), (+, −), (+, +), (−, +).
     pub corners: Option<[[f64; 2]; 4]>,
+    /// Which frame a detected AprilTag's pose is given in (`[marker] orientation`).
+    pub orientation: MarkerOrientation,
+}
+
+/// Whose tag images the printed AprilTag follows, and so which marker frame a detection gives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum MarkerOrientation {
+    /// The official AprilTag images (AprilRobotics): x toward the image's right, y toward its top.
+    #[default]
+    AprilTag,
+    /// OpenCV's `generateImageMarker` images of the AprilTag dictionaries, which are the
+    /// official ones turned by 180°: the frame OpenCV's ArUco reports for them (the official
+    /// frame turned by 180° about z).
+    OpenCv,
 }
 
 /// The mask name that stands for the mask extracted from the photos (`--mask photo`); a scene's
@@ -161,6 +177,8 @@ pub struct ParsedScene {
     pub dir: PathBuf,
     /// Intrinsics, pinhole part when `distortion` is declared.
     pub k: glam::DMat3,
+    /// Where `k` came from.
+    pub intrinsics: pose_report::IntrinsicsSource,
     pub width: u32,
     pub height: u32,
     /// `[camera] R` and `t` when the file gives them (orthonormalized).
@@ -194,7 +212,15 @@ impl ParsedScene {
         };
         let missing = |section: &str| Error::input(path, section, format!("missing [{section}] section"));
 
-        let spec = validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path, &dir)?;
+        // The frame whose EXIF focal length gives K when [camera] gives none.
+        let exif_frame = table
+            .inputs
+            .as_ref()
+            .and_then(|i| i.frame.as_deref().or(i.frame_with_object.as_deref()))
+            .filter(|p| !p.trim().is_empty())
+            .map(|p| dir.join(p));
+        let spec =
+            validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path, &dir, exif_frame.as_deref())?;
         let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
         let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
         let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
@@ -208,6 +234,7 @@ impl ParsedScene {
             path: path.to_path_buf(),
             dir,
             k: spec.k,
+            intrinsics: spec.intrinsics,
             width: spec.width,
             height: spec.height,
             given_pose: spec.pose,
@@ -240,6 +267,7 @@ impl ParsedScene {
             camera,
             distortion: self.distortion,
             transfer: self.transfer,
+            intrinsics: self.intrinsics,
             pose: record,
             marker: self.marker,
             object: self.object,
@@ -319,13 +347,14 @@ const ROTATION_TOLERANCE: f64 = 1e-3;
 /// given (`None`: to be solved from the marker).
 struct CameraSpec {
     k: glam::DMat3,
+    intrinsics: pose_report::IntrinsicsSource,
     width: u32,
     height: u32,
     distortion: Option<lens::Distortion>,
     pose: Option<(glam::DMat3, DVec3)>,
 }
 
-fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<CameraSpec> {
+fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path, exif_frame: Option<&Path>) -> Result<CameraSpec> {
     let err = |field: &str, message: String| Error::input(path, format!("camera.{field}"), message);
 
     let calibration = match &t.calibration {
@@ -357,12 +386,38 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
         }
     }
 
+    use pose_report::IntrinsicsSource;
+    let mut intrinsics = match (t.k, t.fov_y_deg, &calibration) {
+        (Some(_), _, _) => IntrinsicsSource::File,
+        (None, Some(_), _) => IntrinsicsSource::Fov,
+        (None, None, Some(_)) => IntrinsicsSource::Calibration,
+        (None, None, None) => IntrinsicsSource::Exif,
+    };
     let k = match (t.k, t.fov_y_deg, &calibration) {
         (Some(_), Some(_), _) => return Err(err("K", "give either K or fov_y_deg, not both".into())),
         (Some(_), _, Some(_)) | (_, Some(_), Some(_)) => {
             return Err(err("calibration", "give one of K, fov_y_deg and calibration".into()))
         }
-        (None, None, None) => return Err(err("K", "missing: give K, fov_y_deg or calibration".into())),
+        (None, None, None) => {
+            // A phone photo: its EXIF 35 mm equivalent focal length, the principal point at the
+            // centre (`warning::code::INTRINSICS_FROM_EXIF` says a calibration is better).
+            let f35 = exif_frame.and_then(crate::base::images::exif_focal_35mm).ok_or_else(|| {
+                err(
+                    "K",
+                    match exif_frame {
+                        Some(f) => format!(
+                            "missing: give K, fov_y_deg or calibration ({} has no EXIF 35 mm focal length)",
+                            f.display()
+                        ),
+                        None => "missing: give K, fov_y_deg or calibration".into(),
+                    },
+                )
+            })?;
+            intrinsics = IntrinsicsSource::Exif;
+            let f = crate::base::images::focal_px_from_35mm(f35, width, height);
+            let (cx, cy) = (f64::from(width) / 2.0, f64::from(height) / 2.0);
+            crate::base::mat3_from_rows([[f, 0.0, cx], [0.0, f, cy], [0.0, 0.0, 1.0]])
+        }
         (None, None, Some(c)) => c.k,
         (Some(rows), None, None) => {
             if rows.iter().flatten().any(|v| !v.is_finite()) {
@@ -430,7 +485,7 @@ fn validate_camera(t: &file::CameraTable, path: &Path, dir: &Path) -> Result<Cam
             Some((crate::base::orthonormalize(r), DVec3::from_array(tv)))
         }
     };
-    Ok(CameraSpec { k, width, height, distortion, pose })
+    Ok(CameraSpec { k, intrinsics, width, height, distortion, pose })
 }
 
 /// The method needs the camera above the plane, looking at its upper side, with the marker in
@@ -470,7 +525,17 @@ fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
             Some(four)
         }
     };
-    Ok(Marker { size, family: t.family.clone(), id: t.id, corners })
+    let orientation = match t.orientation.as_deref() {
+        None | Some("apriltag") => MarkerOrientation::AprilTag,
+        Some("opencv") => MarkerOrientation::OpenCv,
+        Some(other) => {
+            return Err(err(
+                "orientation",
+                format!("must be \"apriltag\" (official tag images) or \"opencv\" (OpenCV's images), not {other:?}"),
+            ))
+        }
+    };
+    Ok(Marker { size, family: t.family.clone(), id: t.id, corners, orientation })
 }
 
 fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inputs> {

@@ -16,6 +16,21 @@ pub enum PoseSource {
     Detected,
 }
 
+/// Where the camera's intrinsics came from (`[camera]`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum IntrinsicsSource {
+    /// `K` in the scene file.
+    #[default]
+    File,
+    /// `fov_y_deg` in the scene file.
+    Fov,
+    /// The calibration file `calibration` names.
+    Calibration,
+    /// The frame's EXIF focal length (35 mm equivalent).
+    Exif,
+}
+
 /// A marker seen in the frame (all of them are listed, the chosen one included).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FoundMarker {
@@ -50,6 +65,16 @@ pub struct PoseReport {
     pub chosen_by: String,
     /// Every marker found in the frame.
     pub markers_found: Vec<FoundMarker>,
+    /// The pose's standard errors, first-order from the corners' (`None` where the corners'
+    /// uncertainty is unknown: a family without a black border to fit the edges on).
+    /// RMS angle of the rotation's error, degrees.
+    pub rotation_sigma_deg: Option<f64>,
+    /// Standard error of t along each camera axis (the marker's units).
+    pub translation_sigma: Option<[f64; 3]>,
+    /// Each corner's standard error per image axis, pixels.
+    pub corner_sigma_px: Option<[f64; 4]>,
+    /// Where K came from.
+    pub intrinsics: IntrinsicsSource,
 }
 
 impl PoseReport {

@@ -15,7 +15,6 @@
 //! [`PAPER_MARGIN_CELLS`] cells wider than the black square on each side.
 
 use glam::{DVec2, DVec3};
-use kornia_apriltag::family::TagFamily;
 
 use crate::{Error, Result};
 
@@ -48,28 +47,9 @@ pub struct TagPattern {
 impl TagPattern {
     /// The tag36h11 tag `id` (0..587).
     pub fn tag36h11(id: u32) -> Result<TagPattern> {
-        let family = TagFamily::tag36_h11()
-            .map_err(|e| Error::input("kornia-apriltag", "tag36h11", format!("cannot build the family: {e}")))?;
-        let count = family.code_data.len();
-        let code = *family.code_data.get(id as usize).ok_or_else(|| {
-            Error::input("command line", "marker id", format!("tag36h11 has ids 0..{}, not {id}", count - 1))
-        })? as u64;
-        if family.reversed_border {
-            // tag36h11 has a black border inside a white ring; a reversed family would need the
-            // colors swapped, which nothing here draws.
-            return Err(Error::input("kornia-apriltag", "tag36h11", "unexpected reversed border"));
-        }
-        let width = family.width_at_border;
-        let mut white = vec![false; width * width];
-        for i in 0..family.nbits {
-            let (x, y) = (family.bit_x[i], family.bit_y[i]);
-            if x < 0 || y < 0 || x as usize >= width || y as usize >= width {
-                return Err(Error::input("kornia-apriltag", "tag36h11", format!("bit {i} lies outside the tag")));
-            }
-            let bit = (code >> (family.nbits - 1 - i)) & 1 == 1;
-            white[y as usize * width + x as usize] = bit;
-        }
-        Ok(TagPattern { id, code, width, white })
+        let layout = crate::pose::tags::TagLayout::new(FAMILY, id)
+            .map_err(|message| Error::input("command line", "marker id", message))?;
+        Ok(TagPattern { id, code: layout.code, width: layout.width, white: layout.white })
     }
 
     /// Whether cell (`column`, `row`) of the black-bordered square is white.

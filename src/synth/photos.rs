@@ -499,16 +499,14 @@ fn place_distractor(r: &Rendered, rng: &mut SplitMix64) -> Distractor {
     Distractor::None
 }
 
-/// Writes a linear frame as an 8-bit PNG of linear values, as the scene's frames are, atomically.
+/// Writes a linear frame as an 8-bit sRGB-encoded PNG, as the scene's frames are, atomically.
 fn write_png(path: &std::path::Path, frame: &LinearFrame) -> Result<()> {
-    super::scene::write_png(path, frame.to_rgb8().into())
+    super::scene::write_png(path, frame.to_srgb8().into())
 }
 
 /// Writes a linear frame sRGB-encoded as a JPEG of `quality`, atomically.
 fn write_jpeg(path: &std::path::Path, frame: &LinearFrame, quality: u8) -> Result<()> {
-    let raw: Vec<u8> = frame.pixels.iter().flat_map(|p| p.map(|v| (srgb_encode(v) * 255.0).round() as u8)).collect();
-    let img = image::RgbImage::from_raw(frame.width, frame.height, raw)
-        .ok_or_else(|| Error::input(path, "frame", "the frame's size does not match its pixels"))?;
+    let img = frame.to_srgb8();
     let mut out = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, quality)
         .encode_image(&img)
@@ -516,15 +514,6 @@ fn write_jpeg(path: &std::path::Path, frame: &LinearFrame, quality: u8) -> Resul
     write_atomic(path, &out)
 }
 
-/// The sRGB encoding (IEC 61966-2-1) of a linear value, clipped to [0, 1].
-fn srgb_encode(v: f64) -> f64 {
-    let v = v.clamp(0.0, 1.0);
-    if v <= 0.003_130_8 {
-        12.92 * v
-    } else {
-        1.055 * v.powf(1.0 / 2.4) - 0.055
-    }
-}
 
 #[cfg(test)]
 mod tests {
@@ -533,7 +522,7 @@ mod tests {
     #[test]
     fn srgb_encoding_inverts_the_decoding() {
         for v in [0.0, 0.002, 0.01, 0.2, 0.5, 1.0] {
-            let back = Transfer::Srgb.to_linear(srgb_encode(v) as f32) as f64;
+            let back = Transfer::Srgb.to_linear(crate::base::images::srgb_encode(v) as f32) as f64;
             assert!((back - v).abs() < 1e-5, "{v} → {back}");
         }
     }

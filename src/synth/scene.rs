@@ -136,7 +136,7 @@ fn write_frames(dir: &Path, draw: &Draw, scene: &Scene, light: DVec3) -> Result<
     let render = |file: &str, with_object: bool| -> Result<LinearFrame> {
         let style = FrameStyle { with_object, marker_size: MARKER_SIZE, light, sun_radius_deg: None };
         let frame = render_linear(&scene.camera, &scene.mesh, style, &scenery, 2);
-        write_png(&dir.join(file), frame.to_rgb8().into())?;
+        write_png(&dir.join(file), frame.to_srgb8().into())?;
         Ok(frame)
     };
     let frame = render("frame.png", false)?;

@@ -36,8 +36,9 @@ pub(super) fn scene_toml(
     camera.insert("K", value(rows(mat3_rows(cand.camera.k))));
     camera.insert("R", value(rows(mat3_rows(cand.camera.r))));
     camera.insert("t", value(floats(cand.camera.t.to_array())));
-    // umbra's renderer writes linear values (photo masks decode frames with this).
-    camera.insert("transfer", value("linear"));
+    // The frames are stored sRGB-encoded, as a camera stores them (the marker's edges and the
+    // photo masks are measured after decoding).
+    camera.insert("transfer", value("srgb"));
 
     let mut marker = Table::new();
     marker.insert("size", value(float(MARKER_SIZE)));

@@ -24,8 +24,25 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
             };
             ui.label(what);
             ui.label(format!("reprojection error {:.3} px", p.reprojection_error_px));
+            if let (Some(rot), Some(t), Some(c)) = (p.rotation_sigma_deg, p.translation_sigma, p.corner_sigma_px) {
+                let depth = t[2] / p.translation().length().max(f64::MIN_POSITIVE) * 100.0;
+                let worst = c.iter().copied().fold(0.0, f64::max);
+                ui.label(format!("σ rotation {rot:.3}°, depth {depth:.3} %, corners ≤ {worst:.3} px"))
+                    .on_hover_text(format!(
+                        "standard errors from the edge fits (clicked corners: 1 px each)\n\
+                         t σ [{:.5}, {:.5}, {:.5}] (camera axes)\ncorner σ [{:.3}, {:.3}, {:.3}, {:.3}] px",
+                        t[0], t[1], t[2], c[0], c[1], c[2], c[3]
+                    ));
+            }
         }
     }
+    let intrinsics = match doc.scene.intrinsics {
+        crate::scene::pose_report::IntrinsicsSource::File => "K from the scene file",
+        crate::scene::pose_report::IntrinsicsSource::Fov => "K from the field of view",
+        crate::scene::pose_report::IntrinsicsSource::Calibration => "K from the calibration file",
+        crate::scene::pose_report::IntrinsicsSource::Exif => "K from the EXIF focal length (a calibration is better)",
+    };
+    ui.label(intrinsics);
     match &app.annotate.corners {
         Some(c) => {
             ui.label(
