@@ -43,10 +43,11 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     };
     let open = || -> Result<ImageReader<std::io::BufReader<std::fs::File>>> {
         let reader = ImageReader::open(path).map_err(read_err)?.with_guessed_format().map_err(read_err)?;
+        // By content, whatever the extension says (a phone's HEIC renamed to .jpg).
+        if let Some(message) = heif_message(path) {
+            return Err(Error::input(path, field, message));
+        }
         if reader.format().is_none() {
-            if let Some(message) = heif_message(path) {
-                return Err(Error::input(path, field, message));
-            }
             return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
         }
         Ok(reader)
