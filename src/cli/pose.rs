@@ -64,6 +64,11 @@ pub fn run(args: PoseArgs) -> Result<()> {
 fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&pipeline::SceneDifference>) {
     println!("scene        {}", scene.path.display());
     let marker = match (&r.family, r.id) {
+        (Some(f), None) if r.pattern.is_some() => format!(
+            "{f} pattern {} (confidence {:.2})",
+            r.pattern.as_deref().unwrap_or("?"),
+            r.pattern_confidence.unwrap_or(f64::NAN)
+        ),
         (Some(f), Some(id)) => format!("{f} id {id}"),
         (Some(f), None) => f.clone(),
         (None, Some(id)) => format!("id {id}"),

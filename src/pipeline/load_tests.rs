@@ -108,7 +108,14 @@ fn the_design_example_loads() {
 
     assert_eq!(
         scene.marker,
-        Marker { size: 1.0, family: None, id: None, corners: None, orientation: MarkerOrientation::AprilTag }
+        Marker {
+            size: 1.0,
+            family: None,
+            id: None,
+            corners: None,
+            orientation: MarkerOrientation::AprilTag,
+            pattern: None
+        }
     );
     assert_eq!(scene.object.shape, Shape::Box { size: DVec3::ONE });
     assert_eq!(scene.mesh.vertices.len(), 8);

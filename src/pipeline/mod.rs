@@ -772,6 +772,7 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
         None => {
             let report = crate::pose::solve_scene_pose(&crate::pose::PoseInputs {
                 scene_file: &scene.path,
+                scene_dir: &scene.dir,
                 k: scene.camera.k,
                 intrinsics: scene.intrinsics,
                 transfer: scene.transfer,

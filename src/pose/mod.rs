@@ -9,6 +9,7 @@
 pub mod detect;
 pub mod refine;
 pub mod solve;
+pub mod pattern;
 pub mod tags;
 pub mod uncertainty;
 
@@ -51,6 +52,7 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
     }
     let report = solve_scene_pose(&PoseInputs {
         scene_file: &parsed.path,
+        scene_dir: &parsed.dir,
         k: parsed.k,
         intrinsics: parsed.intrinsics,
         transfer: parsed.transfer,
@@ -75,6 +77,8 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
 pub struct PoseInputs<'a> {
     /// The scene file, named in errors.
     pub scene_file: &'a Path,
+    /// Its folder (a `.patt` file's path starts there).
+    pub scene_dir: &'a Path,
     pub k: DMat3,
     /// Where `k` came from (reported).
     pub intrinsics: IntrinsicsSource,
@@ -147,6 +151,8 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             translation_sigma: sigma.map(|s| s.translation_sigma),
             corner_sigma_px: sigma.map(|s| s.corner_sigma_px),
             intrinsics: p.intrinsics,
+            pattern: p.marker.pattern.as_ref().map(|s| s.name.clone()),
+            pattern_confidence: None,
         });
     }
 
@@ -178,41 +184,29 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         ));
     }
     let linear = GrayF::from_image(&img, p.transfer);
-    let family_names: Vec<&str> = match &p.marker.family {
-        Some(name) => {
-            let info = detect::family_by_name(name).ok_or_else(|| {
-                let known: Vec<&str> = detect::families().iter().map(|f| f.name).collect();
-                Error::input(file, "marker.family", format!("unknown family {name:?} (known: {})", known.join(", ")))
-            })?;
-            vec![info.name]
-        }
-        None => detect::DEFAULT_FAMILIES.to_vec(),
-    };
-    let found = detect::detect(&gray, &linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
     let frame_name = frame.display().to_string();
-    if found.is_empty() {
-        // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
-        // edges it often is, which tells the two failures apart.
-        let pad = (p.width.max(p.height) / 8).max(16);
-        let padded = detect::padded(&gray, pad);
-        let cut = detect::detect(&padded, &GrayF::from_luma(&padded), &family_names).unwrap_or_default();
-        if let Some(m) = cut.first() {
-            return Err(Error::input(
-                file,
-                p.frame_field,
-                format!("{frame_name}: marker {} id {} is partly out of the frame", m.family, m.id),
-            ));
+    let found = match &p.marker.pattern {
+        Some(spec) => {
+            let pattern = pattern::Pattern::named(&spec.name, p.scene_dir)
+                .map_err(|m| Error::input(file, "marker.pattern", m))?;
+            let found = pattern::detect_pattern(&img.to_rgb8(), &gray, &linear, &pattern, spec.ratio)
+                .map_err(|e| Error::input(file, p.frame_field, e))?;
+            if found.is_empty() {
+                return Err(Error::input(
+                    file,
+                    p.frame_field,
+                    format!(
+                        "{frame_name}: no {} pattern marker found (confidence {} needed); if it is in the frame, \
+                         click its corners ([marker] corners)",
+                        spec.name,
+                        pattern::MIN_CONFIDENCE
+                    ),
+                ));
+            }
+            found
         }
-        return Err(Error::input(
-            file,
-            p.frame_field,
-            format!(
-                "{frame_name}: no marker found (families searched: {}); if no detector can find it, click its corners \
-                 ([marker] corners)",
-                family_names.join(", ")
-            ),
-        ));
-    }
+        None => detect_tags(p, &gray, &linear, &frame_name)?,
+    };
     let markers_found: Vec<FoundMarker> =
         found.iter().map(|m| FoundMarker { family: m.family.clone(), id: m.id, area_px: m.area_px }).collect();
     let list = || markers_found.iter().map(|m| format!("{} id {}", m.family, m.id)).collect::<Vec<_>>().join(", ");
@@ -232,14 +226,16 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         }
     };
     let corners = chosen.corners();
+    let label = match &p.marker.pattern {
+        Some(spec) => format!("{} pattern {}", chosen.family, spec.name),
+        None => format!("{} id {}", chosen.family, chosen.id),
+    };
     if let Some((i, c)) = corners.iter().enumerate().find(|(_, c)| !in_frame(c)) {
         return Err(Error::input(
             file,
             p.frame_field,
             format!(
-                "{frame_name}: marker {} id {} is partly out of the frame (corner {} at [{:.1}, {:.1}])",
-                chosen.family,
-                chosen.id,
+                "{frame_name}: marker {label} is partly out of the frame (corner {} at [{:.1}, {:.1}])",
                 i + 1,
                 c.x,
                 c.y
@@ -256,7 +252,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let raw_corners: [[f64; 2]; 4] = std::array::from_fn(|i| chosen.raw_corners[(i + turn) % 4].to_array());
     let lines = chosen.lines.map(|l| -> [refine::EdgeLine; 4] { std::array::from_fn(|i| l[(i + turn) % 4]) });
     let pose = pose_from_corners(&p.k, p.distortion, size, &corners).map_err(|e| {
-        Error::input(file, p.frame_field, format!("{frame_name}: marker {} id {}: {e}", chosen.family, chosen.id))
+        Error::input(file, p.frame_field, format!("{frame_name}: marker {label}: {e}"))
     })?;
     let (r, t, err, alt) = to_report(&pose);
     let sigma = lines.as_ref().and_then(|lines| uncertainty::from_lines(&p.k, p.distortion, size, lines));
@@ -267,7 +263,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         reprojection_error_px: err,
         alternative_error_px: alt,
         family: Some(chosen.family.clone()),
-        id: Some(chosen.id),
+        id: p.marker.pattern.is_none().then_some(chosen.id),
         corners,
         detector_corners: Some(raw_corners),
         edge_rms_px: chosen.edge_rms_px,
@@ -277,5 +273,52 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         translation_sigma: sigma.map(|s| s.translation_sigma),
         corner_sigma_px: sigma.map(|s| s.corner_sigma_px),
         intrinsics: p.intrinsics,
+        pattern: p.marker.pattern.as_ref().map(|s| s.name.clone()),
+        pattern_confidence: p.marker.pattern.as_ref().map(|_| f64::from(chosen.decision_margin)),
     })
+}
+
+/// The AprilTags of the scene's family (or the default families) in the frame; an error when
+/// none is found, saying whether one is cut by the frame's edge.
+fn detect_tags(p: &PoseInputs, gray: &image::GrayImage, linear: &GrayF, frame_name: &str) -> Result<Vec<detect::Detected>> {
+    let file = p.scene_file;
+    let family_names: Vec<&str> = match &p.marker.family {
+        Some(name) => {
+            let info = detect::family_by_name(name).ok_or_else(|| {
+                let known: Vec<&str> = detect::families().iter().map(|f| f.name).collect();
+                Error::input(
+                    file,
+                    "marker.family",
+                    format!("unknown family {name:?} (known: {}, and {})", known.join(", "), crate::scene::ARTOOLKIT),
+                )
+            })?;
+            vec![info.name]
+        }
+        None => detect::DEFAULT_FAMILIES.to_vec(),
+    };
+    let found = detect::detect(gray, linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
+    if found.is_empty() {
+        // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
+        // edges it often is, which tells the two failures apart.
+        let pad = (p.width.max(p.height) / 8).max(16);
+        let padded = detect::padded(gray, pad);
+        let cut = detect::detect(&padded, &GrayF::from_luma(&padded), &family_names).unwrap_or_default();
+        if let Some(m) = cut.first() {
+            return Err(Error::input(
+                file,
+                p.frame_field,
+                format!("{frame_name}: marker {} id {} is partly out of the frame", m.family, m.id),
+            ));
+        }
+        return Err(Error::input(
+            file,
+            p.frame_field,
+            format!(
+                "{frame_name}: no marker found (families searched: {}); if no detector can find it, click its corners \
+                 ([marker] corners)",
+                family_names.join(", ")
+            ),
+        ));
+    }
+    Ok(found)
 }

@@ -61,6 +61,10 @@ pub struct MarkerTable {
     /// Whose tag image was printed: "apriltag" (the official images, the default) or "opencv"
     /// (OpenCV's, turned by 180°).
     pub orientation: Option<String>,
+    /// `family = "artoolkit"`: "hiro", "kanji" or a `.patt` file.
+    pub pattern: Option<String>,
+    /// `family = "artoolkit"`: the pattern's share of the black square's side (0.5).
+    pub pattern_ratio: Option<f64>,
 }
 
 /// The kinds of object a scene can hold.

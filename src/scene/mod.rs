@@ -62,6 +62,20 @@ pub struct Marker {
     pub corners: Option<[[f64; 2]; 4]>,
     /// Which frame a detected AprilTag's pose is given in (`[marker] orientation`).
     pub orientation: MarkerOrientation,
+    /// For `family = "artoolkit"`: the pattern and its ratio.
+    pub pattern: Option<PatternSpec>,
+}
+
+/// The family name of ARToolKit / AR.js pattern markers.
+pub const ARTOOLKIT: &str = "artoolkit";
+
+/// An ARToolKit pattern marker's picture (`[marker] pattern`, `pattern_ratio`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PatternSpec {
+    /// "hiro", "kanji", or a `.patt` file's path (resolved from the scene's folder).
+    pub name: String,
+    /// The picture's share of the black square's side.
+    pub ratio: f64,
 }
 
 /// Whose tag images the printed AprilTag follows, and so which marker frame a detection gives.
@@ -535,7 +549,36 @@ fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
             ))
         }
     };
-    Ok(Marker { size, family: t.family.clone(), id: t.id, corners, orientation })
+    let artoolkit = t.family.as_deref() == Some(ARTOOLKIT);
+    let pattern = match (&t.pattern, artoolkit) {
+        (Some(_), false) | (None, false) if t.pattern_ratio.is_some() => {
+            return Err(err("pattern_ratio", "only pattern markers (family = \"artoolkit\") have one".into()))
+        }
+        (Some(_), false) => {
+            return Err(err("pattern", "only pattern markers have one: set family = \"artoolkit\"".into()))
+        }
+        (None, false) => None,
+        (None, true) => {
+            return Err(err("pattern", "missing: \"hiro\", \"kanji\" or a .patt file for family = \"artoolkit\"".into()))
+        }
+        (Some(name), true) => {
+            if name.trim().is_empty() {
+                return Err(err("pattern", "is empty".into()));
+            }
+            let ratio = t.pattern_ratio.unwrap_or(0.5);
+            if !(ratio.is_finite() && ratio > 0.05 && ratio < 0.95) {
+                return Err(err("pattern_ratio", format!("must lie between 0.05 and 0.95, not {ratio}")));
+            }
+            Some(PatternSpec { name: name.clone(), ratio })
+        }
+    };
+    if artoolkit && t.id.is_some() {
+        return Err(err("id", "pattern markers have no id: the pattern names the marker".into()));
+    }
+    if artoolkit && t.orientation.is_some() {
+        return Err(err("orientation", "is for AprilTags printed from OpenCV; a pattern sets its own frame".into()));
+    }
+    Ok(Marker { size, family: t.family.clone(), id: t.id, corners, orientation, pattern })
 }
 
 fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inputs> {

@@ -75,6 +75,10 @@ pub struct PoseReport {
     pub corner_sigma_px: Option<[f64; 4]>,
     /// Where K came from.
     pub intrinsics: IntrinsicsSource,
+    /// A pattern marker's pattern ("hiro", "kanji" or the file), `None` for AprilTags.
+    pub pattern: Option<String>,
+    /// ARToolKit's confidence of the pattern match (−1–1; 0.6 is accepted).
+    pub pattern_confidence: Option<f64>,
 }
 
 impl PoseReport {

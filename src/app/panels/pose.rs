@@ -15,12 +15,15 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
         Some(p) => {
             let what = match p.source {
                 crate::scene::pose_report::PoseSource::Corners => "from the clicked corners".to_string(),
-                crate::scene::pose_report::PoseSource::Detected => format!(
-                    "detected: {} id {} ({})",
-                    p.family.as_deref().unwrap_or("?"),
-                    p.id.map_or("?".to_string(), |i| i.to_string()),
-                    p.chosen_by
-                ),
+                crate::scene::pose_report::PoseSource::Detected => match (&p.pattern, p.pattern_confidence) {
+                    (Some(pattern), Some(c)) => format!("detected: pattern {pattern} (confidence {c:.2}, {})", p.chosen_by),
+                    _ => format!(
+                        "detected: {} id {} ({})",
+                        p.family.as_deref().unwrap_or("?"),
+                        p.id.map_or("?".to_string(), |i| i.to_string()),
+                        p.chosen_by
+                    ),
+                },
             };
             ui.label(what);
             ui.label(format!("reprojection error {:.3} px", p.reprojection_error_px));
@@ -59,7 +62,7 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
         None => {
             if ui
                 .button("Click the marker's 4 corners")
-                .on_hover_text("for pattern markers (ARToolKit's hiro, kanji) or when detection fails")
+                .on_hover_text("when detection fails (a marker partly hidden, too small or too oblique)")
                 .clicked()
             {
                 app.annotate.corners = Some(Vec::new());
