@@ -469,7 +469,7 @@ fn light_with_detected_pose_matches_light_with_true_pose() {
     }
     let mean = angles.iter().sum::<f64>() / angles.len() as f64;
     eprintln!("light angle, detected vs true pose: mean {mean:.3}° max {:.3}° ({angles:?})", max(&angles));
-    assert!(mean <= 1.0, "mean angle {mean}°");
+    assert!(mean <= 0.1, "mean angle {mean}°");
 }
 
 // ---------------------------------------------------------------------------------------------

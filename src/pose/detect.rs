@@ -16,7 +16,7 @@ use kornia_apriltag::family::{TagFamily, TagFamilyKind};
 use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
 use kornia_image::{Image, ImageSize};
 
-use super::refine::{refine_corners, EdgeLine, GrayF};
+use super::refine::{refine_corners, EdgeLine, GrayF, Refined};
 
 /// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
 /// square is a black border on white (which the edge refinement measures).
@@ -74,6 +74,23 @@ pub struct Detected {
 }
 
 impl Detected {
+    /// A marker found with its detector's corners `raw` (marker-frame order) and what the edge
+    /// refinement made of them.
+    pub fn new(family: &str, id: u32, hamming: u8, decision_margin: f32, raw: [DVec2; 4], refined: Option<Refined>) -> Detected {
+        let corners = refined.map_or(raw, |r| r.corners);
+        Detected {
+            family: family.to_string(),
+            id,
+            hamming,
+            decision_margin,
+            raw_corners: raw,
+            refined: refined.map(|r| r.corners),
+            edge_rms_px: refined.map(|r| r.edge_rms_px),
+            lines: refined.map(|r| r.lines),
+            area_px: quad_area(&corners),
+        }
+    }
+
     /// The corners a pose should use: refined when available.
     pub fn corners(&self) -> [DVec2; 4] {
         self.refined.unwrap_or(self.raw_corners)
@@ -132,18 +149,7 @@ pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) ->
             let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
             let refined =
                 if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
-            let corners = refined.map_or(raw, |r| r.corners);
-            out.push(Detected {
-                family: info.name.to_string(),
-                id,
-                hamming: d.hamming,
-                decision_margin: d.decision_margin,
-                raw_corners: raw,
-                refined: refined.map(|r| r.corners),
-                edge_rms_px: refined.map(|r| r.edge_rms_px),
-                lines: refined.map(|r| r.lines),
-                area_px: quad_area(&corners),
-            });
+            out.push(Detected::new(info.name, id, d.hamming, d.decision_margin, raw, refined));
         }
     }
     Ok(out)

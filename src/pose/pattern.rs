@@ -26,7 +26,7 @@ use kornia_apriltag::utils::Pixel;
 use kornia_apriltag::DecodeTagsConfig;
 use kornia_image::{Image, ImageSize};
 
-use super::detect::{quad_area, Detected};
+use super::detect::Detected;
 use super::refine::{refine_corners, GrayF};
 use super::solve::homography;
 
@@ -229,18 +229,7 @@ pub fn detect_pattern(
             out.remove(i);
         }
         let refined = refine_corners(linear, raw, REFINE_CELLS);
-        let corners = refined.map_or(raw, |r| r.corners);
-        out.push(Detected {
-            family: "artoolkit".to_string(),
-            id: 0,
-            hamming: 0,
-            decision_margin: score as f32,
-            raw_corners: raw,
-            refined: refined.map(|r| r.corners),
-            edge_rms_px: refined.map(|r| r.edge_rms_px),
-            lines: refined.map(|r| r.lines),
-            area_px: quad_area(&corners),
-        });
+        out.push(Detected::new(crate::scene::ARTOOLKIT, 0, 0, score as f32, raw, refined));
     }
     Ok(out)
 }
