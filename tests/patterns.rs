@@ -71,12 +71,13 @@ fn render(cam: &Camera, picture: &[f64], blur: f32, noise: f64, seed: u64) -> Rg
     let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
     let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
     let linear = render_linear(cam, &empty, style, &scenery, 2);
-    let mut light = image::Rgb32FImage::from_fn(W, H, |x, y| image::Rgb(linear.pixels[(y * W + x) as usize].map(|v| v as f32)));
+    let (w, h) = (cam.width, cam.height);
+    let mut light = image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(linear.pixels[(y * w + x) as usize].map(|v| v as f32)));
     if blur > 0.0 {
         light = imageproc::filter::gaussian_blur_f32(&light, blur);
     }
     let mut rng = common::Rng::new(seed);
-    RgbImage::from_fn(W, H, |x, y| {
+    RgbImage::from_fn(w, h, |x, y| {
         let n = if noise > 0.0 {
             let (u1, u2) = (rng.range(1e-12, 1.0), rng.range(0.0, 1.0));
             (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * noise
@@ -105,8 +106,34 @@ fn write_scene(dir: &Path, cam: &Camera, img: &RgbImage, marker_text: &str) -> s
     img.save(dir.join("frame.png")).unwrap();
     let k = umbra::base::mat3_rows(cam.k);
     let path = dir.join("scene.toml");
-    std::fs::write(&path, format!("[camera]\nimage_size = [{W}, {H}]\nK = {k:?}\n\n{marker_text}")).unwrap();
+    let (w, h) = (cam.width, cam.height);
+    std::fs::write(&path, format!("[camera]\nimage_size = [{w}, {h}]\nK = {k:?}\n\n{marker_text}")).unwrap();
     path
+}
+
+/// Frames like the thesis author's synthetic ones: 256 × 256 with a kanji marker of about
+/// 40 px. The marker is found each time, with its centre where the true pose puts it.
+#[test]
+fn kanji_in_small_frames_is_found_at_its_place() {
+    let picture = inner_picture("kanji.png");
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = common::Rng::new(4);
+    for i in 0..8 {
+        let (azimuth, elevation) = (rng.range(0.0, 360.0), rng.range(45.0, 75.0));
+        let eye = common::light(azimuth, elevation) * 0.55;
+        let cam = Camera::look_at(eye, DVec3::ZERO, Camera::k_from_fov_y(50.0, 256, 256), 256, 256);
+        let img = render(&cam, &picture, 0.5, 1.0, i);
+        let path = write_scene(dir.path(), &cam, &img, &scene_text("kanji"));
+        let what = format!("frame {i}: az {azimuth:.0} el {elevation:.0}");
+        let scene = umbra::pipeline::load_scene(&path).unwrap_or_else(|e| panic!("{what}: {e}"));
+        let c = scene.pose.as_ref().unwrap().corners.map(DVec2::from_array);
+        let side = (0..4).map(|k| c[k].distance(c[(k + 1) % 4])).fold(f64::INFINITY, f64::min);
+        assert!((25.0..=50.0).contains(&side), "{what}: marker side {side} px");
+        let center = scene.camera.project(DVec3::ZERO).unwrap();
+        let truth = cam.project(DVec3::ZERO).unwrap();
+        assert!(center.distance(truth) < 0.5, "{what}: centre {center} vs {truth}");
+        assert!(angle_deg(&scene.camera.r, &cam.r) < 10.0, "{what}: turned");
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
