@@ -81,8 +81,8 @@ fn finds_the_listed_tags_with_their_corners_and_nothing_else() {
          {raw_median:.3} / {raw_p90:.3} px"
     );
     assert_eq!(total, 47);
-    // kornia with its defaults found 22; AprilTag's settings find 41.
-    assert!(matched >= 41, "{matched} of {total}");
+    // kornia with its defaults found 22; umbra's passes find 45.
+    assert!(matched >= 45, "{matched} of {total}");
     // kornia's own corners are the C library's quads, edge-refined by kornia (C's list is not).
     assert!(raw_median < 0.5, "median corner difference {raw_median} px");
     // The refinement moves them by a fraction of a pixel (C's list is not refined:

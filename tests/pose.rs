@@ -113,6 +113,8 @@ fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
     let gray: GrayImage = frame.to_luma8();
     let found = detect::detect(&gray, &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"]).expect("detector runs");
     let m = found.iter().find(|m| m.id == id).unwrap_or_else(|| panic!("tag {id} not found ({} found)", found.len()));
+    // One tag in the frame: anything else is a false detection (on a textured floor).
+    assert!(found.iter().all(|f| f.id == id), "false detections: {:?}", found.iter().map(|f| f.id).collect::<Vec<_>>());
     assert!(m.refined.is_some(), "refinement failed");
     let truth = true_corners(cam);
     let err = |c: &[DVec2; 4]| c.iter().zip(&truth).map(|(a, b)| a.distance(*b)).sum::<f64>() / 4.0;
@@ -256,7 +258,8 @@ fn scene_without_r_and_t_detects_the_marker() {
     assert!((scene.camera.t - cam.t).length() / cam.t.length() < 0.005);
     // Without an id: the only (largest) marker.
     let (_dir, path) = write_scene(&img, &cam, "", "");
-    assert_eq!(umbra::pipeline::load_scene(&path).unwrap().pose.unwrap().chosen_by, "only marker");
+    let report = umbra::pipeline::load_scene(&path).unwrap().pose.unwrap();
+    assert_eq!(report.chosen_by, "only marker", "{:?}", report.markers_found);
 }
 
 #[test]

@@ -97,16 +97,30 @@ impl Detected {
     }
 }
 
+/// The smallest Hamming distance between a family's codes: the N of its name's "hN".
+fn min_distance(family: &str) -> u32 {
+    family.rsplit('h').next().and_then(|n| n.parse().ok()).unwrap_or(0)
+}
+
 /// Area of a quadrilateral (shoelace).
 pub fn quad_area(c: &[DVec2; 4]) -> f64 {
     (0..4).map(|i| c[i].perp_dot(c[(i + 1) % 4])).sum::<f64>().abs() / 2.0
 }
 
+/// Where each pass puts a tile's threshold between its darkest and brightest value. AprilTag
+/// uses the middle (kornia's default, 0.33, splits nearer the dark). On AprilTag's three outdoor
+/// test photos (`tests/apriltag_photos.rs`: 47 listed tags), kornia's defaults find 22, the
+/// middle alone at full resolution 42 (with the linear image), and these three splits 45, every
+/// detection a true one; a tag whose border is half in sun and half in shade is cut right at
+/// one split and not at another.
+pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
+
 /// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
 /// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
 /// families are refined on `linear`. Errors carry kornia's message.
 ///
-/// The detector thresholds and decodes both images and the two lists are merged: on
+/// The detector thresholds and decodes both images at each of [`THRESHOLD_SPLITS`] and the
+/// lists are merged: on
 /// sRGB-encoded frames with noise, kornia misses some small, blurred tags that it finds in the
 /// linear image (4 of 60 frames of `tests/pose.rs`'s sweep with 5 gray levels of noise), and a
 /// tag in deep shade is clearer in the encoded values.
@@ -117,22 +131,27 @@ pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) ->
         .collect::<Result<_, _>>()?;
     let mut config =
         DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
-    // AprilTag's own test settings, not kornia's defaults: the full image (kornia halves it) and
-    // the threshold halfway between a tile's extremes (kornia's 0.33 splits nearer the dark).
-    // On AprilTag's three outdoor test photos (tests/apriltag_photos.rs) kornia's defaults find
-    // 22 of the 47 tags the C library lists; these find 41, with no false detection.
+    // The full image, as AprilTag's own test runs it (kornia's default halves it).
     config.downscale_factor = 1;
-    config.threshold_split = 0.5;
     let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
-    let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
     let linear8: Vec<u8> = linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
     let mut out: Vec<Detected> = Vec::new();
-    for pixels in [gray.as_raw().clone(), linear8] {
+    let passes = THRESHOLD_SPLITS.iter().flat_map(|s| [(*s, gray.as_raw().clone()), (*s, linear8.clone())]);
+    for (split, pixels) in passes {
+        let mut config = config.clone();
+        config.threshold_split = split;
+        let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
         let image = Image::<u8, 1>::new(size, pixels).map_err(|e| e.to_string())?;
         let found = decoder.decode(&image).map_err(|e| e.to_string())?;
         decoder.clear();
         for d in found {
             let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
+            // Each extra pass is another chance for a texture to pass for a code within the
+            // corrected bits: the extra splits keep only families whose codes lie at least 11
+            // bits apart (tag36h11 and the larger ones; a tag25h9 was read on a textured floor).
+            if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
+                continue;
+            }
             let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
                 let c = d.quad.homography_project(x, y);
                 DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
