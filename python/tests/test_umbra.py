@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import subprocess
+import signal
 import threading
 import time
 import _thread
@@ -142,32 +143,23 @@ def test_the_gil_is_released_and_ctrl_c_cancels_a_search():
             ticks.append(1)
             time.sleep(0.005)
 
+    # A process started in the background by a non-interactive shell (as a CI script may start
+    # it) inherits SIGINT ignored, and then Python installs no handler and interrupt_main does
+    # nothing: install Python's own handler for this test.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     t = threading.Thread(target=count)
     t.start()
-    # Ctrl-C after 0.6 s, repeated every 0.5 s until the call returns: one simulated SIGINT was
-    # once not seen in a CI run (the search then ran its full 10 s), and a second press is what
-    # a user does. The bound below still requires the search to stop soon after the first.
-    done = threading.Event()
-
-    def press():
-        if done.wait(0.6):
-            return
-        while True:
-            _thread.interrupt_main()
-            if done.wait(0.5):
-                return
-
-    timer = threading.Thread(target=press)
+    timer = threading.Timer(0.6, _thread.interrupt_main)
     started = time.monotonic()
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
             umbra.estimate(DEMO, method="thesis", r=40, m=257, n=1025)
     finally:
-        done.set()
         stop.set()
         t.join()
-        timer.join()
+        timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     elapsed = time.monotonic() - started
     assert elapsed < 5.0, f"the search did not stop on Ctrl-C ({elapsed:.1f} s)"
     assert len(ticks) > 20, "another Python thread did not run during the search"
