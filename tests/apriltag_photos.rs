@@ -48,7 +48,8 @@ fn finds_the_listed_tags_with_their_corners_and_nothing_else() {
         let mut here = 0;
         for corners in &list {
             let center = corners.iter().copied().sum::<DVec2>() / 4.0;
-            let Some(m) = found.iter().find(|m| (m.corners().iter().copied().sum::<DVec2>() / 4.0).distance(center) < 3.0)
+            let Some(m) =
+                found.iter().find(|m| (m.corners().iter().copied().sum::<DVec2>() / 4.0).distance(center) < 3.0)
             else {
                 continue;
             };

@@ -27,7 +27,8 @@ fn inner_picture(file: &str) -> Vec<f64> {
     let (w, h) = img.dimensions();
     let xs: Vec<u32> = (0..w).filter(|x| dark(*x, h / 2)).collect();
     let ys: Vec<u32> = (0..h).filter(|y| dark(w / 2, *y)).collect();
-    let (x0, x1, y0, y1) = (xs[0] as f64, *xs.last().unwrap() as f64 + 1.0, ys[0] as f64, *ys.last().unwrap() as f64 + 1.0);
+    let (x0, x1, y0, y1) =
+        (xs[0] as f64, *xs.last().unwrap() as f64 + 1.0, ys[0] as f64, *ys.last().unwrap() as f64 + 1.0);
     let crop = |a: f64, b: f64| (a + 0.25 * (b - a), a + 0.75 * (b - a));
     let ((cx0, cx1), (cy0, cy1)) = (crop(x0, x1), crop(y0, y1));
     let n = 128;
@@ -72,7 +73,8 @@ fn render(cam: &Camera, picture: &[f64], blur: f32, noise: f64, seed: u64) -> Rg
     let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
     let linear = render_linear(cam, &empty, style, &scenery, 2);
     let (w, h) = (cam.width, cam.height);
-    let mut light = image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(linear.pixels[(y * w + x) as usize].map(|v| v as f32)));
+    let mut light =
+        image::Rgb32FImage::from_fn(w, h, |x, y| image::Rgb(linear.pixels[(y * w + x) as usize].map(|v| v as f32)));
     if blur > 0.0 {
         light = imageproc::filter::gaussian_blur_f32(&light, blur);
     }
@@ -84,9 +86,12 @@ fn render(cam: &Camera, picture: &[f64], blur: f32, noise: f64, seed: u64) -> Rg
         } else {
             0.0
         };
-        image::Rgb(light.get_pixel(x, y).0.map(|v| {
-            (umbra::base::images::srgb_encode(f64::from(v)) * 255.0 + n).round().clamp(0.0, 255.0) as u8
-        }))
+        image::Rgb(
+            light
+                .get_pixel(x, y)
+                .0
+                .map(|v| (umbra::base::images::srgb_encode(f64::from(v)) * 255.0 + n).round().clamp(0.0, 255.0) as u8),
+        )
     })
 }
 
@@ -170,7 +175,9 @@ fn hiro_and_kanji_are_found_every_time_in_artoolkits_frame() {
                     let c = report.corners.map(DVec2::from_array);
                     let side = (0..4).map(|i| c[i].distance(c[(i + 1) % 4])).fold(f64::INFINITY, f64::min);
                     let t = (scene.camera.t - cam.t).length() / cam.t.length() * 100.0;
-                    eprintln!("{what}: side {side:.0} px, rotation {r:.3}°, translation {t:.3} %, confidence {confidence:.2}");
+                    eprintln!(
+                        "{what}: side {side:.0} px, rotation {r:.3}°, translation {t:.3} %, confidence {confidence:.2}"
+                    );
                     sides.push(side);
                     // Accuracy on markers of 50 px and more; smaller ones must be found, in the
                     // right frame, but four corners 40 px apart fix the rotation to a few tenths.
@@ -215,7 +222,11 @@ fn the_wrong_pattern_is_not_found_and_errors_name_the_field() {
     assert_eq!(field, "inputs.frame");
     assert!(message.contains("kanji") && message.contains("corners"), "{message}");
     // A .patt file of the scene's folder: the bundled hiro, copied.
-    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/patterns/patt.hiro"), dir.path().join("mine.patt")).unwrap();
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/patterns/patt.hiro"),
+        dir.path().join("mine.patt"),
+    )
+    .unwrap();
     let path = write_scene(dir.path(), &cam, &img, &scene_text("mine.patt"));
     let scene = umbra::pipeline::load_scene(&path).expect("custom pattern");
     assert!(angle_deg(&scene.camera.r, &cam.r) < 1.0);
@@ -229,6 +240,11 @@ fn the_wrong_pattern_is_not_found_and_errors_name_the_field() {
     assert_eq!(input_error(&path).0, "marker.pattern");
     let path = write_scene(dir.path(), &cam, &img, &scene_text("hiro").replace("family = \"artoolkit\"\n", ""));
     assert_eq!(input_error(&path).0, "marker.pattern");
-    let path = write_scene(dir.path(), &cam, &img, &scene_text("hiro").replace("pattern = \"hiro\"", "pattern = \"hiro\"\npattern_ratio = 1.5"));
+    let path = write_scene(
+        dir.path(),
+        &cam,
+        &img,
+        &scene_text("hiro").replace("pattern = \"hiro\"", "pattern = \"hiro\"\npattern_ratio = 1.5"),
+    );
     assert_eq!(input_error(&path).0, "marker.pattern_ratio");
 }

@@ -142,7 +142,9 @@ fn without_intrinsics_the_exif_focal_length_gives_k() {
     let rotation = angle_deg(&scene.camera.r, &cam.r);
     assert!(rotation < 1.0, "rotation off by {rotation}°");
     // The estimate warns that a calibration is better.
-    let mask = image::GrayImage::from_fn(480, 640, |x, y| image::Luma([if (200..260).contains(&x) && (400..440).contains(&y) { 255 } else { 0 }]));
+    let mask = image::GrayImage::from_fn(480, 640, |x, y| {
+        image::Luma([if (200..260).contains(&x) && (400..440).contains(&y) { 255 } else { 0 }])
+    });
     mask.save(dir.path().join("mask.png")).unwrap();
     let prepared = umbra::pipeline::prepare(scene, None).expect("prepared");
     assert!(

@@ -14,10 +14,10 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat3, DVec2, DVec3};
 use image::{GrayImage, RgbImage};
-use umbra::base::mat3_rows;
-use umbra::pose::{self, detect};
 use umbra::base::images::{srgb_encode, Transfer};
+use umbra::base::mat3_rows;
 use umbra::pose::refine::GrayF;
+use umbra::pose::{self, detect};
 use umbra::render::{render_frame_with, render_linear, FrameStyle, Scenery};
 use umbra::scene::camera::Camera;
 use umbra::scene::lens::Distortion;
@@ -56,18 +56,17 @@ fn render(cam: &Camera, tag: &TagPattern, blur: f32, noise: f64, seed: u64) -> R
     let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
     let style = FrameStyle { with_object: false, marker_size: SIZE, light: DVec3::Z, sun_radius_deg: None };
     let linear = render_linear(cam, &empty, style, &scenery, 2);
-    let mut light = image::Rgb32FImage::from_fn(W, H, |x, y| {
-        image::Rgb(linear.pixels[(y * W + x) as usize].map(|v| v as f32))
-    });
+    let mut light =
+        image::Rgb32FImage::from_fn(W, H, |x, y| image::Rgb(linear.pixels[(y * W + x) as usize].map(|v| v as f32)));
     if blur > 0.0 {
         light = imageproc::filter::gaussian_blur_f32(&light, blur);
     }
     let mut rng = common::Rng::new(seed);
     RgbImage::from_fn(W, H, |x, y| {
         let n = if noise > 0.0 { gaussian(&mut rng) * noise } else { 0.0 };
-        image::Rgb(light.get_pixel(x, y).0.map(|v| {
-            (srgb_encode(f64::from(v)) * 255.0 + n).round().clamp(0.0, 255.0) as u8
-        }))
+        image::Rgb(
+            light.get_pixel(x, y).0.map(|v| (srgb_encode(f64::from(v)) * 255.0 + n).round().clamp(0.0, 255.0) as u8),
+        )
     })
 }
 
@@ -111,7 +110,8 @@ struct FrameErrors {
 fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
     let frame = image::DynamicImage::ImageRgb8(img.clone());
     let gray: GrayImage = frame.to_luma8();
-    let found = detect::detect(&gray, &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"]).expect("detector runs");
+    let found =
+        detect::detect(&gray, &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"]).expect("detector runs");
     let m = found.iter().find(|m| m.id == id).unwrap_or_else(|| panic!("tag {id} not found ({} found)", found.len()));
     // One tag in the frame: anything else is a false detection (on a textured floor).
     assert!(found.iter().all(|f| f.id == id), "false detections: {:?}", found.iter().map(|f| f.id).collect::<Vec<_>>());
@@ -207,7 +207,11 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
     let within = |v: &[f64]| v.iter().filter(|z| **z <= 2.0).count() as f64 / v.len() as f64;
     let (rw, tw) = (within(&rot_z), within(&trans_z));
     let (rz, tz) = (median(&mut rot_z), median(&mut trans_z));
-    eprintln!("errors in σ's: rotation median {rz:.2} ({:.0} % within 2σ), translation median {tz:.2} ({:.0} % within 2σ)", rw * 100.0, tw * 100.0);
+    eprintln!(
+        "errors in σ's: rotation median {rz:.2} ({:.0} % within 2σ), translation median {tz:.2} ({:.0} % within 2σ)",
+        rw * 100.0,
+        tw * 100.0
+    );
     assert!((0.4..=1.6).contains(&rz) && (0.4..=1.6).contains(&tz), "median errors in σ's: {rz}, {tz}");
     assert!(rw >= 0.7 && tw >= 0.7, "within 2σ: {rw}, {tw}");
 }

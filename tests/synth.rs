@@ -606,7 +606,8 @@ fn the_frame_with_the_object_is_shadowed_where_the_gt_mask_says() {
             if gt[k] && !near_edge[k] {
                 inside += 1;
                 // The frames are sRGB-encoded: shadow darkens the light, so compare decoded values.
-                let light = |v: u8| f64::from(umbra::base::images::Transfer::Srgb.to_linear(f32::from(v) / 255.0)) * 255.0;
+                let light =
+                    |v: u8| f64::from(umbra::base::images::Transfer::Srgb.to_linear(f32::from(v) / 255.0)) * 255.0;
                 for c in 0..3 {
                     assert!(
                         light(b[c]) <= light(a[c]) * 0.62 + 2.0,

@@ -72,7 +72,8 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     reader.limits(limits);
     let mut decoder = reader.into_decoder().map_err(decode_err)?;
     // An unreadable orientation tag is no reason to refuse the pixels: they are taken as stored.
-    let orientation = image::ImageDecoder::orientation(&mut decoder).unwrap_or(image::metadata::Orientation::NoTransforms);
+    let orientation =
+        image::ImageDecoder::orientation(&mut decoder).unwrap_or(image::metadata::Orientation::NoTransforms);
     let mut image = DynamicImage::from_decoder(decoder).map_err(decode_err)?;
     image.apply_orientation(orientation);
     // The JPEG decoder fills a cut file's missing rows with gray instead of failing: refuse a
@@ -124,7 +125,9 @@ fn heif_message(path: &Path) -> Option<String> {
     std::fs::File::open(path).ok()?.read_exact(&mut head).ok()?;
     let brand = &head[8..12];
     let heif = &head[4..8] == b"ftyp"
-        && [b"heic", b"heix", b"hevc", b"hevx", b"heim", b"heis", b"mif1", b"msf1", b"avif"].iter().any(|b| brand == *b);
+        && [b"heic", b"heix", b"hevc", b"hevx", b"heim", b"heis", b"mif1", b"msf1", b"avif"]
+            .iter()
+            .any(|b| brand == *b);
     heif.then(|| {
         "a HEIC/HEIF photo, which umbra cannot read: convert it to JPEG first, keeping its EXIF, e.g. \
          `heif-convert photo.heic photo.jpg` (Debian/Ubuntu package libheif-examples) or `magick photo.heic \

@@ -76,7 +76,14 @@ pub struct Detected {
 impl Detected {
     /// A marker found with its detector's corners `raw` (marker-frame order) and what the edge
     /// refinement made of them.
-    pub fn new(family: &str, id: u32, hamming: u8, decision_margin: f32, raw: [DVec2; 4], refined: Option<Refined>) -> Detected {
+    pub fn new(
+        family: &str,
+        id: u32,
+        hamming: u8,
+        decision_margin: f32,
+        raw: [DVec2; 4],
+        refined: Option<Refined>,
+    ) -> Detected {
         let corners = refined.map_or(raw, |r| r.corners);
         Detected {
             family: family.to_string(),
@@ -135,41 +142,48 @@ pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) ->
     config.downscale_factor = 1;
     let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
     let linear8: Vec<u8> = linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
+    // The families' layouts (border width, polarity), for the refinement.
+    let tables: Vec<TagFamily> =
+        infos.iter().map(|f| TagFamily::try_from(&f.kind).map_err(|e| e.to_string())).collect::<Result<_, _>>()?;
     let mut out: Vec<Detected> = Vec::new();
-    let passes = THRESHOLD_SPLITS.iter().flat_map(|s| [(*s, gray.as_raw().clone()), (*s, linear8.clone())]);
-    for (split, pixels) in passes {
+    let images =
+        [gray.as_raw().clone(), linear8].map(|pixels| Image::<u8, 1>::new(size, pixels).map_err(|e| e.to_string()));
+    let images: Vec<Image<u8, 1>> = images.into_iter().collect::<Result<_, _>>()?;
+    // Every pass's detections in pass order (split by split, the stored image first).
+    let mut decoded = Vec::new();
+    for split in THRESHOLD_SPLITS {
         let mut config = config.clone();
         config.threshold_split = split;
         let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
-        let image = Image::<u8, 1>::new(size, pixels).map_err(|e| e.to_string())?;
-        let found = decoder.decode(&image).map_err(|e| e.to_string())?;
-        decoder.clear();
-        for d in found {
-            let Some(info) = infos.iter().find(|f| f.kind == d.tag_family_kind) else { continue };
-            // Each extra pass is another chance for a texture to pass for a code within the
-            // corrected bits: the extra splits keep only families whose codes lie at least 11
-            // bits apart (tag36h11 and the larger ones; a tag25h9 was read on a textured floor).
-            if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
-                continue;
-            }
-            let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
-                let c = d.quad.homography_project(x, y);
-                DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
-            });
-            let id = u32::from(d.id);
-            let center = raw.iter().copied().sum::<DVec2>() / 4.0;
-            let seen = out.iter().any(|m| {
-                let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
-                m.family == info.name && m.id == id && other.distance(center) < 0.25 * m.area_px.sqrt()
-            });
-            if seen {
-                continue;
-            }
-            let family = TagFamily::try_from(&info.kind).map_err(|e| e.to_string())?;
-            let refined =
-                if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
-            out.push(Detected::new(info.name, id, d.hamming, d.decision_margin, raw, refined));
+        for image in &images {
+            decoded.extend(decoder.decode(image).map_err(|e| e.to_string())?.into_iter().map(|d| (split, d)));
+            decoder.clear();
         }
+    }
+    for (split, d) in decoded {
+        let Some(i) = infos.iter().position(|f| f.kind == d.tag_family_kind) else { continue };
+        let (info, family) = (&infos[i], &tables[i]);
+        // Each extra pass is another chance for a texture to pass for a code within the
+        // corrected bits: the extra splits keep only families whose codes lie at least 11
+        // bits apart (tag36h11 and the larger ones; a tag25h9 was read on a textured floor).
+        if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
+            continue;
+        }
+        let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
+            let c = d.quad.homography_project(x, y);
+            DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
+        });
+        let id = u32::from(d.id);
+        let center = raw.iter().copied().sum::<DVec2>() / 4.0;
+        let seen = out.iter().any(|m| {
+            let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
+            m.family == info.name && m.id == id && other.distance(center) < 0.25 * m.area_px.sqrt()
+        });
+        if seen {
+            continue;
+        }
+        let refined = if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
+        out.push(Detected::new(info.name, id, d.hamming, d.decision_margin, raw, refined));
     }
     Ok(out)
 }

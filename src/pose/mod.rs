@@ -7,9 +7,9 @@
 //! clicked corners.
 
 pub mod detect;
+pub mod pattern;
 pub mod refine;
 pub mod solve;
-pub mod pattern;
 pub mod tags;
 pub mod uncertainty;
 
@@ -18,9 +18,9 @@ use std::path::Path;
 use glam::{DMat3, DVec2};
 
 use crate::scene::lens::Distortion;
-use refine::GrayF;
 pub use crate::scene::pose_report::{FoundMarker, IntrinsicsSource, PoseReport, PoseSource};
 use crate::scene::{ParsedScene, Scene};
+use refine::GrayF;
 pub use solve::{SolveError, SquarePose};
 
 use crate::{Error, Result};
@@ -251,9 +251,8 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let corners: [[f64; 2]; 4] = std::array::from_fn(|i| corners[(i + turn) % 4].to_array());
     let raw_corners: [[f64; 2]; 4] = std::array::from_fn(|i| chosen.raw_corners[(i + turn) % 4].to_array());
     let lines = chosen.lines.map(|l| -> [refine::EdgeLine; 4] { std::array::from_fn(|i| l[(i + turn) % 4]) });
-    let pose = pose_from_corners(&p.k, p.distortion, size, &corners).map_err(|e| {
-        Error::input(file, p.frame_field, format!("{frame_name}: marker {label}: {e}"))
-    })?;
+    let pose = pose_from_corners(&p.k, p.distortion, size, &corners)
+        .map_err(|e| Error::input(file, p.frame_field, format!("{frame_name}: marker {label}: {e}")))?;
     let (r, t, err, alt) = to_report(&pose);
     let sigma = lines.as_ref().and_then(|lines| uncertainty::from_lines(&p.k, p.distortion, size, lines));
     Ok(PoseReport {
@@ -280,7 +279,12 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
 
 /// The AprilTags of the scene's family (or the default families) in the frame; an error when
 /// none is found, saying whether one is cut by the frame's edge.
-fn detect_tags(p: &PoseInputs, gray: &image::GrayImage, linear: &GrayF, frame_name: &str) -> Result<Vec<detect::Detected>> {
+fn detect_tags(
+    p: &PoseInputs,
+    gray: &image::GrayImage,
+    linear: &GrayF,
+    frame_name: &str,
+) -> Result<Vec<detect::Detected>> {
     let file = p.scene_file;
     let family_names: Vec<&str> = match &p.marker.family {
         Some(name) => {

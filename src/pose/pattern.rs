@@ -65,8 +65,7 @@ impl Pattern {
                 let full = dir.join(path);
                 let text = std::fs::read_to_string(&full)
                     .map_err(|e| format!("cannot read the pattern file {}: {e}", full.display()))?;
-                Pattern::parse(&full.display().to_string(), &text)
-                    .map_err(|m| format!("{}: {m}", full.display()))
+                Pattern::parse(&full.display().to_string(), &text).map_err(|m| format!("{}: {m}", full.display()))
             }
         }
     }
@@ -75,7 +74,13 @@ impl Pattern {
     pub fn parse(name: &str, text: &str) -> Result<Pattern, String> {
         let values: Vec<f64> = text
             .split_whitespace()
-            .map(|t| t.parse::<u16>().ok().filter(|v| *v <= 255).map(f64::from).ok_or_else(|| format!("{t:?} is not a value 0–255")))
+            .map(|t| {
+                t.parse::<u16>()
+                    .ok()
+                    .filter(|v| *v <= 255)
+                    .map(f64::from)
+                    .ok_or_else(|| format!("{t:?} is not a value 0–255"))
+            })
             .collect::<Result<_, _>>()?;
         if values.len() != 4 * 3 * CELLS * CELLS {
             return Err(format!(
@@ -245,7 +250,8 @@ mod tests {
             // Block k is block 0 turned k × 90° counter-clockwise: cell (r, c) of block 1 is
             // cell (c, 15 − r) of block 0.
             let at = |b: &Vec<f64>, r: usize, c: usize| b[(r * CELLS + c) * 3];
-            let turned = (0..CELLS).all(|r| (0..CELLS).all(|c| at(&p.blocks[1], r, c) == at(&p.blocks[0], c, CELLS - 1 - r)));
+            let turned =
+                (0..CELLS).all(|r| (0..CELLS).all(|c| at(&p.blocks[1], r, c) == at(&p.blocks[0], c, CELLS - 1 - r)));
             assert!(turned, "{name}");
             assert!(confidence(&p.blocks[0], &p.blocks[0]) > 0.999);
             assert!(confidence(&p.blocks[0], &p.blocks[2]) < 0.5, "{name}: 180° too similar");

@@ -50,11 +50,7 @@ impl GrayF {
     /// `transfer`, then weighted as Rec. 709 / sRGB luminance.
     pub fn from_image(img: &image::DynamicImage, transfer: Transfer) -> GrayF {
         let linear = LinearImage::from_image(img, transfer);
-        let data = linear
-            .pixels
-            .iter()
-            .map(|p| 255.0 * (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]))
-            .collect();
+        let data = linear.pixels.iter().map(|p| 255.0 * (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])).collect();
         GrayF { width: linear.width as usize, height: linear.height as usize, data }
     }
 

@@ -86,7 +86,11 @@ mod tests {
             });
             let linear = crate::pose::refine::GrayF::from_luma(&img);
             let found = crate::pose::detect::detect(&img, &linear, &[family]).expect("detector");
-            assert!(found.iter().any(|m| m.id == id), "{family} {id}: found {:?}", found.iter().map(|m| m.id).collect::<Vec<_>>());
+            assert!(
+                found.iter().any(|m| m.id == id),
+                "{family} {id}: found {:?}",
+                found.iter().map(|m| m.id).collect::<Vec<_>>()
+            );
         }
         assert!(TagLayout::new("tag36h11", 587).unwrap_err().contains("0..586"));
         assert!(TagLayout::new("tagStandard41h12", 0).is_err());

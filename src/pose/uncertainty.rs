@@ -126,7 +126,8 @@ mod tests {
     /// marker in the image gives a larger pose uncertainty in proportion.
     #[test]
     fn click_sigma_propagates_linearly() {
-        let k = DMat3::from_cols(DVec3::new(600.0, 0.0, 0.0), DVec3::new(0.0, 600.0, 0.0), DVec3::new(320.0, 240.0, 1.0));
+        let k =
+            DMat3::from_cols(DVec3::new(600.0, 0.0, 0.0), DVec3::new(0.0, 600.0, 0.0), DVec3::new(320.0, 240.0, 1.0));
         let corners = [[250.0, 300.0], [390.0, 310.0], [380.0, 200.0], [260.0, 195.0]];
         let one = from_clicks(&k, None, 0.1, &corners, 0.5).expect("pose");
         let two = from_clicks(&k, None, 0.1, &corners, 1.0).expect("pose");

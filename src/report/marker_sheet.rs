@@ -171,11 +171,7 @@ impl MarkerSheet {
         encoder.set_color(png::ColorType::Grayscale);
         encoder.set_depth(png::BitDepth::Eight);
         let per_metre = (per_mm * 1000.0).round() as u32;
-        encoder.set_pixel_dims(Some(png::PixelDimensions {
-            xppu: per_metre,
-            yppu: per_metre,
-            unit: png::Unit::Meter,
-        }));
+        encoder.set_pixel_dims(Some(png::PixelDimensions { xppu: per_metre, yppu: per_metre, unit: png::Unit::Meter }));
         let mut writer = encoder.write_header().map_err(|e| e.to_string())?;
         writer.write_image_data(&pixels).map_err(|e| e.to_string())?;
         writer.finish().map_err(|e| e.to_string())?;
@@ -251,7 +247,8 @@ mod tests {
         assert!((f64::from(span) - expected).abs() <= 1.0, "black square {span} px, expected {expected:.1}");
         let quiet = (s.quiet_mm() * 300.0 / 25.4) as u32;
         assert!((0..quiet - 1).all(|x| img.get_pixel(x, row).0[0] == 255));
-        let small = image::imageops::resize(&img, img.width() / 4, img.height() / 4, image::imageops::FilterType::Triangle);
+        let small =
+            image::imageops::resize(&img, img.width() / 4, img.height() / 4, image::imageops::FilterType::Triangle);
         let linear = crate::pose::refine::GrayF::from_luma(&small);
         let found = crate::pose::detect::detect(&small, &linear, &["tag36h11"]).unwrap();
         assert_eq!(found.iter().map(|m| m.id).collect::<Vec<_>>(), vec![0]);
@@ -281,7 +278,10 @@ mod tests {
         for row in 0..s.tag.width {
             for column in 0..s.tag.width {
                 let (x, y) = (q + (column as f64 + 0.5) * cell, q + (row as f64 + 0.5) * cell);
-                let covered = rects.iter().filter(|(rx, ry, rw)| x > *rx && x < rx + rw && (y - ry - cell / 2.0).abs() < 1e-9).count();
+                let covered = rects
+                    .iter()
+                    .filter(|(rx, ry, rw)| x > *rx && x < rx + rw && (y - ry - cell / 2.0).abs() < 1e-9)
+                    .count();
                 assert_eq!(covered, usize::from(!s.tag.is_white(column, row)), "cell {column}, {row}");
             }
         }

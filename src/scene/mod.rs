@@ -233,8 +233,12 @@ impl ParsedScene {
             .and_then(|i| i.frame.as_deref().or(i.frame_with_object.as_deref()))
             .filter(|p| !p.trim().is_empty())
             .map(|p| dir.join(p));
-        let spec =
-            validate_camera(table.camera.as_ref().ok_or_else(|| missing("camera"))?, path, &dir, exif_frame.as_deref())?;
+        let spec = validate_camera(
+            table.camera.as_ref().ok_or_else(|| missing("camera"))?,
+            path,
+            &dir,
+            exif_frame.as_deref(),
+        )?;
         let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
         let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
         let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
@@ -559,7 +563,10 @@ fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
         }
         (None, false) => None,
         (None, true) => {
-            return Err(err("pattern", "missing: \"hiro\", \"kanji\" or a .patt file for family = \"artoolkit\"".into()))
+            return Err(err(
+                "pattern",
+                "missing: \"hiro\", \"kanji\" or a .patt file for family = \"artoolkit\"".into(),
+            ))
         }
         (Some(name), true) => {
             if name.trim().is_empty() {

@@ -514,7 +514,6 @@ fn write_jpeg(path: &std::path::Path, frame: &LinearFrame, quality: u8) -> Resul
     write_atomic(path, &out)
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -16,7 +16,9 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
             let what = match p.source {
                 crate::scene::pose_report::PoseSource::Corners => "from the clicked corners".to_string(),
                 crate::scene::pose_report::PoseSource::Detected => match (&p.pattern, p.pattern_confidence) {
-                    (Some(pattern), Some(c)) => format!("detected: pattern {pattern} (confidence {c:.2}, {})", p.chosen_by),
+                    (Some(pattern), Some(c)) => {
+                        format!("detected: pattern {pattern} (confidence {c:.2}, {})", p.chosen_by)
+                    }
                     _ => format!(
                         "detected: {} id {} ({})",
                         p.family.as_deref().unwrap_or("?"),
@@ -30,12 +32,13 @@ pub fn pose_panel(app: &mut UmbraApp, ui: &mut Ui) {
             if let (Some(rot), Some(t), Some(c)) = (p.rotation_sigma_deg, p.translation_sigma, p.corner_sigma_px) {
                 let depth = t[2] / p.translation().length().max(f64::MIN_POSITIVE) * 100.0;
                 let worst = c.iter().copied().fold(0.0, f64::max);
-                ui.label(format!("σ rotation {rot:.3}°, depth {depth:.3} %, corners ≤ {worst:.3} px"))
-                    .on_hover_text(format!(
+                ui.label(format!("σ rotation {rot:.3}°, depth {depth:.3} %, corners ≤ {worst:.3} px")).on_hover_text(
+                    format!(
                         "standard errors from the edge fits (clicked corners: 1 px each)\n\
                          t σ [{:.5}, {:.5}, {:.5}] (camera axes)\ncorner σ [{:.3}, {:.3}, {:.3}, {:.3}] px",
                         t[0], t[1], t[2], c[0], c[1], c[2], c[3]
-                    ));
+                    ),
+                );
             }
         }
     }
