@@ -18,6 +18,7 @@ fn main() {
         cli::Command::Ablate(a) => cli::ablate::run(a),
         cli::Command::Tradeoff(a) => cli::tradeoff::run(a),
         cli::Command::Merge(a) => cli::merge::run(a),
+        cli::Command::Calibrate(a) => cli::calibrate::run(a),
         cli::Command::Synth(a) => cli::synth::run(a),
         cli::Command::Pose(a) => cli::pose::run(a),
         cli::Command::Marker(a) => cli::marker::run(a),

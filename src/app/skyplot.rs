@@ -117,11 +117,21 @@ pub fn candidates_image(directions: &[DVec3], ious: &[f64], side: usize) -> Colo
     img
 }
 
-/// The candidates on the sky with the caps' outlines and marks.
+/// The color of the 90 % bound on the plots.
+pub const BOUND_COLOR: Color32 = Color32::from_rgb(80, 220, 255);
+
+/// The directions `radius_rad` from `center`, as a closed ring (`count` + 1 points).
+pub fn bound_ring(center: DVec3, radius_rad: f64, count: usize) -> Vec<DVec3> {
+    (0..=count).map(|k| cap_direction(center, radius_rad, k as f64 / count as f64 * std::f64::consts::TAU)).collect()
+}
+
+/// The candidates on the sky with the caps' outlines, the answer's 90 % bound (center and
+/// radius in radians) and marks.
 pub fn show_sky(
     ui: &mut egui::Ui,
     texture: Option<&egui::TextureHandle>,
     caps: &[(DVec3, f64)],
+    bound: Option<(DVec3, f64)>,
     marks: &[Mark],
     size: f32,
 ) {
@@ -139,6 +149,14 @@ pub fn show_sky(
             .map(|v| screen(rect, to_disk(v)))
             .collect();
         painter.add(Shape::line(outline, Stroke::new(1.5, Color32::from_rgb(255, 120, 120))));
+    }
+    if let Some((center, radius)) = bound {
+        let ring: Vec<Pos2> = bound_ring(center, radius, 96)
+            .into_iter()
+            .filter(|v| v.z > 0.0)
+            .map(|v| screen(rect, to_disk(v)))
+            .collect();
+        painter.add(Shape::line(ring, Stroke::new(2.0, BOUND_COLOR)));
     }
     draw_marks(&painter, rect, marks);
 }

@@ -392,9 +392,29 @@ fn summary(
     out.push(format!("IoU          {:.5}  (TP {}, FP {}, FN {})", c.iou(), c.tp, c.fp, c.fn_));
     if let Some(u) = &est.uncertainty {
         let e = &u.ellipse;
+        if let (Some(r50), Some(r90), Some(r95)) = (u.radius50_deg, u.radius90_deg, u.radius95_deg) {
+            let declared = u.bound.as_ref().map_or(String::new(), |b| {
+                let mut parts = Vec::new();
+                if b.size_shift_deg > 0.0 {
+                    parts.push(format!("size tolerance {:.3}°", b.size_shift_deg));
+                }
+                if b.pose_sigma_deg > 0.0 {
+                    parts.push(format!("pose σ {:.3}°", b.pose_sigma_deg));
+                }
+                if parts.is_empty() {
+                    String::new()
+                } else {
+                    format!("; includes {}", parts.join(", "))
+                }
+            });
+            out.push(format!(
+                "error bound  90 %: within {r90:.3}° of the light (50 %: {r50:.3}°, 95 %: {r95:.3}°; calibrated{declared})"
+            ));
+        }
         out.push(format!(
-            "uncertainty  radius {:.4}°, ellipse ±{:.4}° azimuth × ±{:.4}° elevation (score {:.5}, tolerance {:.5})",
-            u.radius_deg, e.azimuth_half_deg, e.elevation_half_deg, u.score, u.tolerance
+            "near-best    radius {:.4}°, ellipse ±{:.4}° azimuth × ±{:.4}° elevation (directions scoring within {:.5} of \
+             the best {:.5}; not an error bar)",
+            u.radius_deg, e.azimuth_half_deg, e.elevation_half_deg, u.tolerance, u.score
         ));
     }
     if let (Some(t), Some(angle), Some(initial_angle)) =

@@ -3,6 +3,7 @@
 pub mod ablate;
 pub mod app;
 pub mod bench;
+pub mod calibrate;
 pub mod demo;
 pub mod egt;
 pub mod estimate;
@@ -46,6 +47,8 @@ pub enum Command {
     Ablate(ablate::AblateArgs),
     /// Sweep m × n, α, r, s: time against accuracy, the Pareto front, the presets.
     Tradeoff(tradeoff::TradeoffArgs),
+    /// Refit the calibrated bound (uncertainty.radius90_deg …) on scene sets and check it on others.
+    Calibrate(calibrate::CalibrateArgs),
     /// Combine the outputs of `--shard K/N` runs of eval, ablate or tradeoff.
     Merge(merge::MergeArgs),
     /// Solve the camera pose from the marker (detected in the frame, or clicked corners).

@@ -35,8 +35,9 @@ pub struct SynthArgs {
     /// Severities of the error models, comma-separated, each in [0, 1].
     #[arg(long, default_value = "0.5,1")]
     pub severity: String,
-    /// Error model families, comma-separated: rotated, scaled, soft, blobs, holes, missing
-    /// (or "none").
+    /// Error model families, comma-separated: rotated, scaled, soft, blobs, holes, missing,
+    /// and the opt-in network (all faults at once, as a shadow network's mask) and dilated
+    /// (the outline moved out and in by whole pixels), or "none".
     #[arg(long, default_value = "rotated,scaled,soft,blobs,holes,missing")]
     pub models: String,
     /// Objects, used in turn, comma-separated: cube, box, cylinder, sphere, gltf.
@@ -72,8 +73,12 @@ pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
         .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
         .ok_or_else(|| bad("--size", format!("expected WIDTHxHEIGHT, like 640x480, not {:?}", args.size)))?;
     let severities = list(&args.severity, "--severity", "numbers in [0, 1]", |s| s.parse::<f64>().ok())?;
-    let models =
-        list(&args.models, "--models", "rotated, scaled, soft, blobs, holes, missing, none", ErrorKind::parse)?;
+    let models = list(
+        &args.models,
+        "--models",
+        "rotated, scaled, soft, blobs, holes, missing, network, dilated, none",
+        ErrorKind::parse,
+    )?;
     let objects = list(&args.objects, "--objects", "cube, box, cylinder, sphere, gltf", ObjectKind::parse)?;
     let photo_names: Vec<&str> = PhotoKind::ALL.iter().map(|k| k.name()).collect();
     let mut photos: Vec<PhotoKind> = Vec::new();

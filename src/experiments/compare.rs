@@ -192,6 +192,11 @@ pub struct MethodFigures {
     pub median_seconds: Option<f64>,
     pub mean_seconds: Option<f64>,
     pub mean_evaluations: Option<f64>,
+    /// The calibrated bound: share of scenes within radius90, and its median.
+    #[serde(default)]
+    pub coverage90: Option<f64>,
+    #[serde(default)]
+    pub median_radius90_deg: Option<f64>,
 }
 
 impl MethodFigures {
@@ -209,6 +214,8 @@ impl MethodFigures {
             median_seconds: s.median_seconds,
             mean_seconds: s.mean_seconds,
             mean_evaluations: s.mean_evaluations,
+            coverage90: s.coverage.as_ref().map(|c| c.coverage90),
+            median_radius90_deg: s.coverage.as_ref().map(|c| c.median_radius90_deg),
         }
     }
 }
@@ -604,6 +611,23 @@ fn markdown(s: &CompareSummary, per_scene: &str) -> String {
     }
     md += &t.render();
     md += "\n";
+    if s.masks.iter().any(|m| m.baseline.coverage90.is_some() || m.umbra.coverage90.is_some()) {
+        md += "### Calibrated bound (docs/uncertainty.md)\n\n";
+        let mut b = Table::new(&[
+            "mask",
+            ">thesis: within radius90",
+            ">thesis: median radius90 / median angle",
+            ">umbra: within radius90",
+            ">umbra: median radius90 / median angle",
+        ]);
+        let within = |f: &MethodFigures| f.coverage90.map_or("–".to_string(), |c| format!("{:.0} %", 100.0 * c));
+        let sizes = |f: &MethodFigures| format!("{} / {}", deg(f.median_radius90_deg, 3), deg(f.median_angle_deg, 3));
+        for m in &s.masks {
+            b.row(vec![m.mask.clone(), within(&m.baseline), sizes(&m.baseline), within(&m.umbra), sizes(&m.umbra)]);
+        }
+        md += &b.render();
+        md += "\n";
+    }
     md +=
         "The thesis's published figures are its own runs (16 synthetic scenes each, 256 × 256 masks, α 30°, r 3, s 3, \
            129 × 513; Table 4 the ground-truth shadow, Table 5 ARShadowGAN's on (a) solid and (b) textured ground): \

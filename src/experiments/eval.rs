@@ -108,6 +108,9 @@ pub struct EvalSummary {
     /// `estimate --strict` would flag with exit status 3.
     #[serde(default)]
     pub warned_scenes: Vec<WarnedScene>,
+    /// How often the calibrated bound held the true light (scenes with a truth).
+    #[serde(default)]
+    pub coverage: Option<super::coverage::Coverage>,
 }
 
 /// A scene whose answer raised warnings.
@@ -174,6 +177,7 @@ pub fn summarize(plan: &Plan, rows: &[Row]) -> EvalSummary {
                 codes: o.warnings.iter().map(|w| w.code.clone()).collect(),
             })
             .collect(),
+        coverage: super::coverage::of_rows(rows),
     }
 }
 
@@ -184,11 +188,17 @@ pub fn write_reports(out: &Path, plan: &Plan) -> Result<EvalSummary> {
     write_json(&out.join("summary.json"), &summary)?;
     write_atomic(&out.join("scenes.csv"), &csv(&rows))?;
     write_atomic(&out.join("report.md"), markdown(plan, &rows, &summary).as_bytes())?;
+    if let Some(c) = &summary.coverage {
+        write_atomic(&out.join("reliability.csv"), &super::coverage::reliability_csv(c))?;
+        let title = format!("{}: calibrated bound, {}", plan.set, plan.mask.as_deref().unwrap_or("mask"));
+        let png = super::coverage::reliability_png(&title, &[(plan.method.clone(), c.clone())])?;
+        write_atomic(&out.join("reliability.png"), &png)?;
+    }
     Ok(summary)
 }
 
 /// The CSV columns, one row per scene in set order.
-pub const CSV_COLUMNS: [&str; 27] = [
+pub const CSV_COLUMNS: [&str; 32] = [
     "scene",
     "status",
     "mask",
@@ -216,6 +226,11 @@ pub const CSV_COLUMNS: [&str; 27] = [
     "overlay",
     "error",
     "warnings",
+    "radius50_deg",
+    "radius68_deg",
+    "radius90_deg",
+    "radius95_deg",
+    "near_best_radius_deg",
 ];
 
 fn csv(rows: &[Row]) -> Vec<u8> {
@@ -253,6 +268,11 @@ fn csv(rows: &[Row]) -> Vec<u8> {
             o.and_then(|o| o.overlay.clone()).unwrap_or_default(),
             r.error.clone().unwrap_or_default(),
             o.map(|o| o.warnings.iter().map(|w| w.code.as_str()).collect::<Vec<_>>().join(";")).unwrap_or_default(),
+            csv_num(o.and_then(|o| o.radii_deg).map(|r| r[0])),
+            csv_num(o.and_then(|o| o.radii_deg).map(|r| r[1])),
+            csv_num(o.and_then(|o| o.radii_deg).map(|r| r[2])),
+            csv_num(o.and_then(|o| o.radii_deg).map(|r| r[3])),
+            csv_num(o.and_then(|o| o.near_best_radius_deg)),
         ]);
     }
     c.into_bytes()
@@ -375,6 +395,9 @@ fn markdown(plan: &Plan, rows: &[Row], s: &EvalSummary) -> String {
     ]);
     md += &t.render();
     md += "\n";
+    if let Some(c) = &s.coverage {
+        md += &super::coverage::markdown_section(c);
+    }
 
     md += "## Per scene (as the thesis's Tables 4 and 5)\n\n";
     let mut t = Table::new(&[

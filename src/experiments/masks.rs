@@ -153,6 +153,11 @@ pub struct MaskFigures {
     pub mean_iou: Option<f64>,
     pub median_seconds: Option<f64>,
     pub failed_scenes: Vec<eval::FailedScene>,
+    /// Share of the scenes with a truth whose true light lies within `radius90_deg`.
+    #[serde(default)]
+    pub coverage90: Option<f64>,
+    #[serde(default)]
+    pub median_radius90_deg: Option<f64>,
 }
 
 /// `masks.json`.
@@ -168,7 +173,7 @@ pub struct MasksSummary {
 }
 
 /// `masks.csv`: one row per mask kind.
-pub const CSV_COLUMNS: [&str; 12] = [
+pub const CSV_COLUMNS: [&str; 14] = [
     "mask",
     "dir",
     "scenes",
@@ -181,6 +186,8 @@ pub const CSV_COLUMNS: [&str; 12] = [
     "mean_iou",
     "median_seconds",
     "errors",
+    "coverage90",
+    "median_radius90_deg",
 ];
 
 /// Reads each run's plan and rows under `out`, writes `masks.json`, `masks.csv` and `masks.md`,
@@ -188,12 +195,18 @@ pub const CSV_COLUMNS: [&str; 12] = [
 pub fn write_reports(out: &Path, set: &SceneSet, runs: &[MaskRun]) -> Result<MasksSummary> {
     let mut masks = Vec::new();
     let mut method = String::new();
+    // The outcomes of each kind of mask (`gt`, `rotated`, …), for the reliability diagram.
+    let mut by_kind: std::collections::BTreeMap<String, Vec<super::Outcome>> = Default::default();
     for run in runs {
         let dir = out.join(&run.dir);
         let plan = read_plan(&dir.join("plan.json"))?;
         let rows = load_complete_rows(&dir, &plan)?;
         let s: EvalSummary = eval::summarize(&plan, &rows);
         method = plan.method.clone();
+        by_kind
+            .entry(super::coverage::mask_kind(&label(run.mask.as_deref())))
+            .or_default()
+            .extend(rows.iter().filter_map(|r| r.outcome.clone()));
         masks.push(MaskFigures {
             mask: label(run.mask.as_deref()),
             mask_option: run.mask.clone(),
@@ -208,7 +221,16 @@ pub fn write_reports(out: &Path, set: &SceneSet, runs: &[MaskRun]) -> Result<Mas
             mean_iou: s.mean_iou,
             median_seconds: s.median_seconds,
             failed_scenes: s.failed_scenes,
+            coverage90: s.coverage.as_ref().map(|c| c.coverage90),
+            median_radius90_deg: s.coverage.as_ref().map(|c| c.median_radius90_deg),
         });
+    }
+    let kinds: Vec<(String, super::coverage::Coverage)> =
+        by_kind.iter().filter_map(|(k, o)| Some((k.clone(), super::coverage::coverage(o)?))).collect();
+    if !kinds.is_empty() {
+        let title = format!("{}: calibrated bound per mask kind", set.dir.display());
+        write_atomic(&out.join("reliability.png"), &super::coverage::reliability_png(&title, &kinds)?)?;
+        write_atomic(&out.join("reliability.csv"), &super::coverage::reliability_csv_groups(&kinds))?;
     }
     let summary = MasksSummary {
         schema: super::SCHEMA,
@@ -245,6 +267,8 @@ fn csv(s: &MasksSummary) -> Vec<u8> {
             csv_num(m.mean_iou),
             csv_num(m.median_seconds),
             errors(m),
+            csv_num(m.coverage90),
+            csv_num(m.median_radius90_deg),
         ]);
     }
     c.into_bytes()
@@ -268,6 +292,8 @@ fn markdown(s: &MasksSummary) -> String {
         ">under 1°",
         ">mean IoU",
         ">median time",
+        ">within radius90",
+        ">median radius90",
     ]);
     for m in &s.masks {
         t.row(vec![
@@ -280,9 +306,14 @@ fn markdown(s: &MasksSummary) -> String {
             pct(m.share_under_1deg),
             num(m.mean_iou, 4),
             seconds(m.median_seconds),
+            pct(m.coverage90),
+            deg(m.median_radius90_deg, 3),
         ]);
     }
     md += &t.render();
+    md += "\n\"within radius90\" is the share of scenes whose true light lies within the calibrated 90 % bound \
+           (docs/uncertainty.md); `reliability.png` and `reliability.csv` give the observed coverage at 50, 68, 90 \
+           and 95 % per kind of mask.\n";
     let failed: Vec<&MaskFigures> = s.masks.iter().filter(|m| m.failed > 0).collect();
     if !failed.is_empty() {
         md += "\n## Failed scenes\n\n";

@@ -18,8 +18,10 @@
 //! competes for the cores.
 
 pub mod ablate;
+pub mod calibrate;
 pub mod charts;
 pub mod compare;
+pub mod coverage;
 pub mod eval;
 pub mod heatmap;
 pub mod masks;

@@ -69,6 +69,16 @@ pub struct Outcome {
     /// What says this answer may not be trusted (docs/warnings.md), as in the result file.
     #[serde(default)]
     pub warnings: Vec<RowWarning>,
+    /// The calibrated bound's radii at 50, 68, 90 and 95 %, degrees (`uncertainty.radius50_deg`
+    /// … of the result file).
+    #[serde(default)]
+    pub radii_deg: Option<[f64; 4]>,
+    /// The near-best region's radius (`uncertainty.radius_deg`), degrees.
+    #[serde(default)]
+    pub near_best_radius_deg: Option<f64>,
+    /// What the bound was made from (what `umbra calibrate` fits on).
+    #[serde(default)]
+    pub bound_features: Option<crate::search::bound::BoundFeatures>,
 }
 
 /// A warning as a row stores it.

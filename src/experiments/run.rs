@@ -316,6 +316,12 @@ pub(super) fn run_item(
             .into_iter()
             .map(|w| RowWarning { code: w.code.to_string(), message: w.message })
             .collect(),
+        radii_deg: estimate
+            .uncertainty
+            .as_ref()
+            .and_then(|u| Some([u.radius50_deg?, u.radius68_deg?, u.radius90_deg?, u.radius95_deg?])),
+        near_best_radius_deg: estimate.uncertainty.as_ref().map(|u| u.radius_deg),
+        bound_features: estimate.uncertainty.as_ref().and_then(|u| u.bound.as_ref()).map(|b| b.features),
     };
     let scene_name = &plan.scenes[work.index];
     if plan.kind == Kind::Eval {

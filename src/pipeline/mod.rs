@@ -17,6 +17,7 @@ use crate::mask::{self, ObjectRegion, Polarity, PreprocessReport, Selection, Sha
 use crate::report::result::{InitialLight, Params, PoseInfo, ResultFile, Seconds, TruthLight, UMBRA_UNUSED_PARAMS};
 use crate::scene::camera::Camera;
 use crate::scene::{is_photo_mask, Scene, PHOTO_MASK, PHOTO_VARIANT_PREFIX};
+use crate::search::bound;
 use crate::search::candidates::shadow_points;
 use crate::search::{
     estimate_thesis, estimate_umbra, Estimate, Method, Observer, SearchParams, UmbraOptions, UmbraView,
@@ -591,8 +592,8 @@ pub fn run_with(
     observe: &mut Observer,
 ) -> Result<Estimate> {
     params.validate()?;
-    match method {
-        Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe),
+    let estimate = match method {
+        Method::Thesis => estimate_thesis(scorer, &prepared.a, &prepared.b, params, cancel, observe)?,
         Method::Umbra => {
             let confidence;
             let soft = if umbra.confidence {
@@ -602,9 +603,55 @@ pub fn run_with(
                 &prepared.soft
             };
             let view = UmbraView { scorer, soft, a: &prepared.a, b: &prepared.b };
-            estimate_umbra(&[view], umbra, cancel, observe)
+            estimate_umbra(&[view], umbra, cancel, observe)?
         }
+    };
+    with_bound(prepared, method, umbra, estimate, cancel)
+}
+
+/// What the scene declares that the calibrated bound adds: the object's size tolerance and a
+/// detected pose's rotation uncertainty.
+pub fn declared_for_bound(scene: &Scene) -> bound::Declared {
+    bound::Declared {
+        size_tolerance: scene.object.size_tolerance,
+        yaw_deg: scene.object.yaw_deg,
+        pose_rotation_sigma_deg: scene.pose.as_ref().and_then(|p| p.rotation_sigma_deg),
     }
+}
+
+/// Attaches the calibrated bound on the error (`search::bound`) to an estimate of `prepared`,
+/// computing the near-best region first where the method has none (the thesis's). The
+/// directions scored for them are counted in the region's and the bound's own `evaluations`,
+/// not in the estimate's, which stays the search's (for the thesis's method: the candidates
+/// and r × m × n).
+pub fn with_bound(
+    prepared: &Prepared,
+    method: Method,
+    umbra: &UmbraOptions,
+    mut estimate: Estimate,
+    cancel: &AtomicBool,
+) -> Result<Estimate> {
+    if cancel.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
+    let light = estimate.result.light;
+    let soft = &prepared.soft;
+    let region = match estimate.uncertainty.take() {
+        Some(region) => region,
+        None => {
+            let f = |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 };
+            let score = f(light);
+            let tolerance = umbra.tolerance_min + umbra.tolerance_gap * (1.0 - score).max(0.0);
+            crate::search::uncertainty::near_best_region(&f, light, score, tolerance)
+        }
+    };
+    let (features, evaluations) =
+        bound::features(&prepared.scorer, soft, &prepared.mask.pixels, light, estimate.initial.light);
+    let model = bound::BoundModel::bundled().for_method(method);
+    let mut b = bound::bound(model, features, light, &declared_for_bound(&prepared.scene));
+    b.report.evaluations = evaluations;
+    estimate.uncertainty = Some(region.with_bound(b));
+    Ok(estimate)
 }
 
 /// One estimate from several prepared views of the same light (each with its own pose and
@@ -623,7 +670,12 @@ pub fn run_joint(
         .zip(&confidence)
         .map(|(p, c)| UmbraView { scorer: p.search_scorer(), soft: c.as_ref().unwrap_or(&p.soft), a: &p.a, b: &p.b })
         .collect();
-    estimate_umbra(&views, umbra, cancel, observe)
+    let estimate = estimate_umbra(&views, umbra, cancel, observe)?;
+    // The bound of the reference view alone: more views only make the answer better.
+    match prepared.first() {
+        Some(first) => with_bound(first, Method::Umbra, umbra, estimate, cancel),
+        None => Ok(estimate),
+    }
 }
 
 impl Prepared {

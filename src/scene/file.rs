@@ -88,6 +88,17 @@ pub struct ObjectTable {
     pub path: Option<String>,
     pub position: Option<[f64; 2]>,
     pub yaw_deg: Option<f64>,
+    /// How far the object's real size may differ from the declared one: one relative fraction
+    /// for every axis, or three (the object's x, y, z).
+    pub size_tolerance: Option<SizeToleranceField>,
+}
+
+/// `[object] size_tolerance`: `0.05` or `[0.02, 0.02, 0.1]`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(untagged)]
+pub enum SizeToleranceField {
+    All(f64),
+    PerAxis([f64; 3]),
 }
 
 /// Which mask value marks the shadow. Kept local to the scene file; the mask stage gets a plain

@@ -2,6 +2,7 @@
 //! initial estimate; the cap refinement improves it. Every step is reported as a
 //! `SearchEvent`, which the CLI writes to a trace, the app draws live and tests inspect.
 
+pub mod bound;
 pub mod candidates;
 pub mod cap;
 pub mod presets;

@@ -30,6 +30,16 @@ pub struct Uncertainty {
     pub boundary: Vec<DVec3>,
     /// Directions scored to find the region.
     pub evaluations: u64,
+    /// Calibrated bounds on the angle between the answer and the true light, degrees: the true
+    /// light lies within `radius90_deg` with 90 % probability under umbra's error model
+    /// (`bound.rs`). Unlike `radius_deg` (the near-best region), these are error bars. None
+    /// until the pipeline attaches them.
+    pub radius50_deg: Option<f64>,
+    pub radius68_deg: Option<f64>,
+    pub radius90_deg: Option<f64>,
+    pub radius95_deg: Option<f64>,
+    /// How the calibrated bounds were made.
+    pub bound: Option<super::bound::BoundReport>,
 }
 
 /// An ellipse on the (azimuth, elevation) chart around the best direction.
@@ -49,6 +59,15 @@ pub struct Ellipse {
 }
 
 impl Uncertainty {
+    /// Attaches the calibrated bound.
+    pub fn with_bound(mut self, bound: super::bound::Bound) -> Uncertainty {
+        let [r50, r68, r90, r95] = bound.radii_deg;
+        (self.radius50_deg, self.radius68_deg, self.radius90_deg, self.radius95_deg) =
+            (Some(r50), Some(r68), Some(r90), Some(r95));
+        self.bound = Some(bound.report);
+        self
+    }
+
     /// Whether `v` lies inside the boundary (in the best direction's tangent plane).
     pub fn contains(&self, center: DVec3, v: DVec3) -> bool {
         let (i, j, k) = cap_frame(center);
@@ -141,6 +160,11 @@ pub fn near_best_region(
         ellipse: ellipse(best, &boundary),
         boundary,
         evaluations: rays.iter().map(|r| r.1).sum(),
+        radius50_deg: None,
+        radius68_deg: None,
+        radius90_deg: None,
+        radius95_deg: None,
+        bound: None,
     }
 }
 

@@ -193,6 +193,11 @@ impl CpuScorer {
         }
     }
 
+    /// The mask's width and height, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
     /// Number of shadow pixels in M.
     pub fn mask_pixels(&self) -> u32 {
         self.mask_pixels

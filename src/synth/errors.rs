@@ -49,6 +49,11 @@ pub enum ErrorKind {
     Blobs,
     Holes,
     Missing,
+    /// Several faults at once, as a shadow network's mask has them (opt-in: not in `ALL`).
+    Network,
+    /// The outline moved out or in by whole pixels, as a soft shadow thresholded at another
+    /// level or another renderer's rasterization (opt-in: not in `ALL`).
+    Dilated,
 }
 
 impl ErrorKind {
@@ -61,8 +66,22 @@ impl ErrorKind {
         ErrorKind::Missing,
     ];
 
+    /// Every family `--models` accepts: `ALL` (the default) and the opt-in ones.
+    pub const ACCEPTED: [ErrorKind; 8] = [
+        ErrorKind::Rotated,
+        ErrorKind::Scaled,
+        ErrorKind::Soft,
+        ErrorKind::Blobs,
+        ErrorKind::Holes,
+        ErrorKind::Missing,
+        ErrorKind::Network,
+        ErrorKind::Dilated,
+    ];
+
     pub fn name(self) -> &'static str {
         match self {
+            ErrorKind::Network => "network",
+            ErrorKind::Dilated => "dilated",
             ErrorKind::Rotated => "rotated",
             ErrorKind::Scaled => "scaled",
             ErrorKind::Soft => "soft",
@@ -73,7 +92,7 @@ impl ErrorKind {
     }
 
     pub fn parse(name: &str) -> Option<ErrorKind> {
-        ErrorKind::ALL.into_iter().find(|k| k.name() == name)
+        ErrorKind::ACCEPTED.into_iter().find(|k| k.name() == name)
     }
 
     /// The models of this family at severity `t` (clamped to [0, 1]):
@@ -85,7 +104,10 @@ impl ErrorKind {
     /// - soft: blur σ = 6 px · t, peak 255 · (1 − 0.25 · t), noise ±25.5 · t gray levels;
     /// - blobs: 40 % · t of |gt| added in 2 + round(2t) disks;
     /// - holes: 20 % · t of |gt| taken out in 1 + round(2t) disks;
-    /// - missing: 40 % · t of |gt| cut off at the far end.
+    /// - missing: 40 % · t of |gt| cut off at the far end;
+    /// - network: all at once, twice: turned 20° · t, then stretched by 1 + 0.3 t or shrunk by
+    ///   1 − 0.25 t, with 30 % · t of |gt| added in 2 blobs and 25 % · t cut off the far end;
+    /// - dilated: the visible shadow dilated by 3 t px and eroded by 2 t px (two masks).
     pub fn models(self, t: f64, clockwise: bool) -> Vec<ErrorModel> {
         let t = t.clamp(0.0, 1.0);
         match self {
@@ -103,6 +125,19 @@ impl ErrorKind {
                 vec![ErrorModel::Holes { area_fraction: 0.2 * t, count: 1 + (2.0 * t).round() as u32 }]
             }
             ErrorKind::Missing => vec![ErrorModel::Missing { fraction: 0.4 * t }],
+            ErrorKind::Dilated => vec![ErrorModel::Dilated { px: 3.0 * t }, ErrorModel::Dilated { px: -2.0 * t }],
+            ErrorKind::Network => {
+                let delta = if clockwise { -20.0 * t } else { 20.0 * t };
+                [1.0 + 0.3 * t, 1.0 - 0.25 * t]
+                    .into_iter()
+                    .map(|factor| ErrorModel::Network {
+                        delta_deg: delta,
+                        factor,
+                        blob_fraction: 0.3 * t,
+                        missing_fraction: 0.25 * t,
+                    })
+                    .collect()
+            }
         }
     }
 }
@@ -143,6 +178,14 @@ pub enum ErrorModel {
     /// along the shadow direction d are cut off, a straight cut across d on the plane (an
     /// estimator that loses the faint far end of a long shadow).
     Missing { fraction: f64 },
+    /// A shadow network's kind of mask: the cast shadow turned by `delta_deg` and scaled by
+    /// `factor` (as `Rotated` and `Scaled`, one after the other), `blob_fraction` · |gt| added
+    /// in two blobs, and `missing_fraction` · |gt| cut off the far end.
+    Network { delta_deg: f64, factor: f64, blob_fraction: f64, missing_fraction: f64 },
+    /// The visible shadow dilated by `px` mask pixels (eroded for negative values): every
+    /// pixel whose center lies within |px| of a shadow pixel's center is added (or every pixel
+    /// that close to a non-shadow pixel is taken out); the object's image stays hidden.
+    Dilated { px: f64 },
 }
 
 impl ErrorModel {
@@ -158,6 +201,11 @@ impl ErrorModel {
             ErrorModel::Blobs { area_fraction, .. } => format!("blobs_{}pct", amount(area_fraction * 100.0)),
             ErrorModel::Holes { area_fraction, .. } => format!("holes_{}pct", amount(area_fraction * 100.0)),
             ErrorModel::Missing { fraction } => format!("missing_{}pct", amount(fraction * 100.0)),
+            ErrorModel::Network { delta_deg, factor, .. } => {
+                format!("network_{}deg_{}", amount(delta_deg.abs()), amount(*factor))
+            }
+            ErrorModel::Dilated { px } if *px < 0.0 => format!("eroded_{}px", amount(-px)),
+            ErrorModel::Dilated { px } => format!("dilated_{}px", amount(*px)),
         }
     }
 }
@@ -318,6 +366,11 @@ pub fn transformed_object(setting: &MaskSetting, model: &ErrorModel) -> (Mesh, D
             }
             (mesh, setting.light)
         }
+        ErrorModel::Network { delta_deg, factor, .. } => {
+            let (turned, light) = transformed_object(setting, &ErrorModel::Rotated { delta_deg });
+            let turned_setting = MaskSetting { mesh: &turned, light, ..*setting };
+            transformed_object(&turned_setting, &ErrorModel::Scaled { factor })
+        }
         _ => (mesh, setting.light),
     }
 }
@@ -341,17 +394,27 @@ pub fn estimated_mask(
     let mut cast = cast_shadow(setting.camera, &mesh, light);
 
     // 2. Blobs, 3. hiding, 4. holes and missing parts.
-    let needs_plane = matches!(model, ErrorModel::Blobs { .. } | ErrorModel::Holes { .. } | ErrorModel::Missing { .. });
+    let needs_plane = matches!(
+        model,
+        ErrorModel::Blobs { .. } | ErrorModel::Holes { .. } | ErrorModel::Missing { .. } | ErrorModel::Network { .. }
+    );
     let view = needs_plane.then(|| PlaneView::new(setting.camera));
-    if let (ErrorModel::Blobs { area_fraction, count }, Some(view)) = (model, &view) {
-        add_blobs(view, &mut cast, hidden, *area_fraction * gt_pixels as f64, *count, rng, &mut stats);
+    match (model, &view) {
+        (ErrorModel::Blobs { area_fraction, count }, Some(view)) => {
+            add_blobs(view, &mut cast, hidden, *area_fraction * gt_pixels as f64, *count, rng, &mut stats);
+        }
+        (ErrorModel::Network { blob_fraction, .. }, Some(view)) if *blob_fraction > 0.0 => {
+            add_blobs(view, &mut cast, hidden, *blob_fraction * gt_pixels as f64, 2, rng, &mut stats);
+        }
+        _ => {}
     }
     let mut visible: Vec<bool> = (0..n).map(|i| cast[i] && !hidden[i]).collect();
     match (model, &view) {
         (ErrorModel::Holes { area_fraction, count }, Some(view)) => {
             carve_holes(view, &mut visible, *area_fraction * gt_pixels as f64, *count, rng, &mut stats);
         }
-        (ErrorModel::Missing { fraction }, Some(view)) => {
+        (ErrorModel::Missing { fraction }, Some(view))
+        | (ErrorModel::Network { missing_fraction: fraction, .. }, Some(view)) => {
             let d = shadow_direction(setting.light);
             cut_far_end(
                 view,
@@ -363,6 +426,12 @@ pub fn estimated_mask(
             );
         }
         _ => {}
+    }
+    if let ErrorModel::Dilated { px } = *model {
+        visible = morphology(&visible, w as usize, h as usize, px);
+        for (v, hide) in visible.iter_mut().zip(hidden) {
+            *v &= !hide;
+        }
     }
 
     let pixels = visible.iter().filter(|&&v| v).count();
@@ -377,6 +446,39 @@ pub fn estimated_mask(
         _ => binary_image(&visible, w, h),
     };
     EstimatedMask { image, cast, visible, stats }
+}
+
+/// `set` dilated by a disk of radius `px` (eroded for negative `px`), in pixel centers.
+fn morphology(set: &[bool], w: usize, h: usize, px: f64) -> Vec<bool> {
+    let r = px.abs();
+    let reach = r.floor() as isize;
+    let grow = px > 0.0;
+    // Dilation: a pixel joins when a set pixel lies within r; erosion: it leaves when an unset
+    // pixel (or the image's edge) does.
+    (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as isize, (i / w) as isize);
+            if set[i] == grow {
+                return set[i];
+            }
+            let near = (-reach..=reach).any(|dy| {
+                (-reach..=reach).any(|dx| {
+                    if ((dx * dx + dy * dy) as f64) > r * r {
+                        return false;
+                    }
+                    let (nx, ny) = (x + dx, y + dy);
+                    let inside = nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h;
+                    let value = inside && set[ny as usize * w + nx as usize];
+                    value == grow
+                })
+            });
+            if grow {
+                near
+            } else {
+                !near
+            }
+        })
+        .collect()
 }
 
 /// 255 where `mask` is set, 0 elsewhere.
@@ -683,4 +785,26 @@ fn soft_image(mask: &[bool], w: u32, h: u32, sigma: f64, peak: f64, noise: f64, 
         let jitter = if amplitude > 0.0 { rng.range(-amplitude, amplitude) } else { 0.0 };
         image::Luma([(v + jitter).round().clamp(0.0, 255.0) as u8])
     })
+}
+
+#[cfg(test)]
+mod morphology_tests {
+    use super::morphology;
+
+    #[test]
+    fn dilation_and_erosion_move_the_outline_by_the_radius() {
+        // A 10 × 6 rectangle in a 20 × 16 image.
+        let (w, h) = (20, 16);
+        let rect: Vec<bool> = (0..w * h).map(|i| (5..15).contains(&(i % w)) && (5..11).contains(&(i / w))).collect();
+        let count = |s: &[bool]| s.iter().filter(|&&v| v).count();
+        // One pixel out: 12 × 8 without its 4 corners (the disk of radius 1 has no diagonals).
+        assert_eq!(count(&morphology(&rect, w, h, 1.0)), 12 * 8 - 4);
+        // One pixel in: 8 × 4.
+        assert_eq!(count(&morphology(&rect, w, h, -1.0)), 8 * 4);
+        // Below a pixel: nothing moves.
+        assert_eq!(morphology(&rect, w, h, 0.5), rect);
+        // Erosion counts the image's edge as outside.
+        let full = vec![true; w * h];
+        assert_eq!(count(&morphology(&full, w, h, -1.0)), (w - 2) * (h - 2));
+    }
 }

@@ -79,5 +79,5 @@ pub(super) fn object_spec(o: &ObjectRecord, dir: &Path) -> ObjectSpec {
         ObjectKind::Sphere => Shape::Sphere { radius: o.radius.unwrap_or(0.5) },
         ObjectKind::Gltf => Shape::Gltf { path: dir.join(o.path.as_deref().unwrap_or(L_BLOCK_FILE)) },
     };
-    ObjectSpec { shape, position: DVec2::ZERO, yaw_deg: o.yaw_deg }
+    ObjectSpec { shape, position: DVec2::ZERO, yaw_deg: o.yaw_deg, size_tolerance: None }
 }

@@ -150,6 +150,15 @@ fn header_comment(draw: &Draw, cand: &Candidate, options: &SynthOptions, models:
             ErrorModel::Blobs { count, .. } => format!("{count} disks added on the outline"),
             ErrorModel::Holes { count, .. } => format!("up to {count} interior holes"),
             ErrorModel::Missing { .. } => "far end cut off".to_string(),
+            ErrorModel::Network { delta_deg, factor, blob_fraction, missing_fraction } => format!(
+                "turned {:.1}° {}, length × {factor}, {:.0} % added in 2 disks, {:.0} % cut off the far end",
+                delta_deg.abs(),
+                if *delta_deg < 0.0 { "clockwise" } else { "counter-clockwise" },
+                blob_fraction * 100.0,
+                missing_fraction * 100.0
+            ),
+            ErrorModel::Dilated { px } if *px < 0.0 => format!("eroded by {} px", -px),
+            ErrorModel::Dilated { px } => format!("dilated by {px} px"),
             ErrorModel::Exact => String::new(),
         };
         text += &format!("#   {}: {what} (severity {t})\n", model.name());

@@ -41,7 +41,22 @@ pub fn cap_panel(app: &mut UmbraApp, ui: &mut Ui) {
             if let Some(c) = &live.candidates {
                 marks.push(Mark { light: c.directions[c.best], color: INITIAL_COLOR, name: "initial" });
             }
-            show_sky(ui, texture.as_ref(), &caps, &marks, 200.0);
+            let answer = live.estimate.as_ref().map(|e| e.result.light);
+            let bound = live
+                .estimate
+                .as_ref()
+                .and_then(|e| Some((e.result.light, e.uncertainty.as_ref()?.radius90_deg?.to_radians())));
+            if let Some(a) = answer {
+                marks.push(Mark { light: a, color: RESULT_COLOR, name: "result" });
+            }
+            show_sky(ui, texture.as_ref(), &caps, bound, &marks, 200.0);
+            if let Some((_, r)) = bound {
+                ui.label(
+                    RichText::new(format!("blue ring: 90 % error bound, {:.3}°", r.to_degrees()))
+                        .small()
+                        .color(crate::app::skyplot::BOUND_COLOR),
+                );
+            }
             if let Some(c) = &live.candidates {
                 ui.label(RichText::new(format!("{} candidates, best IoU {:.4}", c.count, c.ious[c.best])).small());
             }
@@ -114,7 +129,7 @@ fn region_plot(ui: &mut Ui, live: &crate::app::live::LiveSearch, truth: Option<D
         ui.label(text);
         return;
     };
-    ui.label(RichText::new("Near-best region (umbra)").strong());
+    ui.label(RichText::new("Near-best region and 90 % bound").strong());
     let deg = |v: DVec3| {
         let (a, e) = azimuth_elevation_deg(v);
         [a, e]
@@ -138,6 +153,15 @@ fn region_plot(ui: &mut Ui, live: &crate::app::live::LiveSearch, truth: Option<D
         })
         .map(unwrap)
         .collect();
+    let bound: Option<Vec<[f64; 2]>> = live.estimate.as_ref().and_then(|est| {
+        let r90 = est.uncertainty.as_ref()?.radius90_deg?;
+        Some(
+            crate::app::skyplot::bound_ring(est.result.light, r90.to_radians(), 96)
+                .into_iter()
+                .map(|v| unwrap(deg(v)))
+                .collect(),
+        )
+    });
     let steps: Vec<[f64; 2]> =
         live.paths.iter().flat_map(|p| p.iter().rev().take(12)).map(|&v| unwrap(deg(v))).collect();
     egui_plot::Plot::new("region")
@@ -155,6 +179,12 @@ fn region_plot(ui: &mut Ui, live: &crate::app::live::LiveSearch, truth: Option<D
             plot.line(
                 egui_plot::Line::new("ellipse", egui_plot::PlotPoints::from(ellipse)).color(Color32::from_gray(160)),
             );
+            if let Some(ring) = bound {
+                plot.line(
+                    egui_plot::Line::new("90 % bound", egui_plot::PlotPoints::from(ring))
+                        .color(crate::app::skyplot::BOUND_COLOR),
+                );
+            }
             plot.points(
                 egui_plot::Points::new("optimizer", egui_plot::PlotPoints::from(steps))
                     .radius(1.5)
@@ -174,5 +204,14 @@ fn region_plot(ui: &mut Ui, live: &crate::app::live::LiveSearch, truth: Option<D
                 );
             }
         });
-    ui.label(RichText::new(format!("radius {:.4}°, {} evaluations", region.radius_deg, region.evaluations)).small());
+    let r90 = live.estimate.as_ref().and_then(|e| e.uncertainty.as_ref()?.radius90_deg);
+    ui.label(
+        RichText::new(format!(
+            "red: near-best region, radius {:.4}° ({} evaluations){}",
+            region.radius_deg,
+            region.evaluations,
+            r90.map_or(String::new(), |r| format!("; blue: 90 % error bound, {r:.4}°"))
+        ))
+        .small(),
+    );
 }

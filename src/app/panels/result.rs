@@ -55,10 +55,28 @@ pub fn result_panel(app: &mut UmbraApp, ui: &mut Ui) {
         ui.label(est.evaluations.to_string());
         ui.end_row();
         if let Some(u) = &est.uncertainty {
-            ui.label("uncertainty");
+            if let (Some(r50), Some(r90), Some(r95)) = (u.radius50_deg, u.radius90_deg, u.radius95_deg) {
+                ui.label("error bound (90 %)").on_hover_text(
+                    "calibrated: the true light lies within this angle of the answer with 90 % probability \
+                     under umbra's error model (docs/uncertainty.md)",
+                );
+                ui.label(RichText::new(format!("within {r90:.3}°  (50 %: {r50:.3}°, 95 %: {r95:.3}°)")).strong());
+                ui.end_row();
+                if let Some(b) = &u.bound {
+                    if b.size_shift_deg > 0.0 || b.pose_sigma_deg > 0.0 {
+                        ui.label("includes");
+                        ui.label(format!("size tolerance {:.3}°, pose σ {:.3}°", b.size_shift_deg, b.pose_sigma_deg));
+                        ui.end_row();
+                    }
+                }
+            }
+            ui.label("near-best region").on_hover_text(
+                "directions scoring within the tolerance of the best: how flat the score is around the answer, \
+                 not an error bar",
+            );
             ui.label(format!("within {:.4}° (score ≥ best − {:.5})", u.radius_deg, u.tolerance));
             ui.end_row();
-            ui.label("ellipse");
+            ui.label("near-best ellipse");
             ui.label(format!(
                 "± {:.4}° azimuth, ± {:.4}° elevation, {:.1}°",
                 u.ellipse.azimuth_half_deg, u.ellipse.elevation_half_deg, u.ellipse.angle_deg

@@ -22,6 +22,8 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
         ui.toggle_value(&mut l.points_b, "B");
         ui.toggle_value(&mut l.axes, "axes");
         ui.toggle_value(&mut l.light_arrow, "light");
+        ui.toggle_value(&mut l.bound_spread, "90 % spread")
+            .on_hover_text("the shadows of lights at the edge of the answer's 90 % error bound");
         if let Some(doc) = &app.doc {
             let (az, el) = azimuth_elevation_deg(doc.light);
             let iou = doc.prepared.scorer.score(doc.light).iou();
@@ -37,6 +39,14 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
     let overlay = doc.overlay(&app.layers);
     let chosen_vertex =
         app.annotate.click_mode.then(|| doc.scene.mesh.vertices.get(app.annotate.vertex).copied()).flatten();
+    // The shadows at the edge of the answer's 90 % bound (one every 45°).
+    let bound_spread = match app.live.as_ref().and_then(|l| l.estimate.as_ref()) {
+        Some(est) if app.layers.bound_spread => match est.uncertainty.as_ref().and_then(|u| u.radius90_deg) {
+            Some(r90) => viewport::bound_spread_outlines(&doc.scene.camera, &doc.scene.mesh, est.result.light, r90, 8),
+            None => Vec::new(),
+        },
+        _ => Vec::new(),
+    };
     let scenery = Scenery {
         camera: &doc.scene.camera,
         mesh: &doc.scene.mesh,
@@ -47,6 +57,7 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
         points_b: &doc.prepared.b,
         marker_size: doc.scene.marker.size,
         chosen_vertex,
+        bound_spread,
     };
     app.viewport_rect = Some(ui.available_rect_before_wrap());
     let interaction = viewport::show(ui, &mut app.view, &app.layers, &scenery, app.gpu);

@@ -30,6 +30,8 @@ pub struct Layers {
     pub points_b: bool,
     pub axes: bool,
     pub light_arrow: bool,
+    /// The spread of shadows at the edge of the answer's 90 % bound.
+    pub bound_spread: bool,
 }
 
 impl Default for Layers {
@@ -44,6 +46,7 @@ impl Default for Layers {
             points_b: false,
             axes: true,
             light_arrow: true,
+            bound_spread: true,
         }
     }
 }
@@ -101,6 +104,8 @@ pub struct Scenery<'a> {
     pub marker_size: f64,
     /// The object vertex whose shadow the user places (annotation), and where it falls.
     pub chosen_vertex: Option<DVec3>,
+    /// Outlines (frame pixels) of the shadows at the edge of the answer's 90 % bound.
+    pub bound_spread: Vec<Vec<DVec2>>,
 }
 
 /// What happened in the viewport this frame.
@@ -203,6 +208,12 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, layers: &Layers, scenery: &Scene
             }
         }
     }
+    if layers.bound_spread {
+        for outline in &scenery.bound_spread {
+            let points: Vec<Pos2> = outline.iter().map(|p| view.to_screen(rect, *p)).collect();
+            painter.add(egui::Shape::closed_line(points, Stroke::new(1.0, BOUND_SPREAD_COLOR)));
+        }
+    }
     if let Some(v) = scenery.chosen_vertex {
         if let Some(p) = project(v) {
             painter.circle_stroke(p, 6.0, Stroke::new(2.0, Color32::from_rgb(255, 120, 0)));
@@ -275,6 +286,45 @@ pub fn object_triangles(camera: &Camera, mesh: &Mesh, light: DVec3) -> Vec<Geome
             corners.map(|p| GeometryVertex { image_h: image_h(camera, p), color })
         })
         .collect()
+}
+
+/// The color of the shadows at the edge of the 90 % bound.
+pub const BOUND_SPREAD_COLOR: Color32 = Color32::from_rgb(80, 220, 255);
+
+/// The outlines, in frame pixels, of the object's shadow for `count` lights on the circle of
+/// `radius_deg` around `light`: what the 90 % bound means on the ground. Each is the convex
+/// hull of the vertices' shadows on the plane (the exact outline for a convex object, an
+/// enclosing one otherwise), projected through the camera.
+pub fn bound_spread_outlines(
+    camera: &Camera,
+    mesh: &Mesh,
+    light: DVec3,
+    radius_deg: f64,
+    count: usize,
+) -> Vec<Vec<DVec2>> {
+    let mut out = Vec::new();
+    let mut hull = Vec::new();
+    for k in 0..count {
+        let theta = k as f64 / count as f64 * std::f64::consts::TAU;
+        let v = crate::search::cap::cap_direction(light, radius_deg.to_radians(), theta);
+        if v.z <= 1e-6 {
+            continue;
+        }
+        let mut on_plane: Vec<DVec2> = mesh
+            .vertices
+            .iter()
+            .map(|p| {
+                let q = *p - v * (p.z / v.z);
+                DVec2::new(q.x, q.y)
+            })
+            .collect();
+        crate::shadow::raster::convex_hull(&mut on_plane, &mut hull);
+        let outline: Option<Vec<DVec2>> = hull.iter().map(|q| camera.project(q.extend(0.0))).collect();
+        if let Some(outline) = outline.filter(|o| o.len() >= 3) {
+            out.push(outline);
+        }
+    }
+    out
 }
 
 /// The object's shadow on the plane: every triangle projected along the light onto z = 0.

@@ -41,6 +41,9 @@ pub struct ObjectSpec {
     pub position: DVec2,
     /// Turn about +z, degrees, counter-clockwise seen from above.
     pub yaw_deg: f64,
+    /// `size_tolerance`: the largest relative error of the extents along the object's x, y, z
+    /// (the calibrated bound adds the light shift it allows).
+    pub size_tolerance: Option<DVec3>,
 }
 
 impl ObjectSpec {
@@ -104,7 +107,23 @@ impl ObjectSpec {
         if !yaw_deg.is_finite() {
             return Err(err("yaw_deg", "must be a finite number".to_string()));
         }
-        Ok(ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg })
+        let size_tolerance = match table.size_tolerance {
+            None => None,
+            Some(field) => {
+                let t = match field {
+                    crate::scene::file::SizeToleranceField::All(v) => DVec3::splat(v),
+                    crate::scene::file::SizeToleranceField::PerAxis(v) => DVec3::from_array(v),
+                };
+                if let Some(bad) = t.to_array().iter().find(|v| !(v.is_finite() && (0.0..1.0).contains(*v))) {
+                    return Err(err(
+                        "size_tolerance",
+                        format!("relative fractions lie in [0, 1) (0.05 for ±5 %), not {bad}"),
+                    ));
+                }
+                Some(t)
+            }
+        };
+        Ok(ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg, size_tolerance })
     }
 
     /// The mesh of the object placed in the marker frame. `file` (the scene file) is named in

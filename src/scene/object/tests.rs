@@ -15,7 +15,7 @@ use crate::error::Error;
 use crate::scene::mesh::Mesh;
 
 fn spec(shape: Shape, position: [f64; 2], yaw_deg: f64) -> ObjectSpec {
-    ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg }
+    ObjectSpec { shape, position: DVec2::from_array(position), yaw_deg, size_tolerance: None }
 }
 
 fn build(shape: Shape, position: [f64; 2], yaw_deg: f64) -> Mesh {
