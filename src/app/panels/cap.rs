@@ -107,7 +107,13 @@ pub fn cap_panel(app: &mut UmbraApp, ui: &mut Ui) {
         ui.vertical(|ui| {
             ui.label(RichText::new("Best IoU against evaluations").strong());
             let points: Vec<[f64; 2]> = live.curve.clone();
+            // A flat curve (the initial estimate already the best) would get a degenerate axis.
+            let (lo, hi) =
+                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+            let pad = if lo.is_finite() { ((hi - lo) * 0.1).max(1e-3) } else { 0.0 };
             egui_plot::Plot::new("iou curve")
+                .include_y(if lo.is_finite() { lo - pad } else { 0.0 })
+                .include_y(if hi.is_finite() { hi + pad } else { 1.0 })
                 .width(ui.available_width().max(200.0))
                 .height(220.0)
                 .x_axis_label("evaluations")
