@@ -117,7 +117,7 @@ fn axis_difference_deg(a: f64, b: f64) -> f64 {
 #[test]
 fn every_model_at_severity_zero_is_the_ground_truth() {
     let f = Fixture::box_fixture();
-    for kind in ErrorKind::ALL {
+    for kind in ErrorKind::ALL.into_iter().chain(ErrorKind::OPT_IN) {
         for model in kind.models(0.0, false) {
             let m = f.mask(&model, 7);
             assert_eq!(m.visible, f.gt, "{}", model.name());
@@ -125,6 +125,37 @@ fn every_model_at_severity_zero_is_the_ground_truth() {
             assert_eq!(binary, f.gt, "{} image", model.name());
         }
     }
+}
+
+#[test]
+fn the_network_model_combines_every_fault_and_dilation_moves_the_outline() {
+    let f = Fixture::box_fixture();
+    let gt = count(&f.gt);
+    let iou = |m: &[bool]| {
+        let both = m.iter().zip(&f.gt).filter(|(a, b)| **a && **b).count();
+        both as f64 / (count(m) + gt - both) as f64
+    };
+    // Severity 1: turned 20°, resized, blobs added, far end cut. Both variants are far from the
+    // truth (a shadow network's masks score about 0.56), and differ from each other.
+    let models = ErrorKind::Network.models(1.0, false);
+    assert_eq!(models.len(), 2);
+    let masks: Vec<Vec<bool>> = models.iter().map(|m| f.mask(m, 3).visible).collect();
+    for (m, model) in masks.iter().zip(&models) {
+        let v = iou(m);
+        assert!((0.1..0.8).contains(&v), "{}: IoU {v}", model.name());
+        assert!(model.name().starts_with("network_20deg_"), "{}", model.name());
+    }
+    assert_ne!(masks[0], masks[1]);
+    // Its principal axis is turned (by the rotation, the blobs and the cut together).
+    let turned = axis_difference_deg(principal_axis(&f.points(&masks[0])), principal_axis(&f.points(&f.gt)));
+    assert!(turned.abs() > 5.0, "{turned}°");
+    // Dilation adds a band around the outline, erosion takes one out; neither leaves it.
+    let [dilated, eroded] = [3.0, -2.0].map(|px| f.mask(&ErrorModel::Dilated { px }, 1).visible);
+    assert!(count(&dilated) > gt && count(&eroded) < gt);
+    assert!(f.gt.iter().zip(&dilated).all(|(g, d)| !g || *d), "dilation keeps every shadow pixel");
+    assert!(eroded.iter().zip(&f.gt).all(|(e, g)| !e || *g), "erosion adds none");
+    assert!(dilated.iter().zip(&f.hidden).all(|(d, h)| !(*d && *h)), "the object stays hidden");
+    assert_eq!(ErrorModel::Dilated { px: -2.0 }.name(), "eroded_2px");
 }
 
 #[test]

@@ -66,17 +66,8 @@ impl ErrorKind {
         ErrorKind::Missing,
     ];
 
-    /// Every family `--models` accepts: `ALL` (the default) and the opt-in ones.
-    pub const ACCEPTED: [ErrorKind; 8] = [
-        ErrorKind::Rotated,
-        ErrorKind::Scaled,
-        ErrorKind::Soft,
-        ErrorKind::Blobs,
-        ErrorKind::Holes,
-        ErrorKind::Missing,
-        ErrorKind::Network,
-        ErrorKind::Dilated,
-    ];
+    /// The families only `--models` asks for: not in `ALL`, so default sets stay as they were.
+    pub const OPT_IN: [ErrorKind; 2] = [ErrorKind::Network, ErrorKind::Dilated];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -92,7 +83,7 @@ impl ErrorKind {
     }
 
     pub fn parse(name: &str) -> Option<ErrorKind> {
-        ErrorKind::ACCEPTED.into_iter().find(|k| k.name() == name)
+        ErrorKind::ALL.into_iter().chain(ErrorKind::OPT_IN).find(|k| k.name() == name)
     }
 
     /// The models of this family at severity `t` (clamped to [0, 1]):
