@@ -116,19 +116,32 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         let name = method.name();
         let fit_on: Vec<&Sample> = fit_samples.iter().filter(|s| s.method == name).collect();
         let check_on: Vec<&Sample> = check_samples.iter().filter(|s| s.method == name).collect();
-        if fit_on.is_empty() {
-            md += &format!("## {name}\n\nNo rows to fit on: the bundled constants are kept.\n\n");
-            continue;
-        }
-        let (fitted, left_out): (MethodModel, usize) = calibrate::fit(&fit_on)?;
+        // The thesis's answers are bounded with umbra's table, measured at the continuous optimum
+        // next to them, plus their offset from it (`search::bound`): its rows are checked only.
+        let (fitted, intro): (MethodModel, String) = match method {
+            Method::Thesis => (
+                model.umbra.clone(),
+                "Bounded with umbra's table at the continuous optimum next to each answer, plus the answer's offset \
+                 from it: nothing is fitted, the rows are checked."
+                    .to_string(),
+            ),
+            Method::Umbra => {
+                if fit_on.is_empty() {
+                    md += &format!("## {name}\n\nNo rows to fit on: the bundled table is kept.\n\n");
+                    continue;
+                }
+                let (fitted, left_out): (MethodModel, usize) = calibrate::fit(&fit_on)?;
+                let intro = format!(
+                    "{} estimates in the table; {left_out} left out because their mask shows no fault (another light's \
+                     shadow matches it within 1 % of its pixels while the light is over 1° off).",
+                    fitted.points.len()
+                );
+                (fitted, intro)
+            }
+        };
         let report = calibrate::check(&fitted, &check_on);
         let on_fit = calibrate::check(&fitted, &fit_on);
-        md += &format!(
-            "## {name}\n\n{} estimates in the table; {left_out} left out because their mask shows no fault \
-             (another light's shadow matches it within 1 % of its pixels while the light is over 1° off).\n\n\
-             Checked on the --check rows, per mask kind:\n\n",
-            fitted.points.len()
-        );
+        md += &format!("## {name}\n\n{intro}\n\nChecked on the --check rows, per mask kind:\n\n");
         md += &calibrate::markdown_table("mask kind", &report.per_kind, report.overall.as_ref());
         md += "\nPer set:\n\n";
         md += &calibrate::markdown_table("set", &report.per_source, report.overall.as_ref());
@@ -152,9 +165,8 @@ pub fn run(args: CalibrateArgs) -> Result<()> {
         let png = coverage::reliability_png(&format!("{name}: calibrated bound on the check rows"), &series)?;
         write_atomic(&args.out.join(format!("reliability_{name}.png")), &png)?;
         reports.insert(name.to_string(), serde_json::to_value(&report)?);
-        match method {
-            Method::Umbra => model.umbra = fitted,
-            Method::Thesis => model.thesis = fitted,
+        if *method == Method::Umbra {
+            model.umbra = fitted;
         }
     }
     model.fitted_on = format!("umbra calibrate --fit {} --check {}", list(&args.fit), list(&args.check));

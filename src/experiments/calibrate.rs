@@ -253,6 +253,7 @@ mod tests {
                 mask_pixels: 5000.0,
                 components: 1,
                 initial_angle_deg: 0.1,
+                answer_offset_deg: 0.0,
             },
             angle_deg: angle,
         }

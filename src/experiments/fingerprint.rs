@@ -45,7 +45,7 @@ pub(super) fn scene_digest(scene: &Scene, scene_bytes: &[u8], plan: &Plan) -> Fn
         .bytes(plan.scorer.as_bytes())
         .bytes(scene_bytes)
         // Rows before the calibrated bound lack it: they run again.
-        .bytes(b"bound 1");
+        .bytes(b"bound 2");
     // umbra's options only where set, so rows written before they existed still match.
     if plan.confidence || plan.tolerance_gap.is_some() {
         h = h.bytes(format!("confidence {} tolerance_gap {:?}", plan.confidence, plan.tolerance_gap).as_bytes());

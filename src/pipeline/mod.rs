@@ -645,8 +645,21 @@ pub fn with_bound(
             crate::search::uncertainty::near_best_region(&f, light, score, tolerance)
         }
     };
-    let (features, evaluations) =
-        bound::features(&prepared.scorer, soft, &prepared.mask.pixels, light, estimate.initial.light);
+    // The table holds answers at the continuous score's optimum (umbra's). The thesis's answer
+    // is a sample of its last cap, off that optimum by its search's own error: the features are
+    // measured at the optimum next to it, and the offset is added to the radii.
+    let f = |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 };
+    let (at, offset_evaluations) = match method {
+        Method::Umbra => (light, 0),
+        Method::Thesis => {
+            let (optimum, _, evaluations) = crate::search::umbra::local_optimum(&f, light, 0.2f64.to_radians());
+            (if f(optimum) >= f(light) { optimum } else { light }, evaluations + 2)
+        }
+    };
+    let (mut features, evaluations) =
+        bound::features(&prepared.scorer, soft, &prepared.mask.pixels, at, estimate.initial.light);
+    features.answer_offset_deg = angle_between(at, light).to_degrees();
+    let evaluations = evaluations + offset_evaluations;
     let model = bound::BoundModel::bundled().for_method(method);
     let mut b = bound::bound(model, features, light, &declared_for_bound(&prepared.scene));
     b.report.evaluations = evaluations;

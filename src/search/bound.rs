@@ -85,6 +85,11 @@ pub struct BoundFeatures {
     /// Angle between the initial estimate (the candidates' best) and the answer, degrees: the
     /// two stages disagree when the mask fits no light well.
     pub initial_angle_deg: f64,
+    /// Angle from the method's answer to the continuous optimum the features were measured at,
+    /// degrees: 0 for umbra's answers, the thesis's discrete search's offset for its own. It is
+    /// added to every radius (the triangle inequality).
+    #[serde(default)]
+    pub answer_offset_deg: f64,
 }
 
 impl BoundFeatures {
@@ -187,7 +192,7 @@ impl MethodModel {
                     break;
                 }
             }
-            *slot = (features.unit_deg() * t.min(20.0).exp()).min(180.0);
+            *slot = (features.unit_deg() * t.min(20.0).exp() + features.answer_offset_deg).min(180.0);
         }
         out
     }
@@ -262,6 +267,7 @@ pub fn features(
             mask_pixels: (0..mask.len()).filter(|&i| mask[i] && !object[i]).count() as f64,
             components: components(mask, w as usize, h as usize),
             initial_angle_deg: angle_between(initial, light).to_degrees(),
+            answer_offset_deg: 0.0,
         },
         slope.evaluations + 1,
     )
@@ -471,6 +477,7 @@ mod tests {
             mask_pixels: 4200.0,
             components: 1,
             initial_angle_deg: 0.3,
+            answer_offset_deg: 0.0,
         };
         let light = DVec3::new(0.3, 0.2, 0.9).normalize();
         let plain = bound(model, features, light, &Declared::default());

@@ -187,6 +187,13 @@ fn nelder_mead(
 /// Local optimization from `seed`: Nelder–Mead restarted at its own answer with a smaller
 /// simplex until a restart gains nothing (a simplex can collapse on a kink of the
 /// piecewise-linear score).
+/// The continuous score's local optimum from `seed` (Nelder–Mead with a first step of `step`
+/// radians, restarted on its own answer): the direction, its score and the evaluations spent.
+pub fn local_optimum(f: &(dyn Fn(DVec3) -> f64 + Sync), seed: DVec3, step: f64) -> (DVec3, f64, u64) {
+    let (v, s, e, _) = optimize(f, seed, step);
+    (v, s, e)
+}
+
 fn optimize(f: &(dyn Fn(DVec3) -> f64 + Sync), seed: DVec3, step: f64) -> (DVec3, f64, u64, Vec<DVec3>) {
     let (mut best, mut value, mut evals, mut path) = nelder_mead(f, seed, step, 1e-7, 400);
     let mut step = step * 0.05;
