@@ -17,8 +17,11 @@
 //! - **the shadow's size** in pixels (quantization).
 //!
 //! The model is empirical: the calibration estimates themselves (`umbra calibrate` on `umbra
-//! synth` sets, committed in `assets/bound_model.json`, one table per method since the thesis's
-//! discrete search adds an error of its own). For a new estimate it takes the K calibration
+//! synth` sets, committed in `assets/bound_model.json`), umbra's answers at the continuous
+//! score's optimum. The thesis's answer, a sample of its last cap, lies off that optimum by its
+//! discrete search's own error: its features are measured at the optimum next to it and the
+//! offset between the two is added to the radii (the triangle inequality); a table of the
+//! thesis's own (`thesis`, empty as shipped) would replace that. For a new estimate it takes the K calibration
 //! estimates nearest in feature space, and the radius at probability p is the slope radius times
 //! the p-quantile of their error / slope-radius ratios (each mask kind weighted equally, the level
 //! raised by (K + 1) / K, as split-conformal calibration does). Near neighbours share the kind of
