@@ -9,24 +9,27 @@
 //! - **how fast the score falls** around the answer (`slope_radius_deg`: how far a ray goes
 //!   before the continuous IoU drops by `SLOPE_TOLERANCE`, median over the rays, and the widest
 //!   ray against it — a shadow that fixes the light in one direction only);
-//! - **how much the mask disagrees** with the answer's shadow (`gap` = 1 − continuous IoU);
+//! - **how much the mask disagrees** with the answer's shadow (`disagreement` = 1 − integer IoU,
+//!   0 for an exact mask; `gap` = 1 − continuous IoU);
 //! - **what kind of disagreement** it is: a thin band along the shadow's outline (boundary
 //!   error, which moves the answer) or whole parts missing or extra (`missing_fraction`,
 //!   `extra_fraction`: pixels 2 px or more inside a disagreeing region, as a fraction of the
 //!   answer's shadow), which mostly do not;
-//! - **the shadow's size** in pixels (quantization).
+//! - **the shadow's size** in pixels (quantization), and the mask's against it.
 //!
 //! The model is empirical: the calibration estimates themselves (`umbra calibrate` on `umbra
-//! synth` sets, committed in `assets/bound_model.json`), umbra's answers at the continuous
-//! score's optimum. The thesis's answer, a sample of its last cap, lies off that optimum by its
-//! discrete search's own error: its features are measured at the optimum next to it and the
-//! offset between the two is added to the radii (the triangle inequality); a table of the
-//! thesis's own (`thesis`, empty as shipped) would replace that. For a new estimate it takes the K calibration
-//! estimates nearest in feature space, and the radius at probability p is the slope radius times
-//! the p-quantile of their error / slope-radius ratios (each mask kind weighted equally, the level
-//! raised by (K + 1) / K, as split-conformal calibration does). Near neighbours share the kind of
-//! fault, so the bound is tight where the mask is exact and wide where it is a network's guess,
-//! without a formula that must hold for both.
+//! synth` sets, committed in `assets/bound_model.json`). For a new estimate it takes the K
+//! calibration estimates nearest in feature space, and the radius at probability p is the slope
+//! radius times the p-quantile of their error / slope-radius ratios (each mask kind weighted
+//! equally, the level raised by (K + 1) / K, as split-conformal calibration does). Near
+//! neighbours share the kind of fault, so the bound is tight where the mask is exact and wide
+//! where it is a network's guess, without a formula that must hold for both.
+//!
+//! The table holds umbra's answers, which sit at the continuous score's optimum. The thesis's
+//! answer, a sample of its last cap, lies off that optimum by its discrete search's own error:
+//! its features are measured at the optimum next to it, and the offset between the two is added
+//! to the radii (the triangle inequality). A table of the thesis's own (`thesis`, empty as
+//! shipped) would replace that.
 //!
 //! A mask that another light's shadow matches to within 1 % of its pixels while the light is
 //! more than 1° off (a shadow turned about a cylinder's axis, a shadow of a scaled object) shows
