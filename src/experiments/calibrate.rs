@@ -145,50 +145,18 @@ pub struct CheckReport {
 
 /// Checks `model` on `samples`: each sample's radii recomputed from its features.
 pub fn check(model: &MethodModel, samples: &[&Sample]) -> CheckReport {
-    let outcomes: Vec<(String, String, Outcome)> =
-        samples.iter().map(|s| (s.kind.clone(), s.source.clone(), outcome_of(model, s))).collect();
-    let group = |key: &dyn Fn(&(String, String, Outcome)) -> String| {
-        let mut map: BTreeMap<String, Vec<&Outcome>> = BTreeMap::new();
-        for o in &outcomes {
-            map.entry(key(o)).or_default().push(&o.2);
+    let item = |s: &Sample| (s.angle_deg, model.radii(&s.features), None);
+    let group = |key: fn(&Sample) -> &str| {
+        let mut map: BTreeMap<String, Vec<(f64, [f64; 4], Option<f64>)>> = BTreeMap::new();
+        for s in samples {
+            map.entry(key(s).to_string()).or_default().push(item(s));
         }
-        map.into_iter().filter_map(|(k, v)| Some((k, coverage::coverage(v)?))).collect::<BTreeMap<_, _>>()
+        map.into_iter().filter_map(|(k, v)| Some((k, coverage::coverage_of(v)?))).collect::<BTreeMap<_, _>>()
     };
     CheckReport {
-        overall: coverage::coverage(outcomes.iter().map(|o| &o.2)),
-        per_kind: group(&|o| o.0.clone()),
-        per_source: group(&|o| o.1.clone()),
-    }
-}
-
-/// A minimal outcome carrying what coverage reads.
-fn outcome_of(model: &MethodModel, s: &Sample) -> Outcome {
-    Outcome {
-        mask_name: s.mask.clone(),
-        mask_pixels: s.features.mask_pixels as usize,
-        light: [0.0, 0.0, 1.0],
-        iou: 1.0 - s.features.gap,
-        counts: [0; 3],
-        initial_light: [0.0, 0.0, 1.0],
-        initial_iou: 0.0,
-        initial_counts: [0; 3],
-        truth: None,
-        truth_kind: None,
-        angle_deg: Some(s.angle_deg),
-        initial_angle_deg: None,
-        truth_iou: None,
-        candidates: 0,
-        scorer: String::new(),
-        evaluations: 0,
-        seconds: 0.0,
-        seconds_refine: 0.0,
-        shadow_check: None,
-        overlay: None,
-        heatmap: None,
-        warnings: Vec::new(),
-        radii_deg: Some(model.radii(&s.features)),
-        near_best_radius_deg: None,
-        bound_features: Some(s.features),
+        overall: coverage::coverage_of(samples.iter().map(|s| item(s)).collect()),
+        per_kind: group(|s| &s.kind),
+        per_source: group(|s| &s.source),
     }
 }
 

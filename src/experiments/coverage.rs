@@ -37,7 +37,11 @@ pub fn bounded(o: &Outcome) -> Option<(f64, [f64; 4], Option<f64>)> {
 
 /// The coverage of the outcomes' bounds; None when no outcome has both a bound and a truth.
 pub fn coverage<'a>(outcomes: impl IntoIterator<Item = &'a Outcome>) -> Option<Coverage> {
-    let items: Vec<(f64, [f64; 4], Option<f64>)> = outcomes.into_iter().filter_map(bounded).collect();
+    coverage_of(outcomes.into_iter().filter_map(bounded).collect())
+}
+
+/// The coverage of (angle to truth, radii at `LEVELS`, near-best radius) items; None when empty.
+pub fn coverage_of(items: Vec<(f64, [f64; 4], Option<f64>)>) -> Option<Coverage> {
     if items.is_empty() {
         return None;
     }
@@ -156,7 +160,7 @@ pub fn reliability_png(title: &str, series: &[(String, Coverage)]) -> crate::Res
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color.stroke_width(2)));
             chart.draw_series(points.iter().map(|p| Circle::new(*p, 3, color.filled())))?;
         }
-        if series.len() > 1 || !series.is_empty() {
+        if !series.is_empty() {
             chart
                 .configure_series_labels()
                 .position(SeriesLabelPosition::LowerRight)

@@ -636,10 +636,10 @@ pub fn with_bound(
     }
     let light = estimate.result.light;
     let soft = &prepared.soft;
+    let f = bound::continuous_score(soft);
     let region = match estimate.uncertainty.take() {
         Some(region) => region,
         None => {
-            let f = |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 };
             let score = f(light);
             let tolerance = umbra.tolerance_min + umbra.tolerance_gap * (1.0 - score).max(0.0);
             crate::search::uncertainty::near_best_region(&f, light, score, tolerance)
@@ -648,7 +648,6 @@ pub fn with_bound(
     // The table holds answers at the continuous score's optimum (umbra's). The thesis's answer
     // is a sample of its last cap, off that optimum by its search's own error: the features are
     // measured at the optimum next to it, and the offset is added to the radii.
-    let f = |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 };
     let (at, offset_evaluations) = match method {
         Method::Umbra => (light, 0),
         Method::Thesis => {

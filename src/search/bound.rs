@@ -238,6 +238,12 @@ pub struct Bound {
     pub report: BoundReport,
 }
 
+/// The continuous IoU of one view as an objective over directions (−1 below the horizon): what
+/// the slope, the thesis's nearby optimum and its near-best region are measured on.
+pub fn continuous_score(soft: &SoftScorer) -> impl Fn(DVec3) -> f64 + Sync + '_ {
+    |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 }
+}
+
 /// The features of the answer `light` of a view: `mask` is M (row-major, the scorer's
 /// pixels), `soft` the continuous scorer the slope is measured on.
 pub fn features(
@@ -247,7 +253,7 @@ pub fn features(
     light: DVec3,
     initial: DVec3,
 ) -> (BoundFeatures, u64) {
-    let f = |v: DVec3| if v.is_finite() && v.z > 1e-9 { soft.score(v).iou() } else { -1.0 };
+    let f = continuous_score(soft);
     let score = f(light);
     let slope: Uncertainty = near_best_region(&f, light, score, SLOPE_TOLERANCE);
     let mut rays: Vec<f64> = slope.boundary.iter().map(|b| angle_between(*b, light).to_degrees()).collect();
