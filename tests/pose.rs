@@ -94,7 +94,7 @@ fn max(v: &[f64]) -> f64 {
 }
 
 /// One frame's errors: rotation (deg), translation (% of distance), mean corner error of the
-/// refined and of kornia's raw corners (px).
+/// refined and of the detector's quad corners (px).
 struct FrameErrors {
     rot: f64,
     trans: f64,
@@ -172,7 +172,7 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
         (col(&|e| e.raw_rot), col(&|e| e.raw_trans), col(&|e| e.raw_corner));
     for (name, e) in &results {
         eprintln!(
-            "{name}: rot {:.4}° (σ {:.4}°) trans {:.3}% (σ {:.3}%) corner {:.3} px (kornia raw: {:.3} px, rot {:.3}°, trans {:.3}%)",
+            "{name}: rot {:.4}° (σ {:.4}°) trans {:.3}% (σ {:.3}%) corner {:.3} px (quad corners: {:.3} px, rot {:.3}°, trans {:.3}%)",
             e.rot, e.rot_sigma, e.trans, e.trans_sigma, e.corner, e.raw_corner, e.raw_rot, e.raw_trans
         );
     }
@@ -185,7 +185,7 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
     );
     let (rmax_rot, rmax_trans, rmax_corner) = (max(&raw_rot), max(&raw_trans), max(&raw_corner));
     eprintln!(
-        "kornia raw corners: rotation median {:.4}° max {rmax_rot:.4}°, translation median {:.3}% max {rmax_trans:.3}%, \
+        "quad corners: rotation median {:.4}° max {rmax_rot:.4}°, translation median {:.3}% max {rmax_trans:.3}%, \
          corner median {:.3} px max {rmax_corner:.3} px",
         median(&mut raw_rot),
         median(&mut raw_trans),
@@ -214,6 +214,59 @@ fn pose_accuracy_over_distances_elevations_blur_and_noise() {
     );
     assert!((0.4..=1.6).contains(&rz) && (0.4..=1.6).contains(&tz), "median errors in σ's: {rz}, {tz}");
     assert!(rw >= 0.7 && tw >= 0.7, "within 2σ: {rw}, {tw}");
+}
+
+/// How small and how oblique a tag may be (docs/calibration.md, "How small and how oblique"):
+/// tag36h11 id 9 rendered smaller and smaller (farther, 30° field of view) and more and more
+/// oblique (lower camera elevations), blur σ 0.8 px and noise σ 2 gray levels, three azimuths
+/// each. Found = the id decoded, and never another id.
+#[test]
+fn how_small_and_how_oblique_a_tag_may_be() {
+    let tag = TagPattern::tag36h11(9).unwrap();
+    let found = |cam: &Camera, seed: u64| -> bool {
+        let img = render(cam, &tag, 0.8, 2.0, seed);
+        let frame = image::DynamicImage::ImageRgb8(img);
+        let ids: Vec<u32> =
+            detect::detect(&frame.to_luma8(), &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"])
+                .expect("detector")
+                .iter()
+                .map(|m| m.id)
+                .collect();
+        assert!(ids.iter().all(|id| *id == 9), "false ids {ids:?}");
+        ids.contains(&9)
+    };
+    // Size: the black square's side in pixels (its longest projected side) against found.
+    let mut sizes = Vec::new();
+    for (i, distance) in [1.6, 2.4, 3.2, 4.0, 4.8, 5.4, 6.0, 6.6, 7.2, 8.0].into_iter().enumerate() {
+        for (j, azimuth) in [10.0, 37.0, 71.0].into_iter().enumerate() {
+            let cam = camera(distance, 60.0, azimuth, 30.0, DVec3::ZERO);
+            let c = true_corners(&cam);
+            let side = (0..4).map(|k| c[k].distance(c[(k + 1) % 4])).fold(0.0, f64::max);
+            sizes.push((side, found(&cam, (10 * i + j) as u64)));
+        }
+    }
+    // Obliquity: camera elevation above the marker's plane at 0.6 m (tags 60–100 px across).
+    let mut elevations = Vec::new();
+    for (i, elevation) in [30.0, 25.0, 20.0, 15.0, 12.0, 10.0, 8.0].into_iter().enumerate() {
+        for (j, azimuth) in [10.0, 37.0, 71.0].into_iter().enumerate() {
+            let cam = camera(0.6, elevation, azimuth, 50.0, DVec3::ZERO);
+            elevations.push((elevation, found(&cam, (100 + 10 * i + j) as u64)));
+        }
+    }
+    for (side, ok) in &sizes {
+        eprintln!("side {side:5.1} px: {}", if *ok { "found" } else { "missed" });
+    }
+    for (elevation, ok) in &elevations {
+        eprintln!("elevation {elevation:4.1}°: {}", if *ok { "found" } else { "missed" });
+    }
+    let smallest_always = sizes.iter().filter(|(s, _)| sizes.iter().all(|(t, ok)| *ok || t < s)).map(|(s, _)| *s);
+    let lowest_always =
+        elevations.iter().filter(|(e, _)| elevations.iter().all(|(f, ok)| *ok || f < e)).map(|(e, _)| *e);
+    let (smallest, lowest) =
+        (smallest_always.fold(f64::INFINITY, f64::min), lowest_always.fold(f64::INFINITY, f64::min));
+    eprintln!("every tag found down to {smallest:.1} px and {lowest}° elevation");
+    assert!(smallest < 14.0, "tags of 1.75 px a cell: smallest always found {smallest:.1} px");
+    assert!(lowest <= 10.0, "lowest elevation always found {lowest}°");
 }
 
 // ---------------------------------------------------------------------------------------------

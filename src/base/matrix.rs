@@ -55,6 +55,35 @@ pub fn solve_n<const N: usize>(mut m: [[f64; N]; N], mut b: [f64; N]) -> Option<
     x.iter().all(|v| v.is_finite()).then_some(x)
 }
 
+/// Solves `a x = b` for a symmetric positive definite `n × n` matrix `a` (row-major) by
+/// Cholesky factorization; `None` when `a` is not positive definite to working precision.
+pub fn solve_spd(mut a: Vec<f64>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    if a.len() != n * n {
+        return None;
+    }
+    // a = L Lᵀ, L stored in the lower triangle.
+    for j in 0..n {
+        let d = a[j * n + j] - (0..j).map(|k| a[j * n + k] * a[j * n + k]).sum::<f64>();
+        if !(d > 1e-300) {
+            return None;
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let s = a[i * n + j] - (0..j).map(|k| a[i * n + k] * a[j * n + k]).sum::<f64>();
+            a[i * n + j] = s / d;
+        }
+    }
+    for i in 0..n {
+        b[i] = (b[i] - (0..i).map(|k| a[i * n + k] * b[k]).sum::<f64>()) / a[i * n + i];
+    }
+    for i in (0..n).rev() {
+        b[i] = (b[i] - (i + 1..n).map(|k| a[k * n + i] * b[k]).sum::<f64>()) / a[i * n + i];
+    }
+    b.iter().all(|v| v.is_finite()).then_some(b)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -77,5 +106,18 @@ mod tests {
         let q = orthonormalize(r);
         let off = (q.transpose() * q - DMat3::IDENTITY).to_cols_array().iter().fold(0.0f64, |m, x| m.max(x.abs()));
         assert!(off < 1e-12 && (q.determinant() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn spd_solve_matches_elimination_and_refuses_indefinite() {
+        let m = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.2], [0.5, 0.2, 2.0]];
+        let b = [1.0, -2.0, 0.5];
+        let x = solve_spd(m.iter().flatten().copied().collect(), b.to_vec()).unwrap();
+        let y = solve_n(m, b).unwrap();
+        for i in 0..3 {
+            assert!((x[i] - y[i]).abs() < 1e-12, "{x:?} {y:?}");
+        }
+        assert!(solve_spd(vec![1.0, 2.0, 2.0, 1.0], vec![1.0, 1.0]).is_none());
+        assert!(solve_spd(vec![1.0], vec![1.0, 2.0]).is_none());
     }
 }

@@ -1,21 +1,21 @@
-//! Marker detection: kornia-apriltag (pure Rust, AprilTag 3's pipeline) finds and decodes the
-//! tags; each tag's corners are then refined by [`super::refine`] (kornia's own corners are
-//! quad-fit corners, good to a few tenths of a pixel).
+//! Marker detection: kornia-apriltag's stages find the quads ([`super::quads`]), umbra reads
+//! their codes ([`super::decode`], the C library's read with its pixel centers, and a fitted
+//! read for tiny cells), and each tag's corners are then refined by [`super::refine`] (the
+//! quad-fit corners are good to a few tenths of a pixel, on the stored values).
 //!
-//! kornia keeps a tag's quad corners in the order it found them and applies the decoded rotation
-//! to the quad's homography only (tag coordinates in [−1, 1]², x right, y down, as AprilTag's
-//! own `apriltag_detection.p`). umbra's marker frame has +y toward the printed tag's top
-//! (`synth::marker`), so the marker-frame corners (−, −), (+, −), (+, +), (−, +) are the
-//! homography's images of (−1, 1), (1, 1), (1, −1), (−1, −1) — bottom-left, bottom-right,
-//! top-right, top-left of the printed tag. kornia's gradient positions already carry the + 0.5
-//! of pixel centers (`quad.rs`), so its corners are in umbra's convention: measured on rendered
-//! frames (tests/pose.rs) they sit 0.07 px from the true corners in the median, with no offset.
+//! The read returns the printed tag's corners (top-left, top-right, bottom-right, bottom-left:
+//! row 0 of the layout at the top, as AprilTag's `apriltag_to_image`). umbra's marker frame has
+//! +y toward the printed tag's top (`synth::marker`), so the marker-frame corners (−, −),
+//! (+, −), (+, +), (−, +) are the printed bottom-left, bottom-right, top-right and top-left.
+//! kornia's gradient positions already carry the + 0.5 of pixel centers (`quad.rs`), so the
+//! quads' corners are in umbra's convention with no offset.
 
 use glam::DVec2;
 use kornia_apriltag::family::{TagFamily, TagFamilyKind};
-use kornia_apriltag::{AprilTagDecoder, DecodeTagsConfig};
-use kornia_image::{Image, ImageSize};
+use kornia_apriltag::DecodeTagsConfig;
 
+use super::decode::decode_quad;
+use super::quads::{kornia_image, quad_candidates};
 use super::refine::{refine_corners, EdgeLine, GrayF, Refined};
 
 /// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
@@ -50,9 +50,6 @@ pub fn family_by_name(name: &str) -> Option<FamilyInfo> {
     families().into_iter().find(|f| key(f.name) == key(name))
 }
 
-/// Added to kornia's pixel coordinates to get umbra's (pixel centers at i + 0.5): none, measured.
-pub const KORNIA_OFFSET: f64 = 0.0;
-
 /// One decoded marker.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detected {
@@ -60,7 +57,7 @@ pub struct Detected {
     pub id: u32,
     pub hamming: u8,
     pub decision_margin: f32,
-    /// kornia's corners, marker-frame order, umbra's pixel convention.
+    /// The quad's corners, marker-frame order, umbra's pixel convention.
     pub raw_corners: [DVec2; 4],
     /// Refined corners (`None` when the refinement could not measure every edge, or the family
     /// has no black outer border on white).
@@ -117,10 +114,11 @@ pub fn quad_area(c: &[DVec2; 4]) -> f64 {
 /// Where each pass puts a tile's threshold between its darkest and brightest value. AprilTag
 /// uses the middle (kornia's default, 0.33, splits nearer the dark). On AprilTag's three outdoor
 /// test photos (`tests/apriltag_photos.rs`: 47 listed tags), kornia's defaults find 22, the
-/// middle alone at full resolution 42 (with the linear image), and these three splits 45, every
-/// detection a true one; a tag whose border is half in sun and half in shade is cut right at
-/// one split and not at another.
-pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
+/// middle alone at full resolution 42 (with the linear image and kornia's read), the first three
+/// splits 45, and the fourth (0.55) the last one, an oblique tag 33 × 11 px whose border no
+/// other split separates from its neighbour; every detection a true one. A tag whose border is
+/// half in sun and half in shade is cut right at one split and not at another.
+pub const THRESHOLD_SPLITS: [f32; 4] = [0.5, 0.45, 0.6, 0.55];
 
 /// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
 /// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
@@ -132,6 +130,16 @@ pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
 /// linear image (4 of 60 frames of `tests/pose.rs`'s sweep with 5 gray levels of noise), and a
 /// tag in deep shade is clearer in the encoded values.
 pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Vec<Detected>, String> {
+    Ok(detect_with_cut(gray, linear, family_names)?.0)
+}
+
+/// [`detect`]'s markers, and beside them the markers it left out because they are cut by the
+/// frame's edge (their white ring leaves the frame; their corners may not be the tag's).
+pub fn detect_with_cut(
+    gray: &image::GrayImage,
+    linear: &GrayF,
+    family_names: &[&str],
+) -> Result<(Vec<Detected>, Vec<Detected>), String> {
     let infos: Vec<FamilyInfo> = family_names
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
@@ -140,53 +148,84 @@ pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) ->
         DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
     // The full image, as AprilTag's own test runs it (kornia's default halves it).
     config.downscale_factor = 1;
-    let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
-    let linear8: Vec<u8> = linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect();
-    // The families' layouts (border width, polarity), for the refinement.
+    let linear8 = image::GrayImage::from_raw(
+        gray.width(),
+        gray.height(),
+        linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect(),
+    )
+    .ok_or("linear image of another size")?;
+    // The families' code tables and layouts (border width, polarity).
     let tables: Vec<TagFamily> =
         infos.iter().map(|f| TagFamily::try_from(&f.kind).map_err(|e| e.to_string())).collect::<Result<_, _>>()?;
-    let mut out: Vec<Detected> = Vec::new();
-    let images =
-        [gray.as_raw().clone(), linear8].map(|pixels| Image::<u8, 1>::new(size, pixels).map_err(|e| e.to_string()));
-    let images: Vec<Image<u8, 1>> = images.into_iter().collect::<Result<_, _>>()?;
-    // Every pass's detections in pass order (split by split, the stored image first).
-    let mut decoded = Vec::new();
+    // Each pass thresholds one image and decodes its quads on the same values.
+    let passes = [(kornia_image(gray)?, GrayF::from_luma(gray)), (kornia_image(&linear8)?, GrayF::from_luma(&linear8))];
+    let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
     for split in THRESHOLD_SPLITS {
-        let mut config = config.clone();
-        config.threshold_split = split;
-        let mut decoder = AprilTagDecoder::new(config, size).map_err(|e| e.to_string())?;
-        for image in &images {
-            decoded.extend(decoder.decode(image).map_err(|e| e.to_string())?.into_iter().map(|d| (split, d)));
-            decoder.clear();
+        for (image, values) in &passes {
+            for quad in quad_candidates(image, &config, split, false)? {
+                for (info, family) in infos.iter().zip(&tables) {
+                    if family.reversed_border != quad.reversed {
+                        continue;
+                    }
+                    // Each extra pass is another chance for a texture to pass for a code within
+                    // the corrected bits: the extra splits keep only families whose codes lie at
+                    // least 11 bits apart (tag36h11 and the larger ones; a tag25h9 was read on a
+                    // textured floor).
+                    if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
+                        continue;
+                    }
+                    let max_hamming = u32::from(family.quick_decode.max_hamming());
+                    let Some(tag) = decode_quad(values, family, quad.corners, max_hamming, SHARPENING) else {
+                        continue;
+                    };
+                    let [tl, tr, br, bl] = tag.printed;
+                    let raw = [bl, br, tr, tl];
+                    if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
+                        if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
+                            let decoded = (info.name, tag.id, tag.hamming as u8, tag.decision_margin as f32);
+                            cut.push(Detected::new(decoded.0, decoded.1, decoded.2, decoded.3, raw, None));
+                        }
+                        continue;
+                    }
+                    let center = raw.iter().copied().sum::<DVec2>() / 4.0;
+                    let seen = out.iter().any(|m| {
+                        let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
+                        m.family == info.name && m.id == tag.id && other.distance(center) < 0.25 * m.area_px.sqrt()
+                    });
+                    if seen {
+                        continue;
+                    }
+                    let refined =
+                        if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
+                    out.push(Detected::new(
+                        info.name,
+                        tag.id,
+                        tag.hamming as u8,
+                        tag.decision_margin as f32,
+                        raw,
+                        refined,
+                    ));
+                }
+            }
         }
     }
-    for (split, d) in decoded {
-        let Some(i) = infos.iter().position(|f| f.kind == d.tag_family_kind) else { continue };
-        let (info, family) = (&infos[i], &tables[i]);
-        // Each extra pass is another chance for a texture to pass for a code within the
-        // corrected bits: the extra splits keep only families whose codes lie at least 11
-        // bits apart (tag36h11 and the larger ones; a tag25h9 was read on a textured floor).
-        if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
-            continue;
-        }
-        let raw = [(-1.0, 1.0), (1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(x, y)| {
-            let c = d.quad.homography_project(x, y);
-            DVec2::new(f64::from(c.x) + KORNIA_OFFSET, f64::from(c.y) + KORNIA_OFFSET)
-        });
-        let id = u32::from(d.id);
-        let center = raw.iter().copied().sum::<DVec2>() / 4.0;
-        let seen = out.iter().any(|m| {
-            let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
-            m.family == info.name && m.id == id && other.distance(center) < 0.25 * m.area_px.sqrt()
-        });
-        if seen {
-            continue;
-        }
-        let refined = if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
-        out.push(Detected::new(info.name, id, d.hamming, d.decision_margin, raw, refined));
-    }
-    Ok(out)
+    // A cut marker also found whole (another quad of it) is not cut.
+    cut.retain(|c| !out.iter().any(|m| m.family == c.family && m.id == c.id));
+    Ok((out, cut))
 }
+
+/// Whether a tag's white ring (one cell outside its black border) leaves the frame: such a tag
+/// is cut by the frame's edge, and its quad may have been fitted to the edge instead of the
+/// tag's border (a code can still read within the corrected bits from such a quad). Reported apart
+/// ([`detect_with_cut`]), as partly out of the frame.
+fn reaches_frame_edge(corners: &[DVec2; 4], width_at_border: usize, (w, h): (u32, u32)) -> bool {
+    let side = (0..4).map(|i| corners[i].distance(corners[(i + 1) % 4])).sum::<f64>() / 4.0;
+    let cell = side / width_at_border as f64;
+    corners.iter().any(|c| c.x < cell || c.y < cell || c.x > f64::from(w) - cell || c.y > f64::from(h) - cell)
+}
+
+/// AprilTag's `decode_sharpening` (its default).
+const SHARPENING: f64 = 0.25;
 
 /// A copy of `gray` with `pad` pixels of edge replication on every side, so a tag cut by the
 /// frame's edge can still be found (and reported as partly out of the frame).

@@ -6,8 +6,10 @@
 //! (the pipeline's `load_scene` calls it); [`pose_from_corners`] is what the app calls with four
 //! clicked corners.
 
+pub mod decode;
 pub mod detect;
 pub mod pattern;
+pub mod quads;
 pub mod refine;
 pub mod solve;
 pub mod tags;
@@ -300,13 +302,18 @@ fn detect_tags(
         }
         None => detect::DEFAULT_FAMILIES.to_vec(),
     };
-    let found = detect::detect(gray, linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
+    let (found, cut) =
+        detect::detect_with_cut(gray, linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
     if found.is_empty() {
-        // A marker cut by the frame's edge is usually not decoded; on a copy with replicated
-        // edges it often is, which tells the two failures apart.
-        let pad = (p.width.max(p.height) / 8).max(16);
-        let padded = detect::padded(gray, pad);
-        let cut = detect::detect(&padded, &GrayF::from_luma(&padded), &family_names).unwrap_or_default();
+        // A marker cut by the frame's edge is often decoded but set apart; when it is not, a
+        // copy with replicated edges may decode it, which tells the two failures apart.
+        let cut = if cut.is_empty() {
+            let pad = (p.width.max(p.height) / 8).max(16);
+            let padded = detect::padded(gray, pad);
+            detect::detect(&padded, &GrayF::from_luma(&padded), &family_names).unwrap_or_default()
+        } else {
+            cut
+        };
         if let Some(m) = cut.first() {
             return Err(Error::input(
                 file,

@@ -19,12 +19,9 @@ use std::path::Path;
 
 use glam::{DMat3, DVec2, DVec3};
 use kornia_apriltag::family::TagFamilyKind;
-use kornia_apriltag::segmentation::{find_connected_components, find_gradient_clusters_cached};
-use kornia_apriltag::threshold::{adaptive_threshold_with_split, TileMinMax};
-use kornia_apriltag::union_find::UnionFind;
-use kornia_apriltag::utils::Pixel;
 use kornia_apriltag::DecodeTagsConfig;
-use kornia_image::{Image, ImageSize};
+
+use super::quads::kornia_image;
 
 use super::detect::Detected;
 use super::refine::{refine_corners, GrayF};
@@ -173,26 +170,12 @@ pub fn sample_cells(rgb: &image::RgbImage, corners: [DVec2; 4], ratio: f64) -> O
 /// Quads of dark inside and light outside in `gray` (kornia's stages at AprilTag's settings),
 /// each as four corners clockwise in the image (y down).
 pub fn quad_candidates(gray: &image::GrayImage) -> Result<Vec<[DVec2; 4]>, String> {
-    let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
-    let src = Image::<u8, 1>::new(size, gray.as_raw().clone()).map_err(|e| e.to_string())?;
     let mut config = DecodeTagsConfig::new(vec![TagFamilyKind::Tag36H11]).map_err(|e| e.to_string())?;
     config.downscale_factor = 1;
-    config.threshold_split = 0.5;
     config.normal_border = true;
     config.reversed_border = false;
-    let mut bin = Image::<Pixel, 1>::from_size_val(size, Pixel::Skip).map_err(|e| e.to_string())?;
-    let mut tiles = TileMinMax::new(size, 4);
-    adaptive_threshold_with_split(&src, &mut bin, &mut tiles, config.min_white_black_difference, 0.5)
-        .map_err(|e| e.to_string())?;
-    let mut sets = UnionFind::new(size.width * size.height);
-    find_connected_components(&bin, &mut sets).map_err(|e| e.to_string())?;
-    let clusters = find_gradient_clusters_cached(&bin, &mut sets);
-    let quads = kornia_apriltag::quad::fit_quads(&bin, &clusters, &config);
-    Ok(quads
-        .iter()
-        .filter(|q| !q.reversed_border)
-        .map(|q| q.corners.map(|c| DVec2::new(f64::from(c.x), f64::from(c.y))))
-        .collect())
+    let quads = super::quads::quad_candidates(&kornia_image(gray)?, &config, 0.5, false)?;
+    Ok(quads.iter().filter(|q| !q.reversed).map(|q| q.corners).collect())
 }
 
 /// Finds `pattern` in the frame: `rgb` (stored values, as the pattern was trained on), `gray`
