@@ -119,7 +119,11 @@ fn measure(cam: &Camera, img: &RgbImage, id: u32) -> FrameErrors {
         detect::detect(&gray, &GrayF::from_image(&frame, Transfer::Srgb), &["tag36h11"]).expect("detector runs");
     let m = found.iter().find(|m| m.id == id).unwrap_or_else(|| panic!("tag {id} not found ({} found)", found.len()));
     // One tag in the frame: anything else is a false detection (on a textured floor).
-    assert!(found.iter().all(|f| f.id == id), "false detections: {:?}", found.iter().map(|f| f.id).collect::<Vec<_>>());
+    assert!(
+        found.iter().all(|f| f.id == id),
+        "false detections: {:?}",
+        found.iter().map(|f| (f.id, f.hamming, f.decision_margin)).collect::<Vec<_>>()
+    );
     assert!(m.refined.is_some(), "refinement failed");
     let truth = true_corners(cam);
     let err = |c: &[DVec2; 4]| c.iter().zip(&truth).map(|(a, b)| a.distance(*b)).sum::<f64>() / 4.0;
@@ -249,6 +253,22 @@ fn pose_on_finely_antialiased_frames_meets_the_judged_thresholds() {
         );
         assert!(rot_median <= 0.045, "{condition}: rotation median {rot_median}°");
         assert!(trans_median <= 0.18, "{condition}: translation median {trans_median} %");
+    }
+}
+
+/// Tags in large frames: `umbra bench`'s marker scene (a 10 cm tag at 0.7 m on white paper)
+/// at 1280 × 960 and 1920 × 1440. kornia's own quad fit (f32 running sums) found neither; the
+/// f64 fit finds both, with the corners within a few hundredths of a pixel.
+#[test]
+fn tags_in_large_frames_are_found() {
+    for (w, h) in [(1280, 960), (1920, 1440)] {
+        let row = umbra::bench::marker_detection(w, h, 1).expect("bench scene");
+        eprintln!(
+            "{w} × {h}: marker {:.0} px, found {}, corner error {:.3} px",
+            row.marker_px, row.found, row.corner_error_px
+        );
+        assert_eq!(row.found, 1, "{w} × {h}");
+        assert!(row.corner_error_px < 0.1, "{w} × {h}: corners {} px off", row.corner_error_px);
     }
 }
 

@@ -289,6 +289,74 @@ pub fn photo_masks(dir: &Path, width: u32, height: u32, repeats: usize) -> Resul
     Ok(out)
 }
 
+/// The marker detector's figures: one rendered frame of a tag.
+#[derive(Debug, Clone, Serialize)]
+pub struct MarkerBenchRow {
+    pub width: u32,
+    pub height: u32,
+    /// The tag's black square, its longest side in pixels.
+    pub marker_px: f64,
+    /// Median seconds of `pose::detect::detect` (every threshold pass on both images, the
+    /// codes read, the corners refined).
+    pub detect_seconds: f64,
+    /// Tags found (1 when all is well).
+    pub found: usize,
+    /// Mean distance of the refined corners from the true ones, pixels.
+    pub corner_error_px: f64,
+    pub repeats: usize,
+}
+
+/// Renders a 10 cm tag36h11 (id 17) on white paper seen from 0.7 m at 45° elevation on a textured floor at
+/// `width × height` (50° vertical field of view, linear values) and times the detector on it.
+pub fn marker_detection(width: u32, height: u32, repeats: usize) -> Result<MarkerBenchRow> {
+    use crate::pose::refine::GrayF;
+    let size = 0.1;
+    let tag = crate::synth::marker::TagPattern::tag36h11(17)?;
+    let (e, a) = (45f64.to_radians(), 30f64.to_radians());
+    let eye = DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin()) * 0.7;
+    let camera = Camera::look_at(eye, DVec3::ZERO, Camera::k_from_fov_y(50.0, width, height), width, height);
+    let ground = |q: glam::DVec2| {
+        tag.color_at(q, size).unwrap_or_else(|| {
+            // The printed paper: a white margin of two cells around the tag.
+            if q.x.abs() < 0.75 * size && q.y.abs() < 0.75 * size {
+                return [0.85; 3];
+            }
+            let g = 0.45 + 0.05 * ((q.x * 90.0).sin() * (q.y * 70.0).cos());
+            [g, g * 0.95, g * 0.9]
+        })
+    };
+    let scenery = crate::render::Scenery { ground: &ground, object_color: [0.5; 3], shadow_factor: 0.5, sky: [0.6; 3] };
+    let empty = Mesh { vertices: Vec::new(), triangles: Vec::new() };
+    let style =
+        crate::render::FrameStyle { with_object: false, marker_size: size, light: DVec3::Z, sun_radius_deg: None };
+    let frame = image::DynamicImage::ImageRgb8(crate::render::render_frame_with(&camera, &empty, style, &scenery));
+    let gray = frame.to_luma8();
+    let linear = GrayF::from_image(&frame, crate::base::images::Transfer::Linear);
+    let truth = crate::pose::solve::object_corners(size).map(|p| camera.project(p).unwrap_or_default());
+    let marker_px = (0..4).map(|i| truth[i].distance(truth[(i + 1) % 4])).fold(0.0, f64::max);
+    let mut times = Vec::new();
+    let mut found = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let started = Instant::now();
+        found = crate::pose::detect::detect(&gray, &linear, &["tag36h11"])
+            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
+        times.push(started.elapsed().as_secs_f64());
+    }
+    let corner_error_px = found
+        .iter()
+        .find(|m| m.id == 17)
+        .map_or(f64::NAN, |m| m.corners().iter().zip(&truth).map(|(c, t)| c.distance(*t)).sum::<f64>() / 4.0);
+    Ok(MarkerBenchRow {
+        width,
+        height,
+        marker_px,
+        detect_seconds: median_of(&mut times),
+        found: found.len(),
+        corner_error_px,
+        repeats: repeats.max(1),
+    })
+}
+
 fn median_of(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values.get(values.len() / 2).copied().unwrap_or(f64::NAN)

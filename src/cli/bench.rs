@@ -12,8 +12,8 @@ use serde::Serialize;
 
 use umbra::base::write_atomic;
 use umbra::bench::{
-    bench_scene, measure, photo_masks, table6, whole_command, BenchObject, BenchRow, BenchScene, PhotoBenchRow,
-    Table6Row,
+    bench_scene, marker_detection, measure, photo_masks, table6, whole_command, BenchObject, BenchRow, BenchScene,
+    MarkerBenchRow, PhotoBenchRow, Table6Row,
 };
 use umbra::shadow::{CpuScorer, GpuScorer, Scorer};
 
@@ -47,6 +47,8 @@ struct BenchReport {
     whole_command: WholeCommand,
     /// The photo masks (`--mask photo`) at 640 × 480, both routes.
     photo_masks: Vec<PhotoBenchRow>,
+    /// The marker detector on a rendered tag, 640 × 480 (and 1280 × 960 without `--quick`).
+    marker_detection: Vec<MarkerBenchRow>,
 }
 
 #[derive(Debug, Serialize)]
@@ -151,6 +153,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
     eprintln!("bench: photo masks 640 × 480 …");
     let photo = photo_masks(&dir, 640, 480, args.repeats.max(5));
     let _ = std::fs::remove_dir_all(&dir);
+    eprintln!("bench: marker detection …");
+    let sizes: &[(u32, u32)] = if args.quick { &[(640, 480)] } else { &[(640, 480), (1280, 960)] };
+    let markers =
+        sizes.iter().map(|&(w, h)| marker_detection(w, h, args.repeats.max(5))).collect::<umbra::Result<Vec<_>>>()?;
     let report = BenchReport {
         machine: machine(),
         rows,
@@ -162,6 +168,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             directions_per_second: evaluations as f64 / seconds_total,
         },
         photo_masks: photo?,
+        marker_detection: markers,
     };
     let md = markdown(&report, cpu.name());
     print!("{md}");
@@ -219,6 +226,23 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
             p.estimate_seconds,
             p.angle_deg,
             p.repeats
+        );
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(s, "## Marker detection (a 10 cm tag36h11 at 0.7 m, 45° elevation, rendered, medians)\n");
+    let _ = writeln!(s, "| frame | marker | detection | tags found | corner error | repeats |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+    for m in &r.marker_detection {
+        let _ = writeln!(
+            s,
+            "| {} × {} | {:.0} px | {:.1} ms | {} | {:.3} px | {} |",
+            m.width,
+            m.height,
+            m.marker_px,
+            m.detect_seconds * 1e3,
+            m.found,
+            m.corner_error_px,
+            m.repeats
         );
     }
     let _ = writeln!(s);

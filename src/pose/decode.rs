@@ -4,7 +4,7 @@
 //! Why umbra decodes itself: kornia-apriltag 0.2 reads each bit cell by bilinear interpolation
 //! with pixel (i, j) at (i, j), while the quad's corners (and C's `value_for_pixel`) put it at
 //! (i + 0.5, j + 0.5). Its bit samples sit half a pixel up and to the left of the cells'
-//! centers, a fifth of a cell on a tag 20 pixels wide.
+//! centers, a fifth of a cell on a tag 20 pixels wide; and umbra's second read needs the first.
 //!
 //! The sampled read (C's `quad_decode`):
 //! 1. Gray models: the pixels under the white ring just outside the black border and under the
@@ -19,8 +19,9 @@
 //!    smaller of the mean |value| of the white and of the black bits.
 //!
 //! The modelled read: below about 3 pixels a cell, a point sample at a cell's center is mostly
-//! its neighbours (AprilTag's test photo 34085369442 has a tag 13 pixels wide, 1.3 pixels a
-//! cell, that the sampled read misses by 2 bits). There every pixel over the tag is modelled
+//! its neighbours. It lowers the smallest tag found every time on rendered frames from 14.3 to
+//! 13 pixels, and finds 7 more of the tags on AprilTag's test photos' cubes. There every pixel
+//! over the tag is modelled
 //! as the cells' brightness seen through the pixel's footprint and a Gaussian blur, and the
 //! cells' brightness is solved for in least squares, at the blur that fits best. The sampled
 //! read has to come within [`MODEL_GATE_BITS`] of the same id in the same rotation first, so a

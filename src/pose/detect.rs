@@ -113,12 +113,11 @@ pub fn quad_area(c: &[DVec2; 4]) -> f64 {
 
 /// Where each pass puts a tile's threshold between its darkest and brightest value. AprilTag
 /// uses the middle (kornia's default, 0.33, splits nearer the dark). On AprilTag's three outdoor
-/// test photos (`tests/apriltag_photos.rs`: 47 listed tags), kornia's defaults find 22, the
-/// middle alone at full resolution 42 (with the linear image and kornia's read), the first three
-/// splits 45, and the fourth (0.55) the last one, an oblique tag 33 × 11 px whose border no
-/// other split separates from its neighbour; every detection a true one. A tag whose border is
-/// half in sun and half in shade is cut right at one split and not at another.
-pub const THRESHOLD_SPLITS: [f32; 4] = [0.5, 0.45, 0.6, 0.55];
+/// test photos (`tests/apriltag_photos.rs`: 47 listed tags, many more on the cubes), the middle
+/// alone finds the 47 and 20 more, 0.45 adds 4 and 0.6 another 10, every detection a true one:
+/// a tag whose border is half in sun and half in shade is cut right at one split and not at
+/// another. (A fourth split, 0.55, added one more tag for a third more time.)
+pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
 
 /// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
 /// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
@@ -162,7 +161,7 @@ pub fn detect_with_cut(
     let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
     for split in THRESHOLD_SPLITS {
         for (image, values) in &passes {
-            for quad in quad_candidates(image, &config, split, false)? {
+            for quad in quad_candidates(image, &config, split)? {
                 for (info, family) in infos.iter().zip(&tables) {
                     if family.reversed_border != quad.reversed {
                         continue;
@@ -178,6 +177,9 @@ pub fn detect_with_cut(
                     let Some(tag) = decode_quad(values, family, quad.corners, max_hamming, SHARPENING) else {
                         continue;
                     };
+                    if tag.decision_margin < MIN_DECISION_MARGIN {
+                        continue;
+                    }
                     let [tl, tr, br, bl] = tag.printed;
                     let raw = [bl, br, tr, tl];
                     if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
@@ -223,6 +225,14 @@ fn reaches_frame_edge(corners: &[DVec2; 4], width_at_border: usize, (w, h): (u32
     let cell = side / width_at_border as f64;
     corners.iter().any(|c| c.x < cell || c.y < cell || c.x > f64::from(w) - cell || c.y > f64::from(h) - cell)
 }
+
+/// The least decision margin a read must have (gray levels of the image read: the smaller of
+/// the white and the black bits' mean distance from the threshold). The C library accepts any
+/// margin above 0 and leaves the cut to its users. On the rendered sweeps and AprilTag's test
+/// photos every true tag read at 29 or more; a 9-pixel quad on the sweep's textured floor read
+/// as tag36h11 id 314 within 2 bits at 4.5. A tag too dark for this on the linear values is
+/// still read on the stored ones.
+const MIN_DECISION_MARGIN: f64 = 15.0;
 
 /// AprilTag's `decode_sharpening` (its default).
 const SHARPENING: f64 = 0.25;

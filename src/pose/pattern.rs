@@ -174,7 +174,7 @@ pub fn quad_candidates(gray: &image::GrayImage) -> Result<Vec<[DVec2; 4]>, Strin
     config.downscale_factor = 1;
     config.normal_border = true;
     config.reversed_border = false;
-    let quads = super::quads::quad_candidates(&kornia_image(gray)?, &config, 0.5, false)?;
+    let quads = super::quads::quad_candidates(&kornia_image(gray)?, &config, 0.5)?;
     Ok(quads.iter().filter(|q| !q.reversed).map(|q| q.corners).collect())
 }
 
