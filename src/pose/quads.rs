@@ -334,3 +334,79 @@ pub fn kornia_image(gray: &image::GrayImage) -> Result<Image<u8, 1>, String> {
     let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
     Image::<u8, 1>::new(size, gray.as_raw().clone()).map_err(|e| e.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use kornia_apriltag::family::TagFamilyKind;
+
+    /// A dark square (corners `square`, turned) on white in a `w × h` frame, 8 × 8 samples a
+    /// pixel.
+    fn frame(w: usize, h: usize, square: [DVec2; 4]) -> Image<u8, 1> {
+        let inside = |p: DVec2| (0..4).all(|i| (square[(i + 1) % 4] - square[i]).perp_dot(p - square[i]) >= 0.0);
+        let pixels: Vec<u8> = (0..w * h)
+            .map(|k| {
+                let (x, y) = ((k % w) as f64, (k / w) as f64);
+                let dark = (0..64)
+                    .filter(|s| inside(DVec2::new(x + ((s % 8) as f64 + 0.5) / 8.0, y + ((s / 8) as f64 + 0.5) / 8.0)))
+                    .count();
+                (220.0 - 190.0 * dark as f64 / 64.0).round() as u8
+            })
+            .collect();
+        Image::new(ImageSize { width: w, height: h }, pixels).unwrap()
+    }
+
+    /// One quad per square, clockwise, its corners on the square's to a small fraction of a
+    /// pixel, in small and in large frames, wherever the square lies (kornia's f32 fit lost
+    /// large squares in large frames).
+    #[test]
+    fn fits_a_squares_corners_in_small_and_large_frames() {
+        let mut config = DecodeTagsConfig::new(vec![TagFamilyKind::Tag36H11]).unwrap();
+        config.downscale_factor = 1;
+        for (w, h, centre, half, angle) in [
+            (320, 240, DVec2::new(160.3, 118.7), 30.0, 0.35f64),
+            (1280, 960, DVec2::new(640.0, 480.0), 70.0, 0.6),
+            (1920, 1440, DVec2::new(1000.2, 700.9), 110.0, 1.1),
+        ] {
+            let (s, c) = angle.sin_cos();
+            // Clockwise in the image (y down).
+            let square = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .map(|(x, y): (f64, f64)| centre + DVec2::new(c * x - s * y, s * x + c * y) * half);
+            let quads = quad_candidates(&frame(w, h, square), &config, 0.5).unwrap();
+            let near: Vec<&QuadCandidate> = quads
+                .iter()
+                .filter(|q| (q.corners.iter().copied().sum::<DVec2>() / 4.0).distance(centre) < 3.0)
+                .collect();
+            assert_eq!(near.len(), 1, "{w} × {h}: {} quads near the square", near.len());
+            let q = near[0];
+            assert!(!q.reversed);
+            for corner in square {
+                let d = q.corners.iter().map(|p| p.distance(corner)).fold(f64::INFINITY, f64::min);
+                assert!(d < 0.2, "{w} × {h}: corner {corner} off by {d} px");
+            }
+            let turn = (q.corners[1] - q.corners[0]).perp_dot(q.corners[2] - q.corners[1]);
+            assert!(turn > 0.0, "{w} × {h}: counter-clockwise");
+        }
+    }
+
+    #[test]
+    fn line_fits_over_wrapping_runs() {
+        // Points on the line y = 2x + 1, then one far off it.
+        let points: Vec<DVec2> = (0..10).map(|i| DVec2::new(i as f64, 2.0 * i as f64 + 1.0)).collect();
+        let mut sums = Vec::new();
+        let mut acc = Moments::default();
+        for p in points.iter().chain([DVec2::new(3.0, 40.0)].iter()) {
+            acc = acc.plus(Moments { x: p.x, y: p.y, xx: p.x * p.x, xy: p.x * p.y, yy: p.y * p.y, w: 1.0 });
+            sums.push(acc);
+        }
+        let fit = fit_line(&sums, 2, 8);
+        assert!(fit.mse < 1e-9, "{}", fit.mse);
+        assert!(
+            fit.normal.dot(DVec2::new(1.0, 2.0)).abs() < 1e-9 && (fit.normal.length() - 1.0).abs() < 1e-12,
+            "normal {}",
+            fit.normal
+        );
+        // A run through the outlier and around the end is a bad fit.
+        assert!(fit_line(&sums, 8, 1).mse > 1.0);
+    }
+}
