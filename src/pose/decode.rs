@@ -9,7 +9,8 @@
 //! The sampled read (C's `quad_decode`):
 //! 1. Gray models: the pixels under the white ring just outside the black border and under the
 //!    border's own cells, each fitted with a plane in tag coordinates (light falls off across
-//!    a tag in a photo).
+//!    a tag in a photo). The ring must be the lighter at the centre (the darker for families
+//!    with a reversed border).
 //! 2. Each bit's cell is sampled at its center; its value is the sample minus the two planes'
 //!    mean there.
 //! 3. The cells are sharpened by a Laplacian (`sharpening` × 4-neighbour difference), which
@@ -258,6 +259,10 @@ fn sampled_cells(
         return None;
     }
     let (white, black) = (white.solve(), black.solve());
+    // The ring must be lighter than the border (darker for reversed families), as C checks.
+    if (white[2] - black[2] < 0.0) != family.reversed_border {
+        return None;
+    }
     let threshold = |t: DVec2| {
         let plane = |c: [f64; 3]| c[0] * t.x + c[1] * t.y + c[2];
         (plane(white) + plane(black)) / 2.0

@@ -101,6 +101,22 @@ impl Detected {
     }
 }
 
+/// kornia's code table of a family, with its known errata corrected: in kornia-apriltag 0.2,
+/// tagCircle49h12's bit layout has 50 entries for 49 bits and places bits 46 and 48 at (−2, 3)
+/// and (1, 2) instead of the C library's (1, 3) and (2, 2), so every such tag read 2 bits wrong
+/// (its official images, `tests/tag_families.rs`). The other families' layouts match the C
+/// library's.
+pub fn family_table(kind: &TagFamilyKind) -> Result<TagFamily, String> {
+    let mut table = TagFamily::try_from(kind).map_err(|e| e.to_string())?;
+    if *kind == TagFamilyKind::TagCircle49H12 && table.bit_x.len() == 50 && table.bit_x[46] == -2 {
+        (table.bit_x[46], table.bit_y[46]) = (1, 3);
+        (table.bit_x[48], table.bit_y[48]) = (2, 2);
+        table.bit_x.truncate(table.nbits);
+        table.bit_y.truncate(table.nbits);
+    }
+    Ok(table)
+}
+
 /// The smallest Hamming distance between a family's codes: the N of its name's "hN".
 fn min_distance(family: &str) -> u32 {
     family.rsplit('h').next().and_then(|n| n.parse().ok()).unwrap_or(0)
@@ -154,8 +170,7 @@ pub fn detect_with_cut(
     )
     .ok_or("linear image of another size")?;
     // The families' code tables and layouts (border width, polarity).
-    let tables: Vec<TagFamily> =
-        infos.iter().map(|f| TagFamily::try_from(&f.kind).map_err(|e| e.to_string())).collect::<Result<_, _>>()?;
+    let tables: Vec<TagFamily> = infos.iter().map(|f| family_table(&f.kind)).collect::<Result<_, _>>()?;
     // Each pass thresholds one image and decodes its quads on the same values.
     let passes = [(kornia_image(gray)?, GrayF::from_luma(gray)), (kornia_image(&linear8)?, GrayF::from_luma(&linear8))];
     let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());

@@ -10,9 +10,7 @@
 //! published PNGs) as printed: row 0 at the top. The marker frame has x toward the image's
 //! right and y toward its top (`docs/conventions.md`).
 
-use kornia_apriltag::family::TagFamily;
-
-use super::detect::{families, family_by_name};
+use super::detect::{families, family_by_name, family_table};
 
 /// One tag of a black-bordered family.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -37,7 +35,7 @@ impl TagLayout {
             let known: Vec<&str> = families().iter().map(|f| f.name).collect();
             format!("unknown marker family {family:?} (known: {})", known.join(", "))
         })?;
-        let table = TagFamily::try_from(&info.kind).map_err(|e| format!("cannot build {}: {e}", info.name))?;
+        let table = family_table(&info.kind).map_err(|e| format!("cannot build {}: {e}", info.name))?;
         let count = table.code_data.len();
         let code = *table
             .code_data
