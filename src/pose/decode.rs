@@ -83,6 +83,12 @@ fn tag_coordinate(u: f64, width: usize) -> f64 {
     2.0 * (u / width as f64 - 0.5)
 }
 
+/// `p` mapped by the homography `h`; `None` on its line at infinity.
+fn map_point(h: &DMat3, p: DVec2) -> Option<DVec2> {
+    let v = *h * p.extend(1.0);
+    (v.z.abs() > 1e-12).then(|| DVec2::new(v.x / v.z, v.y / v.z))
+}
+
 /// Tag coordinates turned a quarter (the same cell one rotation of the quad later).
 fn turn(p: DVec2) -> DVec2 {
     DVec2::new(-p.y, p.x)
@@ -174,17 +180,15 @@ pub fn decode_quad(
 ) -> Option<DecodedTag> {
     let tag = [DVec2::new(-1.0, -1.0), DVec2::new(1.0, -1.0), DVec2::new(1.0, 1.0), DVec2::new(-1.0, 1.0)];
     let h = homography(&tag, &corners)?;
-    let project = |t: DVec2| -> Option<DVec2> {
-        let v = h * t.extend(1.0);
-        (v.z.abs() > 1e-12).then(|| DVec2::new(v.x / v.z, v.y / v.z))
-    };
+    let project = |t: DVec2| map_point(&h, t);
     let sampled = sampled_cells(gray, family, &project, sharpening)?;
     let first = best_match(family, &sampled)?;
     let found = if first.hamming <= max_hamming {
         first
     } else {
-        let side = (0..4).map(|i| corners[i].distance(corners[(i + 1) % 4])).sum::<f64>() / 4.0;
-        if side / family.width_at_border as f64 >= SMALL_CELL_PX || first.hamming > MODEL_GATE_BITS {
+        if super::detect::mean_side(&corners) / family.width_at_border as f64 >= SMALL_CELL_PX
+            || first.hamming > MODEL_GATE_BITS
+        {
             return None;
         }
         let modelled = MODEL_BLURS_PX
@@ -317,10 +321,7 @@ fn modelled_cells(gray: &GrayF, family: &TagFamily, corners: [DVec2; 4], blur: f
     if !to_cells.is_finite() {
         return None;
     }
-    let cell_of = |p: DVec2| -> Option<DVec2> {
-        let v = to_cells * p.extend(1.0);
-        (v.z.abs() > 1e-12).then(|| DVec2::new(v.x / v.z, v.y / v.z))
-    };
+    let cell_of = |p: DVec2| map_point(&to_cells, p);
     // The pixel's footprint: a 5 × 5 grid over ±2 σ of the box-and-Gaussian blur, weighted.
     let spread = (blur * blur + 1.0 / 12.0).sqrt();
     let footprint: Vec<(DVec2, f64)> = (0..25)
@@ -490,10 +491,7 @@ mod tests {
                 let (image, printed) = drawn(7 + i as u32, 1.4, angle, offset, 0.6, 32);
                 let tag = [DVec2::new(-1.0, -1.0), DVec2::new(1.0, -1.0), DVec2::new(1.0, 1.0), DVec2::new(-1.0, 1.0)];
                 let h = homography(&tag, &printed).unwrap();
-                let project = |t: DVec2| {
-                    let v = h * t.extend(1.0);
-                    Some(DVec2::new(v.x / v.z, v.y / v.z))
-                };
+                let project = |t: DVec2| map_point(&h, t);
                 let sampled = best_match(&fam, &sampled_cells(&image, &fam, &project, 0.25).unwrap()).unwrap();
                 let modelled = MODEL_BLURS_PX
                     .iter()

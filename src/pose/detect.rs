@@ -122,6 +122,11 @@ fn min_distance(family: &str) -> u32 {
     family.rsplit('h').next().and_then(|n| n.parse().ok()).unwrap_or(0)
 }
 
+/// The mean length of a quadrilateral's four sides.
+pub fn mean_side(c: &[DVec2; 4]) -> f64 {
+    (0..4).map(|i| c[i].distance(c[(i + 1) % 4])).sum::<f64>() / 4.0
+}
+
 /// Area of a quadrilateral (shoelace).
 pub fn quad_area(c: &[DVec2; 4]) -> f64 {
     (0..4).map(|i| c[i].perp_dot(c[(i + 1) % 4])).sum::<f64>().abs() / 2.0
@@ -199,8 +204,8 @@ pub fn detect_with_cut(
                     let raw = [bl, br, tr, tl];
                     if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
                         if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
-                            let decoded = (info.name, tag.id, tag.hamming as u8, tag.decision_margin as f32);
-                            cut.push(Detected::new(decoded.0, decoded.1, decoded.2, decoded.3, raw, None));
+                            let margin = tag.decision_margin as f32;
+                            cut.push(Detected::new(info.name, tag.id, tag.hamming as u8, margin, raw, None));
                         }
                         continue;
                     }
@@ -236,8 +241,7 @@ pub fn detect_with_cut(
 /// tag's border (a code can still read within the corrected bits from such a quad). Reported apart
 /// ([`detect_with_cut`]), as partly out of the frame.
 fn reaches_frame_edge(corners: &[DVec2; 4], width_at_border: usize, (w, h): (u32, u32)) -> bool {
-    let side = (0..4).map(|i| corners[i].distance(corners[(i + 1) % 4])).sum::<f64>() / 4.0;
-    let cell = side / width_at_border as f64;
+    let cell = mean_side(corners) / width_at_border as f64;
     corners.iter().any(|c| c.x < cell || c.y < cell || c.x > f64::from(w) - cell || c.y > f64::from(h) - cell)
 }
 
