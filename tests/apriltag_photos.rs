@@ -1,8 +1,10 @@
 //! umbra's marker detector on real photos: the AprilTag library's own outdoor test photos
-//! (tests/data/apriltag: 799 × 533 JPEGs in sunlight, 47 small tag36h11 tags listed by the C
+//! (`../shared/data/apriltag`, read in place: 799 × 533 JPEGs in sunlight, 47 small tag36h11 tags listed by the C
 //! library's test). Every tag in them is id 0, so any other id is a false detection.
 
-use std::path::PathBuf;
+mod common;
+
+use std::path::Path;
 
 use glam::DVec2;
 use umbra::base::images::{read_image, Transfer};
@@ -11,14 +13,10 @@ use umbra::pose::refine::GrayF;
 
 const PHOTOS: [&str; 3] = ["33369213973_9d9bb4cc96_c", "34085369442_304b6bafd9_c", "34139872896_defdb2f8d9_c"];
 
-fn data(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/apriltag").join(name)
-}
-
 /// A list of the C library's: each tag's four corners. `NAME.txt` is its test's list
 /// (`refine_edges = false`), `NAME.refined.txt` its output with its default `refine_edges`.
-fn listed(file: &str) -> Vec<[DVec2; 4]> {
-    let text = std::fs::read_to_string(data(file)).expect("list");
+fn listed(dir: &Path, file: &str) -> Vec<[DVec2; 4]> {
+    let text = std::fs::read_to_string(dir.join(file)).expect("list");
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .map(|l| {
@@ -53,8 +51,9 @@ fn quantiles(mut v: Vec<f64>) -> (f64, f64) {
 fn finds_every_tag_the_c_library_finds_with_its_corners_and_no_false_ids() {
     let (mut matched, mut total, mut detections, mut listed_refined) = (0, 0, 0, 0);
     let (mut quad_errors, mut linear_errors, mut encoded_errors) = (Vec::new(), Vec::new(), Vec::new());
+    let Some(dir) = common::shared_data("apriltag") else { return };
     for name in PHOTOS {
-        let img = read_image(&data(&format!("{name}.jpg")), "photo").expect("photo");
+        let img = read_image(&dir.join(format!("{name}.jpg")), "photo").expect("photo");
         let gray = img.to_luma8();
         let found = detect::detect(&gray, &GrayF::from_image(&img, Transfer::Srgb), &["tag36h11"]).expect("detector");
         // The same tags refined on the stored (sRGB-encoded) values, as the C library refines.
@@ -71,7 +70,7 @@ fn finds_every_tag_the_c_library_finds_with_its_corners_and_no_false_ids() {
         }
         let near = |corners: &[DVec2; 4]| found.iter().find(|m| center(&m.raw_corners).distance(center(corners)) < 3.0);
         // The test's list (quad corners, unrefined): found, with the quad's corners.
-        let list = listed(&format!("{name}.txt"));
+        let list = listed(&dir, &format!("{name}.txt"));
         let mut here = 0;
         for corners in &list {
             if let Some(m) = near(corners) {
@@ -81,7 +80,7 @@ fn finds_every_tag_the_c_library_finds_with_its_corners_and_no_false_ids() {
         }
         // The C library's default output (edges refined on the stored values): umbra's refined
         // corners against its refined ones.
-        let refined = listed(&format!("{name}.refined.txt"));
+        let refined = listed(&dir, &format!("{name}.refined.txt"));
         for corners in &refined {
             let m =
                 near(corners).unwrap_or_else(|| panic!("{name}: C's refined tag at {:?} not found", center(corners)));

@@ -1,17 +1,17 @@
 //! Every family umbra detects, read from AprilRobotics' official tag images
-//! (tests/data/apriltag_imgs): each one enlarged to 16 px a cell on white paper, blurred by
+//! (`../shared/data/apriltag_imgs`, read in place): each one enlarged to 16 px a cell on white paper, blurred by
 //! σ 1 px, must read as its id with no wrong bit. (kornia-apriltag 0.2's tagCircle49h12 layout
 //! had two bits misplaced, so every such tag read 2 bits wrong; `detect::family_table` corrects
 //! it.)
 
-use std::path::PathBuf;
+mod common;
 
 use umbra::pose::detect;
 use umbra::pose::refine::GrayF;
 
 #[test]
 fn official_images_of_every_family_read_with_no_wrong_bit() {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/apriltag_imgs");
+    let Some(dir) = common::shared_data("apriltag_imgs") else { return };
     for (file, family, id) in [
         ("tag36_11_00042.png", "tag36h11", 42),
         ("tag41_12_00007.png", "tagStandard41h12", 7),

@@ -183,3 +183,19 @@ pub fn read_csv(path: &std::path::Path) -> (Vec<String>, Vec<std::collections::B
     let rows = records.into_iter().map(|r| header.iter().cloned().zip(r).collect()).collect();
     (header, rows)
 }
+
+/// A folder of test data from other public projects, read in place at `../shared/data/NAME`
+/// beside the repository (those files are not the project's to commit). Where it is absent (a
+/// fresh clone) the test prints `skipped: …` and passes; under `CI=true` the absence fails it.
+pub fn shared_data(name: &str) -> Option<std::path::PathBuf> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(name);
+    if dir.is_dir() {
+        return Some(dir);
+    }
+    let shown = format!("../shared/data/{name}");
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("{shown} not found (CI=true: the shared test data must be present)");
+    }
+    eprintln!("skipped: {shown} not found");
+    None
+}
