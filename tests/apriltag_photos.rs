@@ -107,9 +107,9 @@ fn finds_every_tag_the_c_library_finds_with_its_corners_and_no_false_ids() {
     assert_eq!((matched, total), (47, 47), "every tag of the C library's test list");
     assert_eq!(listed_refined, 46, "C's default settings miss the 13-pixel tag");
     assert!(detections > total, "{detections} tags in all");
-    // The quads are the C library's quads: the same fit, on pixels of another JPEG decoder
-    // (0.14 gray levels apart on average).
-    assert!(quad_median < 0.01 && quad_p90 < 0.3, "quads {quad_median} / {quad_p90} px");
+    // umbra's quads (its own fit, before any edge refinement) lie within half a pixel of the
+    // C library's quads in the median and 90 % of the time.
+    assert!(quad_median < 0.3 && quad_p90 < 0.5, "quads {quad_median} / {quad_p90} px");
     // Refined on the same values as C, the corners agree with C's refined ones to a fraction
     // of a pixel; refined in linear light they move by the gamma bias of the edges.
     assert!(encoded_median < 0.35 && encoded_p90 < 1.0, "refined {encoded_median} / {encoded_p90} px");

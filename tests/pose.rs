@@ -262,12 +262,14 @@ fn pose_on_finely_antialiased_frames_meets_the_judged_thresholds() {
 #[test]
 fn tags_in_large_frames_are_found() {
     for (w, h) in [(1280, 960), (1920, 1440)] {
-        let row = umbra::bench::marker_detection(w, h, 1).expect("bench scene");
+        let row = umbra::bench::marker_detection(w, h, 1, None).expect("bench scene");
         eprintln!(
-            "{w} × {h}: marker {:.0} px, found {}, corner error {:.3} px",
-            row.marker_px, row.found, row.corner_error_px
+            "{w} × {h}: marker {:.0} px, found {}, corner error {:.3} px, tracked {}",
+            row.marker_px, row.found, row.corner_error_px, row.tracked
         );
         assert_eq!(row.found, 1, "{w} × {h}");
+        // Found again from corners 3 px off, in a window around them, with the same corners.
+        assert!(row.tracked, "{w} × {h}: not tracked");
         assert!(row.corner_error_px < 0.1, "{w} × {h}: corners {} px off", row.corner_error_px);
     }
 }

@@ -301,14 +301,25 @@ pub struct MarkerBenchRow {
     pub detect_seconds: f64,
     /// Tags found (1 when all is well).
     pub found: usize,
+    /// Median seconds of `pose::detect::track`: the tag found again from corners 3 px off the
+    /// detected ones (the motion between two video frames), in a window around them.
+    pub track_seconds: f64,
+    /// Whether the tracker found the tag (the same id, corners within 0.5 px of detection's).
+    pub tracked: bool,
     /// Mean distance of the refined corners from the true ones, pixels.
     pub corner_error_px: f64,
     pub repeats: usize,
 }
 
 /// Renders a 10 cm tag36h11 (id 17) on white paper seen from 0.7 m at 45° elevation on a textured floor at
-/// `width × height` (50° vertical field of view, linear values) and times the detector on it.
-pub fn marker_detection(width: u32, height: u32, repeats: usize) -> Result<MarkerBenchRow> {
+/// `width × height` (50° vertical field of view, linear values) and times the detector and the
+/// tracker on it. With `save`, the frame is written there too (PNG), for other detectors.
+pub fn marker_detection(
+    width: u32,
+    height: u32,
+    repeats: usize,
+    save: Option<&std::path::Path>,
+) -> Result<MarkerBenchRow> {
     use crate::pose::refine::GrayF;
     let size = 0.1;
     let tag = crate::synth::marker::TagPattern::tag36h11(17)?;
@@ -331,9 +342,15 @@ pub fn marker_detection(width: u32, height: u32, repeats: usize) -> Result<Marke
         crate::render::FrameStyle { with_object: false, marker_size: size, light: DVec3::Z, sun_radius_deg: None };
     let frame = image::DynamicImage::ImageRgb8(crate::render::render_frame_with(&camera, &empty, style, &scenery));
     let gray = frame.to_luma8();
+    if let Some(path) = save {
+        crate::base::write_atomic(path, &crate::report::overlay::png_bytes_gray(&gray)?)?;
+    }
     let linear = GrayF::from_image(&frame, crate::base::images::Transfer::Linear);
     let truth = crate::pose::solve::object_corners(size).map(|p| camera.project(p).unwrap_or_default());
     let marker_px = (0..4).map(|i| truth[i].distance(truth[(i + 1) % 4])).fold(0.0, f64::max);
+    // A first, untimed call builds the family's code table, which is kept for the process.
+    crate::pose::detect::detect(&gray, &linear, &["tag36h11"])
+        .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
     let mut times = Vec::new();
     let mut found = Vec::new();
     for _ in 0..repeats.max(1) {
@@ -342,16 +359,30 @@ pub fn marker_detection(width: u32, height: u32, repeats: usize) -> Result<Marke
             .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
         times.push(started.elapsed().as_secs_f64());
     }
-    let corner_error_px = found
-        .iter()
-        .find(|m| m.id == 17)
-        .map_or(f64::NAN, |m| m.corners().iter().zip(&truth).map(|(c, t)| c.distance(*t)).sum::<f64>() / 4.0);
+    let tag17 = found.iter().find(|m| m.id == 17);
+    let corner_error_px =
+        tag17.map_or(f64::NAN, |m| m.corners().iter().zip(&truth).map(|(c, t)| c.distance(*t)).sum::<f64>() / 4.0);
+    // The tracker, from the corners moved 3 px as by the motion between two frames.
+    let previous = tag17.map_or(truth, |m| m.corners()).map(|c| c + glam::DVec2::new(3.0, -2.0));
+    let (mut track_times, mut tracked) = (Vec::new(), false);
+    for _ in 0..repeats.max(1) {
+        let started = Instant::now();
+        let again = crate::pose::detect::track(&gray, &linear, "tag36h11", 17, &previous)
+            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
+        track_times.push(started.elapsed().as_secs_f64());
+        tracked = match (again, tag17) {
+            (Some(t), Some(d)) => t.corners().iter().zip(d.corners()).all(|(a, b)| a.distance(b) < 0.5),
+            _ => false,
+        };
+    }
     Ok(MarkerBenchRow {
         width,
         height,
         marker_px,
         detect_seconds: median_of(&mut times),
         found: found.len(),
+        track_seconds: median_of(&mut track_times),
+        tracked,
         corner_error_px,
         repeats: repeats.max(1),
     })

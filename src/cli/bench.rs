@@ -33,6 +33,10 @@ pub struct BenchArgs {
     /// Skip the 1280 × 960 scenes.
     #[arg(long)]
     pub quick: bool,
+    /// Measure only the marker detector and tracker (and OpenCV's ArUco detector beside them,
+    /// when Python with cv2 is installed).
+    #[arg(long)]
+    pub markers: bool,
     /// Scorers to measure: cpu, gpu (any adapter, software ones too), or auto (the CPU, and
     /// the GPU when it is a hardware one).
     #[arg(long, default_value = "auto")]
@@ -49,6 +53,95 @@ struct BenchReport {
     photo_masks: Vec<PhotoBenchRow>,
     /// The marker detector on a rendered tag, 640 × 480 (and 1280 × 960 without `--quick`).
     marker_detection: Vec<MarkerBenchRow>,
+    /// OpenCV's ArUco detector on the same frames, where Python with cv2 is installed.
+    opencv: Option<OpenCvFigures>,
+}
+
+/// OpenCV's figures beside umbra's marker rows.
+#[derive(Debug, Serialize)]
+struct OpenCvFigures {
+    version: String,
+    /// What was run.
+    detector: &'static str,
+    /// One per marker row, in its order: median seconds and markers found.
+    rows: Vec<OpenCvRow>,
+}
+
+#[derive(Debug, Serialize, serde::Deserialize)]
+struct OpenCvRow {
+    seconds: f64,
+    found: usize,
+}
+
+/// The detector OpenCV's figures are of: its ArUco detector with AprilTag's tag36h11 dictionary
+/// and sub-pixel corner refinement, on the very frames umbra's rows time.
+const OPENCV_DETECTOR: &str = "cv2.aruco.ArucoDetector, DICT_APRILTAG_36h11, CORNER_REFINE_SUBPIX";
+
+const OPENCV_SCRIPT: &str = r#"
+import json, sys, time
+import cv2
+params = cv2.aruco.DetectorParameters()
+params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
+detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11), params)
+repeats = int(sys.argv[1])
+rows = []
+for path in sys.argv[2:]:
+    image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
+    detector.detectMarkers(image)  # a first, untimed call, as umbra's tables are built once
+    times, found = [], 0
+    for _ in range(repeats):
+        started = time.perf_counter()
+        corners, ids, _ = detector.detectMarkers(image)
+        times.append(time.perf_counter() - started)
+        found = 0 if ids is None else len(ids)
+    times.sort()
+    rows.append({"seconds": times[len(times) // 2], "found": found})
+print(json.dumps({"version": cv2.__version__, "rows": rows}))
+"#;
+
+/// OpenCV's detector timed on `frames` by `python3` (or `$UMBRA_PYTHON`); `None`, with a note,
+/// where Python or cv2 is missing or the script fails.
+fn opencv_figures(frames: &[PathBuf], repeats: usize) -> Option<OpenCvFigures> {
+    let python = std::env::var("UMBRA_PYTHON").unwrap_or_else(|_| "python3".into());
+    let output =
+        std::process::Command::new(&python).arg("-c").arg(OPENCV_SCRIPT).arg(repeats.to_string()).args(frames).output();
+    let output = match output {
+        Ok(o) if o.status.success() => o,
+        Ok(o) => {
+            let why = String::from_utf8_lossy(&o.stderr);
+            eprintln!("bench: no OpenCV figures ({})", why.lines().last().unwrap_or("the script failed"));
+            return None;
+        }
+        Err(e) => {
+            eprintln!("bench: no OpenCV figures ({python}: {e})");
+            return None;
+        }
+    };
+    #[derive(serde::Deserialize)]
+    struct Printed {
+        version: String,
+        rows: Vec<OpenCvRow>,
+    }
+    let printed: Printed = serde_json::from_slice(&output.stdout).ok()?;
+    Some(OpenCvFigures { version: printed.version, detector: OPENCV_DETECTOR, rows: printed.rows })
+}
+
+/// The marker rows at `sizes`, each frame saved in `dir` for OpenCV's run beside them.
+fn marker_rows(
+    sizes: &[(u32, u32)],
+    repeats: usize,
+    dir: &std::path::Path,
+) -> Result<(Vec<MarkerBenchRow>, Option<OpenCvFigures>)> {
+    eprintln!("bench: marker detection …");
+    let mut rows = Vec::new();
+    let mut frames = Vec::new();
+    for &(w, h) in sizes {
+        let frame = dir.join(format!("marker_{w}x{h}.png"));
+        rows.push(marker_detection(w, h, repeats, Some(&frame))?);
+        frames.push(frame);
+    }
+    let opencv = opencv_figures(&frames, repeats);
+    Ok((rows, opencv))
 }
 
 #[derive(Debug, Serialize)]
@@ -93,6 +186,24 @@ pub fn run(args: BenchArgs) -> Result<()> {
             .into())
         }
     };
+    let marker_sizes: &[(u32, u32)] = if args.quick { &[(640, 480)] } else { &[(640, 480), (1280, 960)] };
+    if args.markers {
+        let dir = tempfile_dir()?;
+        let rows = marker_rows(marker_sizes, args.repeats.max(5), &dir);
+        let _ = std::fs::remove_dir_all(&dir);
+        let (rows, opencv) = rows?;
+        let mut md = String::new();
+        marker_markdown(&mut md, &rows, opencv.as_ref());
+        print!("{md}");
+        if let Some(path) = &args.markdown {
+            write_atomic(path, md.as_bytes())?;
+        }
+        if let Some(path) = &args.json {
+            let json = serde_json::json!({ "machine": machine(), "marker_detection": rows, "opencv": opencv });
+            write_atomic(path, serde_json::to_string_pretty(&json)?.as_bytes())?;
+        }
+        return Ok(());
+    }
     let mut sizes = vec![(256, 256)];
     if !args.quick {
         sizes.push((1280, 960));
@@ -152,11 +263,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         .fold((0, f64::INFINITY), |best, r| if r.1 < best.1 { r } else { best });
     eprintln!("bench: photo masks 640 × 480 …");
     let photo = photo_masks(&dir, 640, 480, args.repeats.max(5));
+    let markers = marker_rows(marker_sizes, args.repeats.max(5), &dir);
     let _ = std::fs::remove_dir_all(&dir);
-    eprintln!("bench: marker detection …");
-    let sizes: &[(u32, u32)] = if args.quick { &[(640, 480)] } else { &[(640, 480), (1280, 960)] };
-    let markers =
-        sizes.iter().map(|&(w, h)| marker_detection(w, h, args.repeats.max(5))).collect::<umbra::Result<Vec<_>>>()?;
+    let (markers, opencv) = markers?;
     let report = BenchReport {
         machine: machine(),
         rows,
@@ -169,6 +278,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         },
         photo_masks: photo?,
         marker_detection: markers,
+        opencv,
     };
     let md = markdown(&report, cpu.name());
     print!("{md}");
@@ -229,23 +339,7 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
         );
     }
     let _ = writeln!(s);
-    let _ = writeln!(s, "## Marker detection (a 10 cm tag36h11 at 0.7 m, 45° elevation, rendered, medians)\n");
-    let _ = writeln!(s, "| frame | marker | detection | tags found | corner error | repeats |");
-    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
-    for m in &r.marker_detection {
-        let _ = writeln!(
-            s,
-            "| {} × {} | {:.0} px | {:.1} ms | {} | {:.3} px | {} |",
-            m.width,
-            m.height,
-            m.marker_px,
-            m.detect_seconds * 1e3,
-            m.found,
-            m.corner_error_px,
-            m.repeats
-        );
-    }
-    let _ = writeln!(s);
+    marker_markdown(&mut s, &r.marker_detection, r.opencv.as_ref());
     let _ = writeln!(
         s,
         "## Thesis Table 6 beside umbra ({table6_scorer} scorer, cube, 256 × 256, one cap as the thesis timed it)\n"
@@ -266,4 +360,34 @@ fn markdown(r: &BenchReport, table6_scorer: &str) -> String {
         );
     }
     s
+}
+
+/// The marker rows as Markdown, OpenCV's figures beside them where measured.
+fn marker_markdown(s: &mut String, rows: &[MarkerBenchRow], opencv: Option<&OpenCvFigures>) {
+    let _ = writeln!(s, "## Marker detection (a 10 cm tag36h11 at 0.7 m, 45° elevation, rendered, medians)\n");
+    let _ = writeln!(s, "| frame | marker | detection | tracking | OpenCV | tags found | corner error | repeats |");
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|");
+    for (i, m) in rows.iter().enumerate() {
+        let cv = opencv
+            .and_then(|o| o.rows.get(i))
+            .map_or("–".to_string(), |c| format!("{:.1} ms ({} found)", c.seconds * 1e3, c.found));
+        let track = if m.tracked { format!("{:.2} ms", m.track_seconds * 1e3) } else { "lost".to_string() };
+        let _ = writeln!(
+            s,
+            "| {} × {} | {:.0} px | {:.1} ms | {} | {} | {} | {:.3} px | {} |",
+            m.width,
+            m.height,
+            m.marker_px,
+            m.detect_seconds * 1e3,
+            track,
+            cv,
+            m.found,
+            m.corner_error_px,
+            m.repeats
+        );
+    }
+    let _ = writeln!(s);
+    if let Some(o) = opencv {
+        let _ = writeln!(s, "OpenCV {}: {} on the same frames.\n", o.version, o.detector);
+    }
 }

@@ -1,30 +1,34 @@
-//! Reading an AprilTag's code from a quad: the C library's `quad_decode`, step for step, with
-//! its pixel-center convention, and for tags too small for it, a fit of the cells to the pixels.
+//! Reading an AprilTag's code from a quad: each cell's brightness against a local black/white
+//! model, and for tags too small for that, a fit of the cells to the pixels.
 //!
-//! Why umbra decodes itself: kornia-apriltag 0.2 reads each bit cell by bilinear interpolation
-//! with pixel (i, j) at (i, j), while the quad's corners (and C's `value_for_pixel`) put it at
-//! (i + 0.5, j + 0.5). Its bit samples sit half a pixel up and to the left of the cells'
-//! centers, a fifth of a cell on a tag 20 pixels wide; and umbra's second read needs the first.
+//! The sampled read ([`sampled_cells`]):
+//! 1. Cell centres from the homography of the tag's square onto the quad. Each cell's
+//!    brightness is the mean of nine bilinear samples over its central 40 %: one point sample
+//!    is easily a neighbour's light on a blurred or slightly misfitted quad, while the cell's
+//!    middle is its own.
+//! 2. The black/white model: the cells known before the code is read, the light ring just
+//!    outside the black border and the border itself, each fitted with a plane in tag
+//!    coordinates (light falls off across a tag in a photo; a plane is the simplest model that
+//!    follows it). The ring must be the lighter at the centre (the darker for families with a
+//!    reversed border). A cell's value is its brightness minus the two planes' mean there.
+//! 3. Blur spreads each cell into its four neighbours; a Laplacian (AprilTag's published
+//!    `decode_sharpening` of 0.25, Wang & Olson 2016) takes the spread back, the grid's edge
+//!    continued by its own cells.
+//! 4. The code word is the bits' signs, read in each of the four rotations through the cell
+//!    tables of [`BitCells`], and looked up in the family's table within `max_hamming` wrong
+//!    bits. The decision margin is the smaller of the mean |value| of the white and of the black
+//!    bits, gray levels of the image read.
 //!
-//! The sampled read (C's `quad_decode`):
-//! 1. Gray models: the pixels under the white ring just outside the black border and under the
-//!    border's own cells, each fitted with a plane in tag coordinates (light falls off across
-//!    a tag in a photo). The ring must be the lighter at the centre (the darker for families
-//!    with a reversed border).
-//! 2. Each bit's cell is sampled at its center; its value is the sample minus the two planes'
-//!    mean there.
-//! 3. The cells are sharpened by a Laplacian (`sharpening` × 4-neighbour difference), which
-//!    undoes some of the blur between neighbouring cells.
-//! 4. The code word is the bits' signs; it is looked up in the family's table in each of the
-//!    four rotations, accepted within `max_hamming` wrong bits. The decision margin is the
-//!    smaller of the mean |value| of the white and of the black bits.
+//! Why umbra reads the cells itself: kornia-apriltag 0.2 samples each cell with pixel (i, j) at
+//! (i, j), while its quads put it at (i + 0.5, j + 0.5): its samples sit half a pixel off the
+//! cells' centres, a fifth of a cell on a tag 20 pixels wide; and the modelled read needs the
+//! first.
 //!
-//! The modelled read: below about 3 pixels a cell, a point sample at a cell's center is mostly
-//! its neighbours. It lowers the smallest tag found every time on rendered frames from 14.3 to
-//! 13 pixels, and finds 7 more of the tags on AprilTag's test photos' cubes. There every pixel
-//! over the tag is modelled
-//! as the cells' brightness seen through the pixel's footprint and a Gaussian blur, and the
-//! cells' brightness is solved for in least squares, at the blur that fits best. The sampled
+//! The modelled read: below about 3 pixels a cell, the cell's middle is mostly its
+//! neighbours. It lowers the smallest tag found every time on rendered frames to 13 pixels, and
+//! finds more of the tags on AprilTag's test photos' cubes. There every pixel over the tag is
+//! modelled as the cells' brightness seen through the pixel's footprint and a Gaussian blur, and
+//! the cells' brightness is solved for in least squares, at the blur that fits best. The sampled
 //! read has to come within [`MODEL_GATE_BITS`] of the same id in the same rotation first, so a
 //! texture gets no second, independent chance to pass for a code.
 
@@ -47,35 +51,38 @@ pub struct DecodedTag {
     pub printed: [DVec2; 4],
 }
 
-/// A plane `a·x + b·y + c` fitted to gray values at tag coordinates (C's `graymodel`).
+/// A plane `v = a·x + b·y + c` fitted by least squares to gray values at tag coordinates.
 #[derive(Default)]
-struct GrayModel {
-    /// Normal equations: Σ [x y 1]ᵀ[x y 1] and Σ [x y 1]ᵀ v.
-    ata: [[f64; 3]; 3],
-    atb: [f64; 3],
+struct PlaneFit {
+    /// Σ of [x y 1]ᵀ[x y 1] and of [x y 1]ᵀ v over the samples.
+    normal: DMat3,
+    rhs: DVec3,
+    count: usize,
 }
 
-impl GrayModel {
-    fn add(&mut self, x: f64, y: f64, v: f64) {
-        let row = [x, y, 1.0];
-        for i in 0..3 {
-            for j in 0..3 {
-                self.ata[i][j] += row[i] * row[j];
-            }
-            self.atb[i] += row[i] * v;
-        }
+impl PlaneFit {
+    fn add(&mut self, t: DVec2, v: f64) {
+        let row = t.extend(1.0);
+        self.normal += DMat3::from_cols(row * row.x, row * row.y, row * row.z);
+        self.rhs += row * v;
+        self.count += 1;
     }
 
-    /// The fitted plane, or the mean when the samples lie on a line (a tag cut by the frame).
-    fn solve(&self) -> [f64; 3] {
-        let m = DMat3::from_cols_array_2d(&self.ata).transpose();
-        if m.determinant().abs() > 1e-9 {
-            let c = m.inverse() * DVec3::from_array(self.atb);
-            return c.to_array();
+    /// The plane's value at `t`: `(a, b, c)`; the samples' mean where they do not span a
+    /// plane (a tag cut by the frame's edge leaves only a line of them).
+    fn solve(&self) -> Option<DVec3> {
+        if self.count == 0 {
+            return None;
         }
-        let n = self.ata[2][2].max(1.0);
-        [0.0, 0.0, self.atb[2] / n]
+        if self.normal.determinant().abs() > 1e-9 {
+            return Some(self.normal.inverse() * self.rhs);
+        }
+        Some(DVec3::new(0.0, 0.0, self.rhs.z / self.count as f64))
     }
+}
+
+fn plane_at(plane: DVec3, t: DVec2) -> f64 {
+    plane.x * t.x + plane.y * t.y + plane.z
 }
 
 /// The tag coordinate ([−1, 1], AprilTag's) of position `u` along a side `width` cells wide.
@@ -135,29 +142,44 @@ struct Match {
     decision_margin: f64,
 }
 
+/// Where each code bit lies in the cell grid, in each of the four rotations of the quad: the
+/// layout's cell of bit `i` turned `r` quarter turns, (x, y) → (W − 1 − y, x) on a grid of `W`
+/// cells at the border, as index into [`Cells::values`].
+struct BitCells {
+    index: [Vec<usize>; 4],
+}
+
+impl BitCells {
+    fn new(family: &TagFamily, cells: &Cells) -> BitCells {
+        let width = family.width_at_border as i64;
+        let index = std::array::from_fn(|rotation| {
+            (0..family.nbits)
+                .map(|i| {
+                    let (mut x, mut y) = (i64::from(family.bit_x[i]), i64::from(family.bit_y[i]));
+                    for _ in 0..rotation {
+                        (x, y) = (width - 1 - y, x);
+                    }
+                    cells.index(x, y)
+                })
+                .collect()
+        });
+        BitCells { index }
+    }
+}
+
 fn best_match(family: &TagFamily, cells: &Cells) -> Option<Match> {
-    let width = family.width_at_border as i64;
+    let bits = BitCells::new(family, cells);
+    // The margin does not depend on the rotation: the same cells, read in another order.
+    let values = || bits.index[0].iter().map(|&k| cells.values[k]);
+    let mean_of = |light: bool| {
+        let chosen: Vec<f64> = values().filter(|v| (*v > 0.0) == light).map(f64::abs).collect();
+        chosen.iter().sum::<f64>() / chosen.len().max(1) as f64
+    };
+    let decision_margin = mean_of(true).min(mean_of(false));
     let mut best: Option<Match> = None;
-    for rotation in 0..4 {
-        let (mut code, mut white_sum, mut white_n, mut black_sum, mut black_n) = (0u64, 0.0, 0u32, 0.0, 0u32);
-        for i in 0..family.nbits {
-            let (mut x, mut y) = (i64::from(family.bit_x[i]), i64::from(family.bit_y[i]));
-            for _ in 0..rotation {
-                // The cell map of `turn` on the grid of `width` cells: (x, y) → (W−1−y, x).
-                (x, y) = (width - 1 - y, x);
-            }
-            let v = cells.values[cells.index(x, y)];
-            code <<= 1;
-            if v > 0.0 {
-                code |= 1;
-                white_sum += v;
-                white_n += 1;
-            } else {
-                black_sum -= v;
-                black_n += 1;
-            }
-        }
-        let decision_margin = (white_sum / f64::from(white_n.max(1))).min(black_sum / f64::from(black_n.max(1)));
+    for (rotation, index) in bits.index.iter().enumerate() {
+        // Bit 0 of the layout is the code word's most significant bit.
+        let code = index.iter().fold(0u64, |code, &k| (code << 1) | u64::from(cells.values[k] > 0.0));
         for (id, &word) in family.code_data.iter().enumerate() {
             let hamming = (code ^ word as u64).count_ones();
             if best.is_none_or(|b| hamming < b.hamming) {
@@ -221,88 +243,83 @@ pub fn decode_quad(
     })
 }
 
-/// Steps 1–3: the bit cells sampled at their centers, thresholded by the gray models and
-/// sharpened. `project` maps tag coordinates ([−1, 1]²) to the image.
+/// Offsets of a cell's nine samples from its centre, in cells: its central 40 %.
+const CELL_SAMPLE_OFFSETS: [f64; 3] = [-0.2, 0.0, 0.2];
+
+/// Steps 1–3 of the sampled read: every cell of the grid (the ring outside the border
+/// included) measured over its middle, the black/white planes fitted to the ring and the
+/// border, the cells taken relative to the planes' mean and sharpened. `project` maps tag
+/// coordinates ([−1, 1]², AprilTag's) to the image.
 fn sampled_cells(
     gray: &GrayF,
     family: &TagFamily,
     project: &dyn Fn(DVec2) -> Option<DVec2>,
     sharpening: f64,
 ) -> Option<Cells> {
-    let width = family.width_at_border;
-    let w = width as f64;
-    // 1. The gray models: (start x, start y, step x, step y, white) in cells, as C's table.
-    let rings = [
-        (-0.5, 0.5, 0.0, 1.0, true),
-        (0.5, 0.5, 0.0, 1.0, false),
-        (w + 0.5, 0.5, 0.0, 1.0, true),
-        (w - 0.5, 0.5, 0.0, 1.0, false),
-        (0.5, -0.5, 1.0, 0.0, true),
-        (0.5, 0.5, 1.0, 0.0, false),
-        (0.5, w + 0.5, 1.0, 0.0, true),
-        (0.5, w - 0.5, 1.0, 0.0, false),
-    ];
-    let (mut white, mut black) = (GrayModel::default(), GrayModel::default());
-    for (x0, y0, dx, dy, is_white) in rings {
-        for i in 0..width {
-            let t = DVec2::new(tag_coordinate(x0 + i as f64 * dx, width), tag_coordinate(y0 + i as f64 * dy, width));
-            let Some(p) = project(t) else { continue };
-            // The pixel the point falls in (C: "don't round").
-            if !(p.x >= 0.0 && p.y >= 0.0 && p.x < gray.width as f64 && p.y < gray.height as f64) {
+    let width = family.width_at_border as i64;
+    let mut cells = Cells::new(family);
+    let (total, min_coord) = (cells.total as i64, cells.min_coord);
+    let tag_point = |u: f64, v: f64| DVec2::new(tag_coordinate(u, width as usize), tag_coordinate(v, width as usize));
+    // 1. Each cell's mean brightness over its middle; `None` where no sample lands in the frame.
+    let mut brightness: Vec<Option<f64>> = vec![None; cells.values.len()];
+    for y in min_coord..min_coord + total {
+        for x in min_coord..min_coord + total {
+            let (mut sum, mut count) = (0.0, 0u32);
+            for dy in CELL_SAMPLE_OFFSETS {
+                for dx in CELL_SAMPLE_OFFSETS {
+                    let t = tag_point(x as f64 + 0.5 + dx, y as f64 + 0.5 + dy);
+                    if let Some(v) = project(t).and_then(|p| gray.sample(p)) {
+                        sum += v;
+                        count += 1;
+                    }
+                }
+            }
+            brightness[cells.index(x, y)] = (count > 0).then(|| sum / f64::from(count));
+        }
+    }
+    // 2. The planes of the ring (one cell outside the border) and of the border's cells.
+    let (mut ring, mut border) = (PlaneFit::default(), PlaneFit::default());
+    for y in -1..=width {
+        for x in -1..=width {
+            let on_ring = x == -1 || y == -1 || x == width || y == width;
+            let on_border = !on_ring && (x == 0 || y == 0 || x == width - 1 || y == width - 1);
+            if !(on_ring || on_border) || x < min_coord || y < min_coord {
                 continue;
             }
-            let v = f64::from(gray.data[p.y as usize * gray.width + p.x as usize]);
-            if is_white {
-                white.add(t.x, t.y, v)
+            let Some(v) = brightness[cells.index(x, y)] else { continue };
+            let t = tag_point(x as f64 + 0.5, y as f64 + 0.5);
+            if on_ring {
+                ring.add(t, v);
             } else {
-                black.add(t.x, t.y, v)
+                border.add(t, v);
             }
         }
     }
-    if white.ata[2][2] < 1.0 || black.ata[2][2] < 1.0 {
+    let (ring, border) = (ring.solve()?, border.solve()?);
+    if (ring.z - border.z < 0.0) != family.reversed_border {
         return None;
     }
-    let (white, black) = (white.solve(), black.solve());
-    // The ring must be lighter than the border (darker for reversed families), as C checks.
-    if (white[2] - black[2] < 0.0) != family.reversed_border {
-        return None;
+    for y in min_coord..min_coord + total {
+        for x in min_coord..min_coord + total {
+            let k = cells.index(x, y);
+            let t = tag_point(x as f64 + 0.5, y as f64 + 0.5);
+            cells.values[k] = brightness[k].map_or(0.0, |v| v - 0.5 * (plane_at(ring, t) + plane_at(border, t)));
+        }
     }
-    let threshold = |t: DVec2| {
-        let plane = |c: [f64; 3]| c[0] * t.x + c[1] * t.y + c[2];
-        (plane(white) + plane(black)) / 2.0
-    };
-
-    // 2. The bit cells' values (cells without a bit stay 0).
-    let mut cells = Cells::new(family);
-    for i in 0..family.nbits {
-        let (bx, by) = (i64::from(family.bit_x[i]), i64::from(family.bit_y[i]));
-        let t = DVec2::new(tag_coordinate(bx as f64 + 0.5, width), tag_coordinate(by as f64 + 0.5, width));
-        let Some(p) = project(t) else { continue };
-        let Some(v) = gray.sample(p) else { continue };
-        let k = cells.index(bx, by);
-        cells.values[k] = v - threshold(t);
-    }
-
-    // 3. Sharpening.
-    let total = cells.total;
+    // 3. The spread taken back; beyond the grid's edge, the edge cell itself.
     let values = &cells.values;
-    let laplacian: Vec<f64> = (0..total * total)
-        .map(|k| {
-            let (x, y) = ((k % total) as i64, (k / total) as i64);
-            let at = |dx: i64, dy: i64| {
-                let (xx, yy) = (x + dx, y + dy);
-                if xx < 0 || yy < 0 || xx >= total as i64 || yy >= total as i64 {
-                    0.0
-                } else {
-                    values[yy as usize * total + xx as usize]
-                }
-            };
-            4.0 * at(0, 0) - at(-1, 0) - at(1, 0) - at(0, -1) - at(0, 1)
-        })
-        .collect();
-    for (v, l) in cells.values.iter_mut().zip(&laplacian) {
-        *v += sharpening * l;
+    let at = |x: i64, y: i64| {
+        let (x, y) = (x.clamp(min_coord, min_coord + total - 1), y.clamp(min_coord, min_coord + total - 1));
+        values[((y - min_coord) * total + (x - min_coord)) as usize]
+    };
+    let mut sharpened = Vec::with_capacity(values.len());
+    for y in min_coord..min_coord + total {
+        for x in min_coord..min_coord + total {
+            let laplacian = 4.0 * at(x, y) - at(x - 1, y) - at(x + 1, y) - at(x, y - 1) - at(x, y + 1);
+            sharpened.push(at(x, y) + sharpening * laplacian);
+        }
     }
+    cells.values = sharpened;
     Some(cells)
 }
 

@@ -12,11 +12,11 @@
 
 use glam::DVec2;
 use kornia_apriltag::family::{TagFamily, TagFamilyKind};
-use kornia_apriltag::DecodeTagsConfig;
 
-use super::decode::decode_quad;
-use super::quads::{kornia_image, quad_candidates};
+use super::decode::{decode_quad, DecodedTag};
+use super::quads::{LocalRange, QuadCandidate, QuadSearch};
 use super::refine::{refine_corners, EdgeLine, GrayF, Refined};
+use rayon::prelude::*;
 
 /// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
 /// square is a black border on white (which the edge refinement measures).
@@ -106,7 +106,17 @@ impl Detected {
 /// and (1, 2) instead of the C library's (1, 3) and (2, 2), so every such tag read 2 bits wrong
 /// (its official images, `tests/tag_families.rs`). The other families' layouts match the C
 /// library's.
-pub fn family_table(kind: &TagFamilyKind) -> Result<TagFamily, String> {
+pub fn family_table(kind: &TagFamilyKind) -> Result<&'static TagFamily, String> {
+    // Built once per family and kept: a table holds its quick-decode map of every code within
+    // the corrected bits (some 390 000 entries for tag36h11), which took a few milliseconds to
+    // build, more than tracking a marker costs.
+    static TABLES: std::sync::OnceLock<std::sync::Mutex<Vec<(TagFamilyKind, &'static TagFamily)>>> =
+        std::sync::OnceLock::new();
+    let tables = TABLES.get_or_init(Default::default);
+    let mut tables = tables.lock().map_err(|_| "the tag tables' lock was poisoned".to_string())?;
+    if let Some((_, table)) = tables.iter().find(|(k, _)| k == kind) {
+        return Ok(table);
+    }
     let mut table = TagFamily::try_from(kind).map_err(|e| e.to_string())?;
     if *kind == TagFamilyKind::TagCircle49H12 && table.bit_x.len() == 50 && table.bit_x[46] == -2 {
         (table.bit_x[46], table.bit_y[46]) = (1, 3);
@@ -114,6 +124,9 @@ pub fn family_table(kind: &TagFamilyKind) -> Result<TagFamily, String> {
         table.bit_x.truncate(table.nbits);
         table.bit_y.truncate(table.nbits);
     }
+    // A few tables for the life of the process (one per family used, nine at most).
+    let table: &'static TagFamily = Box::leak(Box::new(table));
+    tables.push((kind.clone(), table));
     Ok(table)
 }
 
@@ -164,10 +177,7 @@ pub fn detect_with_cut(
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
         .collect::<Result<_, _>>()?;
-    let mut config =
-        DecodeTagsConfig::new(infos.iter().map(|f| f.kind.clone()).collect()).map_err(|e| e.to_string())?;
-    // The full image, as AprilTag's own test runs it (kornia's default halves it).
-    config.downscale_factor = 1;
+    let search = quad_search(&infos);
     let linear8 = image::GrayImage::from_raw(
         gray.width(),
         gray.height(),
@@ -175,65 +185,155 @@ pub fn detect_with_cut(
     )
     .ok_or("linear image of another size")?;
     // The families' code tables and layouts (border width, polarity).
-    let tables: Vec<TagFamily> = infos.iter().map(|f| family_table(&f.kind)).collect::<Result<_, _>>()?;
-    // Each pass thresholds one image and decodes its quads on the same values.
-    let passes = [(kornia_image(gray)?, GrayF::from_luma(gray)), (kornia_image(&linear8)?, GrayF::from_luma(&linear8))];
-    let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
-    for split in THRESHOLD_SPLITS {
-        for (image, values) in &passes {
-            for quad in quad_candidates(image, &config, split)? {
-                for (info, family) in infos.iter().zip(&tables) {
-                    if family.reversed_border != quad.reversed {
-                        continue;
+    let tables: Vec<&TagFamily> = infos.iter().map(|f| family_table(&f.kind)).collect::<Result<_, _>>()?;
+    // Each pass thresholds one image at one split and decodes its quads on the same values;
+    // the passes run in parallel, and their reads are merged in a fixed order (split by split,
+    // the stored values first), so the result does not depend on the threads.
+    // A frame stored in linear light is its own linear image: each split runs once.
+    let mut images = vec![(LocalRange::new(gray), GrayF::from_luma(gray))];
+    if linear8 != *gray {
+        images.push((LocalRange::new(&linear8), GrayF::from_luma(&linear8)));
+    }
+    let count = images.len();
+    let passes: Vec<(f32, usize)> = THRESHOLD_SPLITS.iter().flat_map(|&s| (0..count).map(move |i| (s, i))).collect();
+    let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = passes
+        .par_iter()
+        .map(|&(split, i)| {
+            let (range, values) = &images[i];
+            let mut reads = Vec::new();
+            for quad in range.quads(split, &search) {
+                for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
+                    if let Some((tag, raw)) = read_quad(values, &quad, info, family, split) {
+                        reads.push((f, tag, raw));
                     }
-                    // Each extra pass is another chance for a texture to pass for a code within
-                    // the corrected bits: the extra splits keep only families whose codes lie at
-                    // least 11 bits apart (tag36h11 and the larger ones; a tag25h9 was read on a
-                    // textured floor).
-                    if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
-                        continue;
-                    }
-                    let max_hamming = u32::from(family.quick_decode.max_hamming());
-                    let Some(tag) = decode_quad(values, family, quad.corners, max_hamming, SHARPENING) else {
-                        continue;
-                    };
-                    if tag.decision_margin < MIN_DECISION_MARGIN {
-                        continue;
-                    }
-                    let [tl, tr, br, bl] = tag.printed;
-                    let raw = [bl, br, tr, tl];
-                    if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
-                        if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
-                            let margin = tag.decision_margin as f32;
-                            cut.push(Detected::new(info.name, tag.id, tag.hamming as u8, margin, raw, None));
-                        }
-                        continue;
-                    }
-                    let center = raw.iter().copied().sum::<DVec2>() / 4.0;
-                    let seen = out.iter().any(|m| {
-                        let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
-                        m.family == info.name && m.id == tag.id && other.distance(center) < 0.25 * m.area_px.sqrt()
-                    });
-                    if seen {
-                        continue;
-                    }
-                    let refined =
-                        if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
-                    out.push(Detected::new(
-                        info.name,
-                        tag.id,
-                        tag.hamming as u8,
-                        tag.decision_margin as f32,
-                        raw,
-                        refined,
-                    ));
                 }
             }
+            reads
+        })
+        .collect();
+    let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
+    for (f, tag, raw) in reads.into_iter().flatten() {
+        let (info, family) = (&infos[f], tables[f]);
+        if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
+            if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
+                let margin = tag.decision_margin as f32;
+                cut.push(Detected::new(info.name, tag.id, tag.hamming as u8, margin, raw, None));
+            }
+            continue;
+        }
+        let center = raw.iter().copied().sum::<DVec2>() / 4.0;
+        let seen = out.iter().any(|m| {
+            let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
+            m.family == info.name && m.id == tag.id && other.distance(center) < 0.25 * m.area_px.sqrt()
+        });
+        if !seen {
+            out.push(finish(linear, info, family, &tag, raw));
         }
     }
     // A cut marker also found whole (another quad of it) is not cut.
     cut.retain(|c| !out.iter().any(|m| m.family == c.family && m.id == c.id));
     Ok((out, cut))
+}
+
+/// The quads `infos`' families need: the smallest family's square and the borders they have.
+fn quad_search(infos: &[FamilyInfo]) -> QuadSearch {
+    let layouts: Vec<(usize, bool)> = infos
+        .iter()
+        .filter_map(|f| family_table(&f.kind).ok())
+        .map(|t| (t.width_at_border, t.reversed_border))
+        .collect();
+    QuadSearch {
+        min_width_cells: layouts.iter().map(|l| l.0).min().unwrap_or(3),
+        normal: layouts.iter().any(|l| !l.1),
+        reversed: layouts.iter().any(|l| l.1),
+    }
+}
+
+/// `family`'s code read from `quad` on `values`, with the tag's corners in marker-frame order;
+/// `None` when the quad's polarity is not the family's, no id is near enough, or the read is
+/// not sure enough.
+fn read_quad(
+    values: &GrayF,
+    quad: &QuadCandidate,
+    info: &FamilyInfo,
+    family: &TagFamily,
+    split: f32,
+) -> Option<(DecodedTag, [DVec2; 4])> {
+    if family.reversed_border != quad.reversed {
+        return None;
+    }
+    // Each extra pass is another chance for a texture to pass for a code within the corrected
+    // bits: the extra splits keep only families whose codes lie at least 11 bits apart
+    // (tag36h11 and the larger ones; a tag25h9 was read on a textured floor).
+    if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
+        return None;
+    }
+    let max_hamming = u32::from(family.quick_decode.max_hamming());
+    let tag = decode_quad(values, family, quad.corners, max_hamming, SHARPENING)?;
+    if tag.decision_margin < MIN_DECISION_MARGIN {
+        return None;
+    }
+    let [tl, tr, br, bl] = tag.printed;
+    Some((tag, [bl, br, tr, tl]))
+}
+
+/// The detection of a decoded tag: its corners refined on `linear` where the family has a
+/// black border on white.
+fn finish(linear: &GrayF, info: &FamilyInfo, family: &TagFamily, tag: &DecodedTag, raw: [DVec2; 4]) -> Detected {
+    let refined = if family.reversed_border { None } else { refine_corners(linear, raw, family.width_at_border) };
+    Detected::new(info.name, tag.id, tag.hamming as u8, tag.decision_margin as f32, raw, refined)
+}
+
+/// The marker `family_name` `id` found again near `previous` (its corners in the last frame,
+/// marker-frame order): only a window around them is thresholded and searched, so a tracked
+/// marker costs a small fraction of a whole frame's detection. The window reaches half the
+/// marker's side (plus 8 px) beyond its corners, room for the motion between two video frames
+/// and for the white ring. `None` when the marker is not found whole inside the window (it
+/// moved further, left the frame or is covered): the caller then detects in the whole frame.
+pub fn track(
+    gray: &image::GrayImage,
+    linear: &GrayF,
+    family_name: &str,
+    id: u32,
+    previous: &[DVec2; 4],
+) -> Result<Option<Detected>, String> {
+    let info = family_by_name(family_name).ok_or_else(|| format!("unknown marker family {family_name:?}"))?;
+    let family = family_table(&info.kind)?;
+    let search = quad_search(std::slice::from_ref(&info));
+    let (w, h) = gray.dimensions();
+    if !previous.iter().all(|c| c.is_finite()) || w == 0 || h == 0 {
+        return Ok(None);
+    }
+    let reach = 0.5 * mean_side(previous) + 8.0;
+    let (lo, hi) = previous
+        .iter()
+        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(a, b), c| (a.min(*c), b.max(*c)));
+    let x0 = (lo.x - reach).floor().clamp(0.0, f64::from(w - 1)) as u32;
+    let y0 = (lo.y - reach).floor().clamp(0.0, f64::from(h - 1)) as u32;
+    let x1 = (hi.x + reach).ceil().clamp(f64::from(x0 + 1), f64::from(w)) as u32;
+    let y1 = (hi.y + reach).ceil().clamp(f64::from(y0 + 1), f64::from(h)) as u32;
+    let window = image::imageops::crop_imm(gray, x0, y0, x1 - x0, y1 - y0).to_image();
+    let offset = DVec2::new(f64::from(x0), f64::from(y0));
+    let (range, values) = (LocalRange::new(&window), GrayF::from_luma(&window));
+    let predicted = previous.iter().copied().sum::<DVec2>() / 4.0;
+    // The splits in turn, the next only when the last did not find the marker.
+    for split in THRESHOLD_SPLITS {
+        let found = range
+            .quads(split, &search)
+            .iter()
+            .filter_map(|quad| read_quad(&values, quad, &info, family, split))
+            .filter(|(tag, _)| tag.id == id)
+            .map(|(tag, raw)| (tag, raw.map(|c| c + offset)))
+            .filter(|(_, raw)| !reaches_frame_edge(raw, family.width_at_border, (w, h)))
+            .min_by(|a, b| {
+                let d = |raw: &[DVec2; 4]| (raw.iter().copied().sum::<DVec2>() / 4.0).distance(predicted);
+                d(&a.1).total_cmp(&d(&b.1))
+            });
+        if let Some((tag, raw)) = found {
+            return Ok(Some(finish(linear, &info, family, &tag, raw)));
+        }
+    }
+    Ok(None)
 }
 
 /// Whether a tag's white ring (one cell outside its black border) leaves the frame: such a tag

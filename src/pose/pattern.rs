@@ -18,10 +18,8 @@
 use std::path::Path;
 
 use glam::{DMat3, DVec2, DVec3};
-use kornia_apriltag::family::TagFamilyKind;
-use kornia_apriltag::DecodeTagsConfig;
 
-use super::quads::kornia_image;
+use super::quads::{LocalRange, QuadSearch};
 
 use super::detect::Detected;
 use super::refine::{refine_corners, GrayF};
@@ -167,15 +165,12 @@ pub fn sample_cells(rgb: &image::RgbImage, corners: [DVec2; 4], ratio: f64) -> O
     Some(out)
 }
 
-/// Quads of dark inside and light outside in `gray` (kornia's stages at AprilTag's settings),
-/// each as four corners clockwise in the image (y down).
+/// Quads of dark inside and light outside in `gray` (the threshold in the middle of each
+/// tile's range), each as four corners clockwise in the image (y down). The pattern's black
+/// square is at least 8 px wide (its 16 × 16 samples cover the central half).
 pub fn quad_candidates(gray: &image::GrayImage) -> Result<Vec<[DVec2; 4]>, String> {
-    let mut config = DecodeTagsConfig::new(vec![TagFamilyKind::Tag36H11]).map_err(|e| e.to_string())?;
-    config.downscale_factor = 1;
-    config.normal_border = true;
-    config.reversed_border = false;
-    let quads = super::quads::quad_candidates(&kornia_image(gray)?, &config, 0.5)?;
-    Ok(quads.iter().filter(|q| !q.reversed).map(|q| q.corners).collect())
+    let search = QuadSearch { min_width_cells: 8, normal: true, reversed: false };
+    Ok(LocalRange::new(gray).quads(0.5, &search).iter().map(|q| q.corners).collect())
 }
 
 /// Finds `pattern` in the frame: `rgb` (stored values, as the pattern was trained on), `gray`

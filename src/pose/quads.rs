@@ -1,24 +1,37 @@
-//! Quad candidates: the dark squares with a light surround (or the reverse) in a gray frame.
-//! kornia-apriltag's stages (AprilTag 3's adaptive threshold, connected components and gradient
-//! clusters) give each boundary between a dark and a light region as a cluster of points;
-//! umbra fits the quads to them itself ([`fit_quad`], AprilTag's `fit_quad` in f64). Both marker
-//! detectors start here: AprilTags are decoded from these quads by [`super::decode`], ARToolKit
-//! patterns matched by [`super::pattern`].
+//! Quad candidates: the dark squares with a light surround (or the reverse) in a gray frame,
+//! the first stage of every marker umbra reads (AprilTags are decoded from these quads by
+//! [`super::decode`], ARToolKit patterns matched by [`super::pattern`]).
 //!
-//! Why umbra fits the quads: kornia 0.2's quad fit keeps the running sums of its line fits in
-//! f32. Their windowed differences lose the line error to rounding once the coordinates reach a
-//! few hundred pixels, the outline then bends "everywhere" and the true corners drop out of the
-//! strongest bends: in 1280 × 960 and larger frames kornia found almost no tag of 80 px and more
-//! (`umbra bench`'s marker rows; the C library, in f64, found them all).
+//! 1. The threshold ([`LocalRange`]): AprilTag 3's local threshold (Wang & Olson 2016): the
+//!    frame cut into 4 × 4-pixel tiles, each tile's darkest and brightest value taken over its
+//!    3 × 3 tiles, a pixel dark below `split` of that range, and no decision in tiles whose
+//!    range is under 5 gray levels. The ranges are computed once per frame; each split only
+//!    compares.
+//! 2. The outlines ([`trace_outlines`]): every boundary between dark and not-dark pixels,
+//!    followed along the pixel edges ("cracks") from a raster scan, each edge once (border
+//!    following as in Suzuki & Abe 1985, on cracks rather than pixels). A dark region's outer
+//!    boundary comes out clockwise on the screen, a light hole's counter-clockwise, which gives
+//!    each outline its polarity, and its points (the cracks' midpoints) come in order, so no
+//!    ordering by angle is needed. Dark regions are 4-connected: two tags touching at a corner
+//!    stay apart.
+//! 3. The outline's running sums for line fits, each crack weighted by the contrast across it
+//!    (an edge the threshold drew through flat gray counts for little), in f64 and relative to
+//!    the centroid.
+//! 4. The corners: the outline's extreme points as first guesses (each a vertex of a convex
+//!    quadrilateral), then a local search that moves each corner to where its two sides fit
+//!    their lines best ([`corner_indices`]).
+//! 5. The sides: a total-least-squares line fitted to each side's points, the ends next to the
+//!    corners left out; the corners are the lines' intersections, good to a small fraction of a
+//!    pixel (`tests` below).
+//! 6. Acceptance: straight sides, the fitted corners near the outline's, a least area, no corner
+//!    within 10° of flat or of a spike, turning clockwise.
+//!
+//! Why umbra finds the quads itself: kornia-apriltag 0.2's quad fit keeps its running sums in
+//! f32 and in 1280 × 960 and larger frames found almost no tag of 80 px and more; its
+//! components and boundary clusters (a union-find over every pixel, hash maps of boundary
+//! points) took 7 ms of a 640 × 480 frame, where the crack outlines take a fraction of that.
 
 use glam::DVec2;
-use kornia_apriltag::segmentation::{find_connected_components, find_gradient_clusters_cached, GradientInfo};
-use kornia_apriltag::threshold::{adaptive_threshold_with_split, TileMinMax};
-use kornia_apriltag::union_find::UnionFind;
-use kornia_apriltag::utils::Pixel;
-use kornia_apriltag::DecodeTagsConfig;
-use kornia_image::{Image, ImageSize};
-use rayon::prelude::*;
 
 /// One quad: four corners clockwise in the image (y down), the first one the corner the quad
 /// fit put first; `reversed` when it is light inside and dark outside.
@@ -28,321 +41,555 @@ pub struct QuadCandidate {
     pub reversed: bool,
 }
 
-/// The quads of `gray` thresholded at `split` of each tile's range (AprilTag's own threshold
-/// is the middle, 0.5), with the quad-fit settings of `config` (which borders it looks for,
-/// the smallest tag). Corners are in umbra's pixel convention (pixel centers at i + 0.5).
-/// AprilTag's `refine_edges` (moving each edge onto the strongest gradient across it) is not
-/// run: umbra refines the corners of the decoded tags on their edges itself (`refine`), and the
-/// C library's own list of its test photos' tags is made without it.
-pub fn quad_candidates(
-    gray: &Image<u8, 1>,
-    config: &DecodeTagsConfig,
-    split: f32,
-) -> Result<Vec<QuadCandidate>, String> {
-    let size = gray.size();
-    let mut bin = Image::<Pixel, 1>::from_size_val(size, Pixel::Skip).map_err(|e| e.to_string())?;
-    let mut tiles = TileMinMax::new(size, 4);
-    adaptive_threshold_with_split(gray, &mut bin, &mut tiles, config.min_white_black_difference, split)
-        .map_err(|e| e.to_string())?;
-    let mut sets = UnionFind::new(size.width * size.height);
-    find_connected_components(&bin, &mut sets).map_err(|e| e.to_string())?;
-    // Each boundary's points, gathered over kornia's strips (one map per strip).
-    let mut clusters: std::collections::HashMap<(usize, usize), Vec<GradientInfo>> = Default::default();
-    for strip in find_gradient_clusters_cached(&bin, &mut sets) {
-        for (key, points) in strip {
-            clusters.entry(key).or_default().extend(points);
+/// Which quads to look for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuadSearch {
+    /// The smallest marker's side, in cells of its code (a quad of less area than its square in
+    /// pixels² is dropped: no cell would be a pixel wide).
+    pub min_width_cells: usize,
+    /// Dark inside, light around (black-bordered tags, ARToolKit patterns).
+    pub normal: bool,
+    /// Light inside, dark around (tag families with a reversed border).
+    pub reversed: bool,
+}
+
+/// The side of a tile of the local threshold, pixels.
+const TILE: usize = 4;
+/// Tiles whose darkest and brightest values (over 3 × 3 tiles) are closer than this make no
+/// decision (AprilTag's published `min_white_black_diff`).
+const MIN_CONTRAST: u8 = 5;
+/// The largest mean squared distance of a side's points from its line (pixels²; AprilTag's
+/// published `max_line_fit_mse`).
+const MAX_LINE_MSE: f64 = 10.0;
+/// Corners within 10° of flat or of a spike are refused (AprilTag's published critical angle).
+const MAX_CORNER_COS: f64 = 0.984_807_753_012_208; // cos 10°
+
+/// Each tile's darkest and brightest value over its 3 × 3 neighbourhood of tiles.
+pub struct LocalRange<'a> {
+    gray: &'a image::GrayImage,
+    tiles_x: usize,
+    tiles_y: usize,
+    /// (min, max) per tile, row by row.
+    range: Vec<(u8, u8)>,
+}
+
+impl<'a> LocalRange<'a> {
+    pub fn new(gray: &'a image::GrayImage) -> LocalRange<'a> {
+        let (w, h) = (gray.width() as usize, gray.height() as usize);
+        let (tiles_x, tiles_y) = (w.div_ceil(TILE).max(1), h.div_ceil(TILE).max(1));
+        let pixels = gray.as_raw();
+        // Each tile's own extremes: a row of tiles at a time, its rows' element-wise extremes
+        // first (which the compiler vectorises), then each group of TILE columns.
+        let mut own = vec![(u8::MAX, u8::MIN); tiles_x * tiles_y];
+        let (mut lo, mut hi) = (vec![0u8; w], vec![0u8; w]);
+        for ty in 0..tiles_y {
+            let rows = ty * TILE..((ty + 1) * TILE).min(h);
+            for (i, y) in rows.enumerate() {
+                let row = &pixels[y * w..(y + 1) * w];
+                if i == 0 {
+                    lo.copy_from_slice(row);
+                    hi.copy_from_slice(row);
+                } else {
+                    for ((l, u), &v) in lo.iter_mut().zip(hi.iter_mut()).zip(row) {
+                        *l = (*l).min(v);
+                        *u = (*u).max(v);
+                    }
+                }
+            }
+            for (tx, tile) in own[ty * tiles_x..(ty + 1) * tiles_x].iter_mut().enumerate() {
+                let cols = tx * TILE..((tx + 1) * TILE).min(w);
+                *tile =
+                    (lo[cols.clone()].iter().copied().min().unwrap_or(0), hi[cols].iter().copied().max().unwrap_or(0));
+            }
+        }
+        // Then over each tile's 3 × 3 neighbourhood.
+        let mut range = vec![(u8::MAX, u8::MIN); tiles_x * tiles_y];
+        for ty in 0..tiles_y {
+            for tx in 0..tiles_x {
+                let mut r = (u8::MAX, u8::MIN);
+                for ny in ty.saturating_sub(1)..(ty + 2).min(tiles_y) {
+                    for nx in tx.saturating_sub(1)..(tx + 2).min(tiles_x) {
+                        let o = own[ny * tiles_x + nx];
+                        r = (r.0.min(o.0), r.1.max(o.1));
+                    }
+                }
+                range[ty * tiles_x + tx] = r;
+            }
+        }
+        LocalRange { gray, tiles_x, tiles_y, range }
+    }
+
+    /// The frame's pixels classified at `split` of each tile's range: [`DARK`], [`LIGHT`] or
+    /// [`UNDECIDED`], row by row, with a border of one undecided pixel all round (so that the
+    /// outlines' walk needs no bounds checks): `(w + 2) × (h + 2)` values.
+    fn classes(&self, split: f32) -> Vec<u8> {
+        let (w, h) = (self.gray.width() as usize, self.gray.height() as usize);
+        // Each tile's threshold as a whole gray level: v < lo + split (hi − lo) exactly when
+        // v < its ceiling; `None` for tiles too flat to decide.
+        let thresholds: Vec<Option<u8>> = self
+            .range
+            .iter()
+            .map(|&(lo, hi)| {
+                (hi - lo >= MIN_CONTRAST).then(|| (f32::from(lo) + split * f32::from(hi - lo)).ceil().min(255.0) as u8)
+            })
+            .collect();
+        let pixels = self.gray.as_raw();
+        let stride = w + 2;
+        let mut out = vec![UNDECIDED; stride * (h + 2)];
+        for y in 0..h {
+            let tiles = &thresholds[(y / TILE).min(self.tiles_y - 1) * self.tiles_x..][..self.tiles_x];
+            let src = &pixels[y * w..(y + 1) * w];
+            let dst = &mut out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
+            for (tx, (s, d)) in src.chunks(TILE).zip(dst.chunks_mut(TILE)).enumerate() {
+                if let Some(t) = tiles[tx] {
+                    for (v, c) in s.iter().zip(d.iter_mut()) {
+                        *c = if *v < t { DARK } else { LIGHT };
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// The quads of the frame thresholded at `split` (AprilTag's own threshold is the middle,
+    /// 0.5). Corners are in umbra's pixel convention (pixel centres at i + 0.5). The quads'
+    /// edges are not moved onto the gray edges here: umbra refines the corners of the decoded
+    /// markers on their edges (`refine`), which costs nothing for the many quads that decode to
+    /// nothing.
+    pub fn quads(&self, split: f32, search: &QuadSearch) -> Vec<QuadCandidate> {
+        let classes = self.classes(split);
+        let (w, h) = (self.gray.width() as usize, self.gray.height() as usize);
+        let min_side = search.min_width_cells.max(3);
+        // An outline shorter than the smallest square's perimeter, or longer than the frame's
+        // (a dark region as large as the frame), cannot be a marker.
+        let (shortest, longest) = (4 * min_side, 4 * (w + h));
+        let mut quads = Vec::new();
+        trace_outlines(&classes, w, h, |cracks, (box_w, box_h), light_inside| {
+            if cracks.len() < shortest || cracks.len() > longest {
+                return;
+            }
+            // Along a convex outline the cracks add up to its box's perimeter; a ragged or
+            // concave one (most of a textured frame's) is longer. A fifth more allows for a
+            // threshold's wobble along a real edge.
+            if cracks.len() as f64 > 1.2 * 2.0 * f64::from(box_w + box_h) {
+                return;
+            }
+
+            if (light_inside && !search.reversed) || (!light_inside && !search.normal) {
+                return;
+            }
+            let outline = Outline::of_cracks(self.gray, cracks, light_inside);
+            if let Some(corners) = fit_quad(&outline, min_side) {
+                quads.push(QuadCandidate { corners, reversed: light_inside });
+            }
+        });
+        quads
+    }
+}
+
+/// A pixel below its tile's threshold.
+const DARK: u8 = 0;
+/// A pixel at or above its tile's threshold.
+const LIGHT: u8 = 1;
+/// A pixel of a tile with too little contrast to decide.
+const UNDECIDED: u8 = 2;
+
+/// One crack of an outline: where it starts (a pixel corner: pixel (i, j) spans
+/// [i, i + 1] × [j, j + 1]) and its direction, east, south, west or north (y down). The dark
+/// pixel lies on its right.
+#[derive(Debug, Clone, Copy)]
+struct Crack {
+    x: i32,
+    y: i32,
+    dir: u8,
+}
+
+/// Unit steps east, south, west, north (y down).
+const STEP: [(i32, i32); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
+
+impl Crack {
+    /// The crack's midpoint, umbra's pixel convention.
+    fn mid(&self) -> DVec2 {
+        let (sx, sy) = STEP[self.dir as usize];
+        DVec2::new(f64::from(self.x) + 0.5 * f64::from(sx), f64::from(self.y) + 0.5 * f64::from(sy))
+    }
+
+    /// The pixels on its right (dark) and on its left.
+    fn sides(&self) -> ((i32, i32), (i32, i32)) {
+        let (x, y) = (self.x, self.y);
+        match self.dir {
+            0 => ((x, y), (x, y - 1)),
+            1 => ((x - 1, y), (x, y)),
+            2 => ((x - 1, y - 1), (x - 1, y)),
+            _ => ((x, y - 1), (x - 1, y - 1)),
         }
     }
-    let max_points = 4 * (size.width + size.height);
-    let settings = QuadSettings {
-        tag_width: config.min_tag_width.max(3),
-        normal_border: config.normal_border,
-        reversed_border: config.reversed_border,
-        max_corner_candidates: config.fit_quad_config.max_nmaxima,
-        max_line_mse: f64::from(config.fit_quad_config.max_line_fit_mse),
-        cos_critical: f64::from(config.fit_quad_config.cos_critical_rad),
-    };
-    let mut keys: Vec<(usize, usize)> = clusters.keys().copied().collect();
-    // A fixed order, so that the quads do not depend on the hash map's.
-    keys.sort_unstable();
-    let quads: Vec<QuadCandidate> = keys
-        .par_iter()
-        .filter_map(|key| {
-            let points = &clusters[key];
-            if points.len() < config.fit_quad_config.min_cluster_pixels.max(24) || points.len() > max_points {
-                return None;
+}
+
+/// Follows every boundary of the dark regions of `classes` (`w × h` inside a border of one
+/// undecided pixel, as [`LocalRange::classes`] makes it) along the pixel edges, and hands
+/// each closed outline to `found`: its cracks in order, walking with the dark side on the
+/// right (clockwise on the screen around a dark region), its bounding box's width and height,
+/// and whether it bounds a light hole (counter-clockwise) rather than a dark region.
+fn trace_outlines(classes: &[u8], w: usize, h: usize, mut found: impl FnMut(&[Crack], (i32, i32), bool)) {
+    let stride = w + 2;
+    // Index of pixel (x, y) (frame coordinates; −1 and w, h are the border).
+    let at = |x: i32, y: i32| (y + 1) as usize * stride + (x + 1) as usize;
+    let dark = |x: i32, y: i32| classes[at(x, y)] == DARK;
+    // The left edges of dark pixels already followed (every outline goes up some left edge).
+    let mut followed = vec![false; classes.len()];
+    let mut cracks: Vec<Crack> = Vec::new();
+    for y in 0..h as i32 {
+        let row = at(0, y);
+        for x in 0..w as i32 {
+            let k = row + x as usize;
+            if classes[k] != DARK || classes[k - 1] == DARK || followed[k] {
+                continue;
             }
-            fit_quad(gray, points, &settings)
-        })
-        .collect();
-    Ok(quads)
+            // Start up the pixel's left edge, from its lower-left corner.
+            cracks.clear();
+            let start = Crack { x, y: y + 1, dir: 3 };
+            let mut c = start;
+            let mut area2 = 0i64;
+            let (mut lo, mut hi) = ((x, y), (x, y));
+            loop {
+                if c.dir == 3 {
+                    followed[at(c.x, c.y - 1)] = true;
+                }
+                cracks.push(c);
+                let (sx, sy) = STEP[c.dir as usize];
+                let (nx, ny) = (c.x + sx, c.y + sy);
+                area2 += i64::from(c.x) * i64::from(ny) - i64::from(nx) * i64::from(c.y);
+                (lo, hi) = ((lo.0.min(nx), lo.1.min(ny)), (hi.0.max(nx), hi.1.max(ny)));
+                // The two pixels ahead, to the left and to the right of the way on.
+                let (ahead_left, ahead_right) = match c.dir {
+                    0 => ((nx, ny - 1), (nx, ny)),
+                    1 => ((nx, ny), (nx - 1, ny)),
+                    2 => ((nx - 1, ny), (nx - 1, ny - 1)),
+                    _ => ((nx - 1, ny - 1), (nx, ny - 1)),
+                };
+                let dir = if !dark(ahead_right.0, ahead_right.1) {
+                    // The dark region ends ahead: turn right around it (also where only a
+                    // diagonal neighbour is dark: dark regions are 4-connected).
+                    (c.dir + 1) % 4
+                } else if dark(ahead_left.0, ahead_left.1) {
+                    // Dark on both sides ahead: the boundary turns left.
+                    (c.dir + 3) % 4
+                } else {
+                    c.dir
+                };
+                c = Crack { x: nx, y: ny, dir };
+                if c.x == start.x && c.y == start.y && c.dir == start.dir {
+                    break;
+                }
+            }
+            // Clockwise on the screen (y down) has a positive shoelace sum: a dark region.
+            found(&cracks, (hi.0 - lo.0, hi.1 - lo.1), area2 < 0);
+        }
+    }
 }
 
-/// What [`fit_quad`] accepts (AprilTag's `apriltag_quad_thresh_params`).
-struct QuadSettings {
-    /// The smallest tag, in cells: quads of less area than 0.95 × its square are dropped.
-    tag_width: usize,
-    normal_border: bool,
-    reversed_border: bool,
-    /// How many of the outline's strongest bends are tried as corners.
-    max_corner_candidates: usize,
-    /// The largest mean squared distance of an edge's points from its line (pixels²).
-    max_line_mse: f64,
-    /// Corners whose edges are closer to parallel than this cosine are refused.
-    cos_critical: f64,
-}
-
-/// Running sums of an outline's points for line fits over any run of them: weighted
-/// Σ x, Σ y, Σ x², Σ xy, Σ y², Σ w up to each point (f64, see the module notes).
+/// Weighted sums of an outline's points up to each point (Σ w, Σ wx, Σ wy, Σ wx², Σ wxy, Σ wy²),
+/// so that a line can be fitted to any run of points in constant time. The coordinates are taken
+/// relative to the outline's centroid and kept in f64: a run's sums are differences of two
+/// prefix sums, and in f32 those differences lose the line's error to rounding once coordinates
+/// reach a few hundred pixels (kornia 0.2's fit lost nearly every tag of 80 px and more in
+/// 1280 × 960 frames that way).
 #[derive(Clone, Copy, Default)]
 struct Moments {
+    w: f64,
     x: f64,
     y: f64,
     xx: f64,
     xy: f64,
     yy: f64,
-    w: f64,
 }
 
 impl Moments {
-    fn minus(self, o: Moments) -> Moments {
-        Moments {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            xx: self.xx - o.xx,
-            xy: self.xy - o.xy,
-            yy: self.yy - o.yy,
-            w: self.w - o.w,
-        }
+    fn of(p: DVec2, w: f64) -> Moments {
+        Moments { w, x: w * p.x, y: w * p.y, xx: w * p.x * p.x, xy: w * p.x * p.y, yy: w * p.y * p.y }
     }
 
-    fn plus(self, o: Moments) -> Moments {
+    fn add(self, o: Moments) -> Moments {
         Moments {
+            w: self.w + o.w,
             x: self.x + o.x,
             y: self.y + o.y,
             xx: self.xx + o.xx,
             xy: self.xy + o.xy,
             yy: self.yy + o.yy,
-            w: self.w + o.w,
+        }
+    }
+
+    fn sub(self, o: Moments) -> Moments {
+        Moments {
+            w: self.w - o.w,
+            x: self.x - o.x,
+            y: self.y - o.y,
+            xx: self.xx - o.xx,
+            xy: self.xy - o.xy,
+            yy: self.yy - o.yy,
         }
     }
 }
 
-/// A line fitted to a run of outline points: a point on it, its unit normal, the total and the
-/// mean squared (weighted) distance of the points from it.
+/// A line fitted to a run of outline points by total least squares: through the run's weighted
+/// mean, along the principal axis of its scatter.
+#[derive(Debug, Clone, Copy)]
 struct LineFit {
     point: DVec2,
-    normal: DVec2,
-    error: f64,
+    /// Unit direction along the line.
+    direction: DVec2,
+    /// Weighted mean squared distance of the points from the line (pixels²): the scatter's
+    /// smaller eigenvalue.
     mse: f64,
 }
 
-/// Fits a line to the outline points from `i0` to `i1` (inclusive, wrapping around).
-fn fit_line(sums: &[Moments], i0: usize, i1: usize) -> LineFit {
-    let n = sums.len();
-    let (m, count) = if i0 < i1 {
-        let m = if i0 > 0 { sums[i1].minus(sums[i0 - 1]) } else { sums[i1] };
-        (m, i1 - i0 + 1)
-    } else {
-        // i0 > 0 here: the run wraps past the last point.
-        let tail = sums[n - 1].minus(sums[i0.max(1) - 1]);
-        (tail.plus(sums[i1]), n - i0 + i1 + 1)
-    };
-    let (ex, ey) = (m.x / m.w, m.y / m.w);
-    let (cxx, cxy, cyy) = (m.xx / m.w - ex * ex, m.xy / m.w - ex * ey, m.yy / m.w - ey * ey);
-    let root = ((cxx - cyy) * (cxx - cyy) + 4.0 * cxy * cxy).sqrt();
-    let small = 0.5 * (cxx + cyy - root);
-    let large = 0.5 * (cxx + cyy + root);
-    // The normal: a row of (C − λ_large I), orthogonal to the line's direction; the longer one.
-    let (a, b) = (DVec2::new(cxx - large, cxy), DVec2::new(cxy, cyy - large));
-    let normal = if a.length_squared() > b.length_squared() { a } else { b };
-    let normal = if normal.length() < 1e-12 { DVec2::ZERO } else { normal.normalize() };
-    LineFit { point: DVec2::new(ex, ey), normal, error: count as f64 * small, mse: small }
+/// An outline's points in order around it, with their running [`Moments`].
+struct Outline {
+    points: Vec<DVec2>,
+    /// `prefix[i]`: the sums over points `0..i` (so `prefix[0]` is zero).
+    prefix: Vec<Moments>,
+    /// Added back to fitted points: the coordinates in `points` are relative to it.
+    origin: DVec2,
 }
 
-/// AprilTag's quad fit on one outline (`points`: kornia's boundary points at twice the pixel
-/// resolution). The points are ordered by angle around the outline's centre; the strongest
-/// bends of a sliding line fit are the corner candidates; the four whose edges fit lines best
-/// are the corners, each the intersection of its two edges' lines. `None` when no four do, or
-/// the quad is too small, too flat, or turns the wrong way.
-fn fit_quad(gray: &Image<u8, 1>, points: &[GradientInfo], settings: &QuadSettings) -> Option<QuadCandidate> {
-    let (mut lo_x, mut hi_x, mut lo_y, mut hi_y) = (u32::MAX, 0u32, u32::MAX, 0u32);
-    for p in points {
-        (lo_x, hi_x, lo_y, hi_y) = (lo_x.min(p.pos.x), hi_x.max(p.pos.x), lo_y.min(p.pos.y), hi_y.max(p.pos.y));
+impl Outline {
+    fn len(&self) -> usize {
+        self.points.len()
     }
-    if (hi_x - lo_x) * (hi_y - lo_y) < settings.tag_width as u32 {
-        return None;
-    }
-    // The centre, nudged off the points' grid so that no point lies exactly on an axis (C's).
-    let cx = (lo_x + hi_x) as f32 * 0.5 + 0.05118;
-    let cy = (lo_y + hi_y) as f32 * 0.5 - 0.028581;
-    // The polarity: whether the gradients point out of (dark inside) or into the outline.
-    let mut dot = 0.0f32;
-    let mut order: Vec<(f32, usize)> = Vec::with_capacity(points.len());
-    for (i, p) in points.iter().enumerate() {
-        let (mut dx, mut dy) = (p.pos.x as f32 - cx, p.pos.y as f32 - cy);
-        dot += dx * f32::from(p.gx as i16) + dy * f32::from(p.gy as i16);
-        // A monotone stand-in for the angle: the quadrant's offset plus a slope (C's).
-        let quadrant = match (dy > 0.0, dx > 0.0) {
-            (false, false) => -131072.0,
-            (false, true) => 0.0,
-            (true, false) => 262144.0,
-            (true, true) => 131072.0,
-        };
-        if dy < 0.0 {
-            (dx, dy) = (-dx, -dy);
-        }
-        if dx < 0.0 {
-            (dx, dy) = (dy, -dx);
-        }
-        order.push((quadrant + dy / dx, i));
-    }
-    let reversed = dot < 0.0;
-    if (reversed && !settings.reversed_border) || (!reversed && !settings.normal_border) {
-        return None;
-    }
-    order.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // The running sums, each point weighted by the gray image's gradient there (+ 1).
-    let (w, h) = (gray.width(), gray.height());
-    let pixels = gray.as_slice();
-    let mut sums = Vec::with_capacity(order.len());
-    let mut acc = Moments::default();
-    for &(_, i) in &order {
-        let p = &points[i];
-        let (x, y) = (f64::from(p.pos.x) * 0.5 + 0.5, f64::from(p.pos.y) * 0.5 + 0.5);
-        let (ix, iy) = (x as usize, y as usize);
-        let weight = if ix > 0 && ix + 1 < w && iy > 0 && iy + 1 < h {
-            let gx = f64::from(pixels[iy * w + ix + 1]) - f64::from(pixels[iy * w + ix - 1]);
-            let gy = f64::from(pixels[(iy + 1) * w + ix]) - f64::from(pixels[(iy - 1) * w + ix]);
-            (gx * gx + gy * gy).sqrt() + 1.0
+
+    /// The sums over the `count` points starting at `start`, wrapping around the outline.
+    fn run(&self, start: usize, count: usize) -> Moments {
+        let n = self.len();
+        let end = start + count;
+        if end <= n {
+            self.prefix[end].sub(self.prefix[start])
         } else {
-            1.0
-        };
-        acc = acc.plus(Moments {
-            x: weight * x,
-            y: weight * y,
-            xx: weight * x * x,
-            xy: weight * x * y,
-            yy: weight * y * y,
-            w: weight,
-        });
-        sums.push(acc);
+            self.prefix[n].sub(self.prefix[start]).add(self.prefix[end - n])
+        }
     }
-    let corners_at = corner_indices(&sums, settings)?;
-    let lines: Vec<LineFit> = (0..4).map(|i| fit_line(&sums, corners_at[i], corners_at[(i + 1) % 4])).collect();
-    if lines.iter().any(|l| l.mse > settings.max_line_mse) {
+
+    /// The run's weighted mean and scatter (Σ w (p − mean)(p − mean)ᵀ / Σ w as sxx, sxy, syy)
+    /// and its total weight; `None` for fewer than two points or no weight.
+    fn scatter(&self, start: usize, count: usize) -> Option<(DVec2, f64, f64, f64, f64)> {
+        if count < 2 {
+            return None;
+        }
+        let m = self.run(start, count);
+        if m.w <= 0.0 {
+            return None;
+        }
+        let mean = DVec2::new(m.x / m.w, m.y / m.w);
+        Some((mean, m.xx / m.w - mean.x * mean.x, m.xy / m.w - mean.x * mean.y, m.yy / m.w - mean.y * mean.y, m.w))
+    }
+
+    /// The scatter's smaller eigenvalue: the mean squared distance from the best line.
+    fn smaller_eigenvalue(sxx: f64, sxy: f64, syy: f64) -> f64 {
+        let half_gap = (0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy).sqrt();
+        (0.5 * (sxx + syy) - half_gap).max(0.0)
+    }
+
+    /// The weighted sum of squared distances of the run from its best line (what the corner
+    /// search minimises; no direction needed).
+    fn line_sse(&self, start: usize, count: usize) -> f64 {
+        self.scatter(start, count)
+            .map_or(f64::INFINITY, |(_, sxx, sxy, syy, w)| Self::smaller_eigenvalue(sxx, sxy, syy) * w)
+    }
+
+    /// The line through the `count` points from `start` (wrapping); `None` for fewer than two
+    /// points or no weight.
+    fn fit(&self, start: usize, count: usize) -> Option<LineFit> {
+        let (mean, sxx, sxy, syy, _) = self.scatter(start, count)?;
+        let mse = Self::smaller_eigenvalue(sxx, sxy, syy);
+        // The direction: the eigenvector of the larger eigenvalue λ, (sxy, λ − sxx) or
+        // (λ − syy, sxy), whichever is longer (one of them vanishes on an axis-aligned run).
+        let large = sxx + syy - mse;
+        let (a, b) = (DVec2::new(sxy, large - sxx), DVec2::new(large - syy, sxy));
+        let v = if a.length_squared() > b.length_squared() { a } else { b };
+        let direction = if v.length_squared() > 0.0 { v.normalize() } else { DVec2::X };
+        Some(LineFit { point: mean + self.origin, direction, mse })
+    }
+
+    /// Points from index `a` forward to index `b` (wrapping), both included.
+    fn span(&self, a: usize, b: usize) -> usize {
+        (b + self.len() - a) % self.len() + 1
+    }
+}
+
+impl Outline {
+    /// The outline of `cracks` (in order around it), each weighted by the contrast of the two
+    /// pixels across it plus one (a crack on the frame's edge weighs one), put clockwise on
+    /// the screen (a light hole's cracks come counter-clockwise and are reversed).
+    fn of_cracks(gray: &image::GrayImage, cracks: &[Crack], light_inside: bool) -> Outline {
+        let w = gray.width() as usize;
+        let pixels = gray.as_raw();
+        let n = cracks.len();
+        let centroid = cracks.iter().map(Crack::mid).sum::<DVec2>() / n as f64;
+        let mut points = Vec::with_capacity(n);
+        let mut prefix = Vec::with_capacity(n + 1);
+        let mut acc = Moments::default();
+        prefix.push(acc);
+        for i in 0..n {
+            let c = &cracks[if light_inside { n - 1 - i } else { i }];
+            let (dark, other) = c.sides();
+            let value = |(x, y): (i32, i32)| {
+                (x >= 0 && y >= 0 && (x as usize) < w && (y as u32) < gray.height())
+                    .then(|| f64::from(pixels[y as usize * w + x as usize]))
+            };
+            let weight = match (value(dark), value(other)) {
+                (Some(a), Some(b)) => (a - b).abs() + 1.0,
+                _ => 1.0,
+            };
+            let q = c.mid() - centroid;
+            acc = acc.add(Moments::of(q, weight));
+            prefix.push(acc);
+            points.push(q);
+        }
+        Outline { points, prefix, origin: centroid }
+    }
+}
+
+/// The four corners' indices in the outline, in order around it. First guesses from the
+/// outline's extreme points (for a convex quadrilateral each is a vertex: the point farthest
+/// from the centroid, the point farthest from that one, and on each of the two arcs between
+/// them the point farthest from the chord); then each corner in turn moves to the index, within
+/// a third of its shorter side, that least raises the squared distances of the two sides
+/// meeting there from their lines, until no corner moves.
+fn corner_indices(outline: &Outline) -> Option<[usize; 4]> {
+    let n = outline.len();
+    let pts = &outline.points;
+    let farthest = |range: &mut dyn Iterator<Item = usize>, key: &dyn Fn(DVec2) -> f64| {
+        range.max_by(|&a, &b| key(pts[a]).total_cmp(&key(pts[b])))
+    };
+    let a = farthest(&mut (0..n), &|p| p.length_squared())?;
+    let c = farthest(&mut (0..n), &|p| p.distance_squared(pts[a]))?;
+    let chord = pts[c] - pts[a];
+    let off_chord = |p: DVec2| chord.perp_dot(p - pts[a]).abs();
+    let (arc1, arc2) = (outline.span(a, c), outline.span(c, a));
+    if arc1 < 3 || arc2 < 3 {
         return None;
     }
-    // Each corner: the intersection of edge i and edge i + 1 (lines as point + t · direction).
+    let b = farthest(&mut (1..arc1 - 1).map(|k| (a + k) % n), &off_chord)?;
+    let d = farthest(&mut (1..arc2 - 1).map(|k| (c + k) % n), &off_chord)?;
+    let mut corners = [a, b, c, d];
+    // The side from corner i to corner i + 1, its points both corners included.
+    let side_cost = |from: usize, to: usize| outline.line_sse(from, outline.span(from, to));
+    // An outline far from four straight sides at the first guess is no quad, and most
+    // outlines of a textured frame are dropped here, before the search. The first guess of a
+    // quad is off by a rounded corner's few points; a blob's arcs bow by a tenth of their chord.
+    // So each side's RMS distance from its line must be under 1 px or 5 % of its chord.
+    for k in 0..4 {
+        let (from, to) = (corners[k], corners[(k + 1) % 4]);
+        let chord = outline.points[from].distance(outline.points[to]);
+        let mse = outline.fit(from, outline.span(from, to)).map_or(f64::INFINITY, |l| l.mse);
+        if mse > (0.05 * chord).max(1.0).powi(2) {
+            return None;
+        }
+    }
+    // The search: each corner in turn tries steps of a third of its shorter side, halved until
+    // one point, keeping any step that lowers its two sides' error (a coarse-to-fine descent:
+    // the error along the outline has one valley at the corner).
+    for _round in 0..6 {
+        let mut moved = false;
+        for k in 0..4 {
+            let (prev, next) = (corners[(k + 3) % 4], corners[(k + 1) % 4]);
+            let before = outline.span(prev, corners[k]) - 1;
+            let after = outline.span(corners[k], next) - 1;
+            let cost = |j: usize| side_cost(prev, j) + side_cost(j, next);
+            let mut best = (cost(corners[k]), corners[k]);
+            let mut step = (before.min(after) / 3) as i64;
+            while step >= 1 {
+                let here = best.1 as i64;
+                for j in [here - step, here + step] {
+                    let j = j.rem_euclid(n as i64) as usize;
+                    // Stay strictly between the neighbouring corners.
+                    let from_prev = outline.span(prev, j) - 1;
+                    if from_prev == 0 || from_prev >= before + after {
+                        continue;
+                    }
+                    let c = cost(j);
+                    if c < best.0 {
+                        best = (c, j);
+                    }
+                }
+                step /= 2;
+            }
+            if best.1 != corners[k] {
+                corners[k] = best.1;
+                moved = true;
+            }
+        }
+        if !moved {
+            break;
+        }
+    }
+    // Still four distinct corners in order around the outline.
+    let spans: Vec<usize> = (0..4).map(|k| outline.span(corners[k], corners[(k + 1) % 4]) - 1).collect();
+    (spans.iter().all(|&s| s >= 2) && spans.iter().sum::<usize>() == n).then_some(corners)
+}
+
+/// The quad of one boundary cluster: the outline's four corners ([`corner_indices`]), a line
+/// fitted to each side with the points nearest its two corners left out (blur and the threshold
+/// round a corner, and its points belong to neither edge), and each corner the intersection of
+/// its two sides' lines. `None` when the outline is not a quadrilateral: a side not straight,
+/// a fitted corner far from the outline's corner, too small, too sharp a corner, or turning
+/// the wrong way.
+fn fit_quad(outline: &Outline, min_side: usize) -> Option<[DVec2; 4]> {
+    let n = outline.len();
+    let at = corner_indices(outline)?;
+    let mut lines = Vec::with_capacity(4);
+    for k in 0..4 {
+        let inner = outline.span(at[k], at[(k + 1) % 4]) - 2;
+        // A tenth of the side at each end, at least the corner's own neighbour.
+        let trim = (inner / 10).max(1).min(inner.saturating_sub(3) / 2);
+        let line = outline.fit((at[k] + 1 + trim) % n, inner - 2 * trim)?;
+        if line.mse > MAX_LINE_MSE {
+            return None;
+        }
+        lines.push(line);
+    }
     let mut corners = [DVec2::ZERO; 4];
-    for i in 0..4 {
-        let (a, b) = (&lines[i], &lines[(i + 1) % 4]);
-        let (da, db) = (DVec2::new(a.normal.y, -a.normal.x), DVec2::new(b.normal.y, -b.normal.x));
-        let det = da.perp_dot(db);
-        if det.abs() < 0.001 {
+    for k in 0..4 {
+        // Corner k + 1 lies where side k meets side k + 1.
+        let (a, b) = (lines[k], lines[(k + 1) % 4]);
+        let det = a.direction.perp_dot(b.direction);
+        if det.abs() < 1e-3 {
             return None;
         }
-        let t = (b.point - a.point).perp_dot(db) / det;
-        corners[i] = a.point + da * t;
+        let t = (b.point - a.point).perp_dot(b.direction) / det;
+        corners[(k + 1) % 4] = a.point + a.direction * t;
     }
-    let area = super::detect::quad_area(&corners);
-    if area < 0.95 * (settings.tag_width * settings.tag_width) as f64 {
+    for k in 0..4 {
+        let (e1, e2) = (corners[(k + 1) % 4] - corners[k], corners[(k + 2) % 4] - corners[(k + 1) % 4]);
+        let (l1, l2) = (e1.length(), e2.length());
+        if l1 == 0.0 || l2 == 0.0 {
+            return None;
+        }
+        // Too sharp or too flat a corner, or one turning the wrong way (clockwise, y down).
+        if (e1.dot(e2) / (l1 * l2)).abs() > MAX_CORNER_COS || e1.perp_dot(e2) <= 0.0 {
+            return None;
+        }
+        // The fitted corner near the outline's own: a pentagon or a notched blob puts the
+        // intersection of two of its sides far out.
+        let seen = outline.points[at[(k + 1) % 4]] + outline.origin;
+        if corners[(k + 1) % 4].distance(seen) > 1.5 + 0.2 * l1.min(l2) {
+            return None;
+        }
+    }
+    if super::detect::quad_area(&corners) < (min_side * min_side) as f64 {
         return None;
     }
-    for i in 0..4 {
-        let (e1, e2) = (corners[(i + 1) % 4] - corners[i], corners[(i + 2) % 4] - corners[(i + 1) % 4]);
-        let norms = (e1.length_squared() * e2.length_squared()).sqrt();
-        if norms == 0.0 {
-            return None;
-        }
-        let cos = e1.dot(e2) / norms;
-        // Too sharp a turn, or one the wrong way (the quad must turn clockwise, y down).
-        if cos.abs() > settings.cos_critical || e1.perp_dot(e2) < 0.0 {
-            return None;
-        }
-    }
-    Some(QuadCandidate { corners, reversed })
-}
-
-/// The four corners' positions in the ordered outline (AprilTag's `quad_segment_maxima`): each
-/// point's error of a line fitted over its ±k neighbours, smoothed by a Gaussian of σ 1; its
-/// local maxima, the strongest `max_corner_candidates` of them; and the four of those whose
-/// edges fit lines with the least total error.
-fn corner_indices(sums: &[Moments], settings: &QuadSettings) -> Option<[usize; 4]> {
-    let n = sums.len();
-    let k = (n / 12).min(20);
-    if k < 2 {
-        return None;
-    }
-    let errors: Vec<f64> = (0..n).map(|i| fit_line(sums, (i + n - k) % n, (i + k) % n).error).collect();
-    // σ 1 cut at 5 %: a 5-tap kernel.
-    let kernel: Vec<f64> = (-2i64..=2).map(|j| (-(j * j) as f64 / 2.0).exp()).collect();
-    let smoothed: Vec<f64> =
-        (0..n).map(|i| kernel.iter().enumerate().map(|(t, f)| errors[(i + n + t - 2) % n] * f).sum()).collect();
-    let mut maxima: Vec<(usize, f64)> = (0..n)
-        .filter(|&i| smoothed[i] > smoothed[(i + 1) % n] && smoothed[i] > smoothed[(i + n - 1) % n])
-        .map(|i| (i, smoothed[i]))
-        .collect();
-    if maxima.len() < 4 {
-        return None;
-    }
-    if maxima.len() > settings.max_corner_candidates {
-        let mut strengths: Vec<f64> = maxima.iter().map(|m| m.1).collect();
-        strengths.sort_by(|a, b| b.total_cmp(a));
-        let cut = strengths[settings.max_corner_candidates];
-        maxima.retain(|m| m.1 > cut);
-        if maxima.len() < 4 {
-            return None;
-        }
-    }
-    let m = maxima.len();
-    let mut best: Option<(f64, [usize; 4])> = None;
-    for a in 0..m - 3 {
-        for b in a + 1..m - 2 {
-            let l01 = fit_line(sums, maxima[a].0, maxima[b].0);
-            if l01.mse > settings.max_line_mse {
-                continue;
-            }
-            for c in b + 1..m - 1 {
-                let l12 = fit_line(sums, maxima[b].0, maxima[c].0);
-                if l12.mse > settings.max_line_mse || l01.normal.dot(l12.normal).abs() > settings.cos_critical {
-                    continue;
-                }
-                for d in c + 1..m {
-                    let l23 = fit_line(sums, maxima[c].0, maxima[d].0);
-                    if l23.mse > settings.max_line_mse {
-                        continue;
-                    }
-                    let l30 = fit_line(sums, maxima[d].0, maxima[a].0);
-                    if l30.mse > settings.max_line_mse {
-                        continue;
-                    }
-                    let error = l01.error + l12.error + l23.error + l30.error;
-                    if best.is_none_or(|(e, _)| error < e) {
-                        best = Some((error, [maxima[a].0, maxima[b].0, maxima[c].0, maxima[d].0]));
-                    }
-                }
-            }
-        }
-    }
-    let (error, corners) = best?;
-    (error / (n as f64) < settings.max_line_mse).then_some(corners)
-}
-
-/// `gray` as kornia's image type.
-pub fn kornia_image(gray: &image::GrayImage) -> Result<Image<u8, 1>, String> {
-    let size = ImageSize { width: gray.width() as usize, height: gray.height() as usize };
-    Image::<u8, 1>::new(size, gray.as_raw().clone()).map_err(|e| e.to_string())
+    Some(corners)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use kornia_apriltag::family::TagFamilyKind;
 
     /// A dark square (corners `square`, turned) on white in a `w × h` frame, 8 × 8 samples a
     /// pixel.
-    fn frame(w: usize, h: usize, square: [DVec2; 4]) -> Image<u8, 1> {
+    fn frame(w: usize, h: usize, square: [DVec2; 4]) -> image::GrayImage {
         let inside = |p: DVec2| (0..4).all(|i| (square[(i + 1) % 4] - square[i]).perp_dot(p - square[i]) >= 0.0);
         let pixels: Vec<u8> = (0..w * h)
             .map(|k| {
@@ -353,7 +600,7 @@ mod tests {
                 (220.0 - 190.0 * dark as f64 / 64.0).round() as u8
             })
             .collect();
-        Image::new(ImageSize { width: w, height: h }, pixels).unwrap()
+        image::GrayImage::from_raw(w as u32, h as u32, pixels).unwrap()
     }
 
     /// One quad per square, clockwise, its corners on the square's to a small fraction of a
@@ -361,8 +608,7 @@ mod tests {
     /// large squares in large frames).
     #[test]
     fn fits_a_squares_corners_in_small_and_large_frames() {
-        let mut config = DecodeTagsConfig::new(vec![TagFamilyKind::Tag36H11]).unwrap();
-        config.downscale_factor = 1;
+        let search = QuadSearch { min_width_cells: 8, normal: true, reversed: false };
         for (w, h, centre, half, angle) in [
             (320, 240, DVec2::new(160.3, 118.7), 30.0, 0.35f64),
             (1280, 960, DVec2::new(640.0, 480.0), 70.0, 0.6),
@@ -372,7 +618,8 @@ mod tests {
             // Clockwise in the image (y down).
             let square = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
                 .map(|(x, y): (f64, f64)| centre + DVec2::new(c * x - s * y, s * x + c * y) * half);
-            let quads = quad_candidates(&frame(w, h, square), &config, 0.5).unwrap();
+            let image = frame(w, h, square);
+            let quads = LocalRange::new(&image).quads(0.5, &search);
             let near: Vec<&QuadCandidate> = quads
                 .iter()
                 .filter(|q| (q.corners.iter().copied().sum::<DVec2>() / 4.0).distance(centre) < 3.0)
@@ -389,24 +636,66 @@ mod tests {
         }
     }
 
+    /// An outline of `points` with unit weights, in the given order.
+    fn outline_of(points: &[DVec2]) -> Outline {
+        let mut prefix = vec![Moments::default()];
+        for p in points {
+            let last = *prefix.last().unwrap();
+            prefix.push(last.add(Moments::of(*p, 1.0)));
+        }
+        Outline { points: points.to_vec(), prefix, origin: DVec2::ZERO }
+    }
+
     #[test]
     fn line_fits_over_wrapping_runs() {
         // Points on the line y = 2x + 1, then one far off it.
-        let points: Vec<DVec2> = (0..10).map(|i| DVec2::new(i as f64, 2.0 * i as f64 + 1.0)).collect();
-        let mut sums = Vec::new();
-        let mut acc = Moments::default();
-        for p in points.iter().chain([DVec2::new(3.0, 40.0)].iter()) {
-            acc = acc.plus(Moments { x: p.x, y: p.y, xx: p.x * p.x, xy: p.x * p.y, yy: p.y * p.y, w: 1.0 });
-            sums.push(acc);
-        }
-        let fit = fit_line(&sums, 2, 8);
+        let mut points: Vec<DVec2> = (0..10).map(|i| DVec2::new(i as f64, 2.0 * i as f64 + 1.0)).collect();
+        points.push(DVec2::new(3.0, 40.0));
+        let outline = outline_of(&points);
+        let fit = outline.fit(2, 7).unwrap();
         assert!(fit.mse < 1e-9, "{}", fit.mse);
-        assert!(
-            fit.normal.dot(DVec2::new(1.0, 2.0)).abs() < 1e-9 && (fit.normal.length() - 1.0).abs() < 1e-12,
-            "normal {}",
-            fit.normal
-        );
-        // A run through the outlier and around the end is a bad fit.
-        assert!(fit_line(&sums, 8, 1).mse > 1.0);
+        assert!(fit.direction.perp_dot(DVec2::new(1.0, 2.0)).abs() < 1e-9, "direction {}", fit.direction);
+        assert!((fit.direction.length() - 1.0).abs() < 1e-12);
+        // A run through the outlier and around the end is a bad fit; one around the end that
+        // leaves it out is a good one.
+        assert!(outline.fit(8, 5).unwrap().mse > 1.0);
+        let points: Vec<DVec2> = points[..10].iter().cycle().skip(6).take(10).copied().collect();
+        let wrapped = outline_of(&points);
+        assert!(wrapped.fit(2, 6).unwrap().mse < 1e-9);
+    }
+
+    /// The corner search on a square's outline, sampled unevenly and started anywhere: the four
+    /// corner indices are the square's corners.
+    #[test]
+    fn corner_search_finds_a_quadrilaterals_vertices() {
+        let vertices = [DVec2::new(-10.0, -7.0), DVec2::new(12.0, -9.0), DVec2::new(9.0, 8.0), DVec2::new(-11.0, 6.0)];
+        let mut points = Vec::new();
+        let mut vertex_at = Vec::new();
+        for k in 0..4 {
+            vertex_at.push(points.len());
+            let (a, b) = (vertices[k], vertices[(k + 1) % 4]);
+            let steps = 15 + 4 * k;
+            for i in 0..steps {
+                points.push(a + (b - a) * (i as f64 / steps as f64));
+            }
+        }
+        for start in [0, 7, 33] {
+            let n = points.len();
+            let turned: Vec<DVec2> = (0..n).map(|i| points[(i + start) % n]).collect();
+            let mut found = corner_indices(&outline_of(&turned)).expect("four corners").to_vec();
+            found.sort_unstable();
+            let mut want: Vec<usize> = vertex_at.iter().map(|&v| (v + n - start) % n).collect();
+            want.sort_unstable();
+            assert_eq!(found, want, "start {start}");
+        }
+        // A circle has no four corners that its sides fit well: the quad fit refuses it.
+        let circle: Vec<DVec2> =
+            (0..80).map(|i| DVec2::from_angle(i as f64 * std::f64::consts::TAU / 80.0) * 20.0).collect();
+        let outline = outline_of(&circle);
+        let at = corner_indices(&outline);
+        let straight = at.is_some_and(|at| {
+            (0..4).all(|k| outline.fit(at[k], outline.span(at[k], at[(k + 1) % 4])).unwrap().mse < 0.5)
+        });
+        assert!(!straight, "a circle's arcs fitted as straight sides");
     }
 }

@@ -26,6 +26,7 @@
 //! pixels through the bilinear samples, so their errors are correlated).
 
 use glam::{DMat3, DVec2, DVec3};
+use rayon::prelude::*;
 
 use super::solve::homography;
 use crate::base::images::{LinearImage, Transfer};
@@ -61,20 +62,25 @@ impl GrayF {
         if !(x >= 0.0 && y >= 0.0 && x <= (self.width - 1) as f64 && y <= (self.height - 1) as f64) {
             return None;
         }
-        let (x0, y0) = (
-            (x.floor() as usize).min(self.width.saturating_sub(2)),
-            (y.floor() as usize).min(self.height.saturating_sub(2)),
-        );
+        Some(self.sample_inside(p))
+    }
+
+    /// [`GrayF::sample`] at a point known to lie within the span of pixel centers (a point
+    /// between two points `sample` accepted): the same value, without the test.
+    #[inline]
+    fn sample_inside(&self, p: DVec2) -> f64 {
+        let (x, y) = (p.x - 0.5, p.y - 0.5);
+        // x, y ≥ 0 here, where truncation is the floor (and needs no call).
+        let (x0, y0) =
+            ((x as usize).min(self.width.saturating_sub(2)), (y as usize).min(self.height.saturating_sub(2)));
         let (fx, fy) = (x - x0 as f64, y - y0 as f64);
         let at = |i: usize, j: usize| f64::from(self.data[j * self.width + i]);
         let x1 = (x0 + 1).min(self.width - 1);
         let y1 = (y0 + 1).min(self.height - 1);
-        Some(
-            at(x0, y0) * (1.0 - fx) * (1.0 - fy)
-                + at(x1, y0) * fx * (1.0 - fy)
-                + at(x0, y1) * (1.0 - fx) * fy
-                + at(x1, y1) * fx * fy,
-        )
+        at(x0, y0) * (1.0 - fx) * (1.0 - fy)
+            + at(x1, y0) * fx * (1.0 - fy)
+            + at(x0, y1) * (1.0 - fx) * fy
+            + at(x1, y1) * fx * fy
     }
 }
 
@@ -160,10 +166,9 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
     };
     let cell = 1.0 / cells as f64;
     let center = corners.iter().copied().sum::<DVec2>() / 4.0;
-    let mut lines: Vec<EdgeLine> = Vec::with_capacity(4);
-    let mut sq_sum = 0.0;
-    let mut count = 0usize;
-    for e in 0..4 {
+    // The four edges are measured independently (in parallel: the profiles' samples are most
+    // of the time a tracked marker costs); each gives its line and its squared residuals.
+    let edge = |e: usize| -> Option<(EdgeLine, f64, usize)> {
         let (qa, qb) = (unit[e], unit[(e + 1) % 4]);
         let (pa, pb) = (corners[e], corners[(e + 1) % 4]);
         let dir = (pb - pa).normalize_or_zero();
@@ -196,19 +201,11 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
             }
             let steps = ((2.0 * a) / 0.2).ceil() as usize;
             let ds = 2.0 * a / steps as f64;
-            let mut values = Vec::with_capacity(steps + 1);
-            let mut inside = true;
-            for i in 0..=steps {
-                match img.sample(p + normal * (-a + i as f64 * ds)) {
-                    Some(v) => values.push(v),
-                    None => {
-                        inside = false;
-                        break;
-                    }
-                }
-            }
-            if inside {
-                profiles.push((p, a, values));
+            // A profile whose two ends lie in the image lies in it all along (most of the
+            // refinement's time is these samples, so the ends are tested once).
+            let along = |i: usize| p + normal * (-a + i as f64 * ds);
+            if img.sample(along(0)).is_some() && img.sample(along(steps)).is_some() {
+                profiles.push((p, a, (0..=steps).map(|i| img.sample_inside(along(i))).collect()));
             }
         }
         if profiles.len() < 4 {
@@ -243,20 +240,24 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
             })
             .collect();
         let fit = fit_line(&points)?;
-        sq_sum += fit.rms * fit.rms * points.len() as f64;
-        count += points.len();
+        let squares = fit.rms * fit.rms * points.len() as f64;
         // Points closer than a pixel share pixels: count them a pixel apart.
         let spacing = length * 0.7 / n_samples as f64;
         let independent = spacing.min(1.0);
         let n_eff = (fit.kept as f64 * independent).max(2.0);
         let spread = (fit.sum_t2 * independent).max(1e-12);
-        lines.push(EdgeLine {
+        let line = EdgeLine {
             point: fit.point,
             direction: fit.direction,
             offset_sigma_px: fit.rms / n_eff.sqrt(),
             angle_sigma: fit.rms / spread.sqrt(),
-        });
-    }
+        };
+        Some((line, squares, points.len()))
+    };
+    let edges: Vec<(EdgeLine, f64, usize)> = (0..4).into_par_iter().map(edge).collect::<Option<_>>()?;
+    let lines: Vec<EdgeLine> = edges.iter().map(|e| e.0).collect();
+    let sq_sum: f64 = edges.iter().map(|e| e.1).sum();
+    let count: usize = edges.iter().map(|e| e.2).sum();
     let lines: [EdgeLine; 4] = lines.try_into().ok()?;
     let out = corners_of(&lines)?;
     for (c, start) in out.iter().zip(&corners) {
