@@ -701,3 +701,67 @@ fn pose_json_reports_sigmas_and_intrinsics() {
     assert_eq!(report.intrinsics, pose::IntrinsicsSource::Fov);
     assert!(report.corner_sigma_px.unwrap().iter().all(|s| (s - 1.0).abs() < 1e-9));
 }
+
+/// The tracking path for video: a marker found in one frame is found again in the next one, in
+/// a window around its last corners, with the corners a whole-frame detection gives; where it
+/// cannot be (it moved beyond the window, another id, cut by the frame's edge, no corners),
+/// the tracker says so and the caller detects in the whole frame.
+#[test]
+fn a_tracked_marker_is_found_again_near_its_last_corners() {
+    let tag = TagPattern::tag36h11(17).unwrap();
+    let frames: Vec<(Camera, RgbImage)> = [(30.0, 0.70), (33.0, 0.68), (37.0, 0.66)]
+        .iter()
+        .enumerate()
+        .map(|(i, &(azimuth, distance))| {
+            let cam = camera(distance, 48.0, azimuth, 50.0, DVec3::new(0.01, 0.0, 0.0));
+            let img = render(&cam, &tag, 0.6, 2.0, 11 + i as u64);
+            (cam, img)
+        })
+        .collect();
+    let read = |img: &RgbImage| {
+        let gray = image::DynamicImage::ImageRgb8(img.clone()).to_luma8();
+        let linear = GrayF::from_image(&image::DynamicImage::ImageRgb8(img.clone()), Transfer::Srgb);
+        (gray, linear)
+    };
+    let (gray, linear) = read(&frames[0].1);
+    let first = detect::detect(&gray, &linear, &["tag36h11"]).unwrap();
+    assert_eq!(first.len(), 1);
+    let mut previous = first[0].corners();
+    for (cam, img) in &frames[1..] {
+        let (gray, linear) = read(img);
+        let whole = detect::detect(&gray, &linear, &["tag36h11"]).unwrap();
+        let tracked = detect::track(&gray, &linear, "tag36h11", 17, &previous).unwrap().expect("tracked");
+        let moved = tracked.corners().iter().zip(&previous).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
+        let off = tracked.corners().iter().zip(whole[0].corners()).map(|(a, b)| a.distance(b)).fold(0.0, f64::max);
+        let truth = true_corners(cam);
+        let error = tracked.corners().iter().zip(&truth).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
+        eprintln!("tracked: moved {moved:.1} px, {off:.4} px from the whole frame's, {error:.3} px from the truth");
+        assert!(moved > 2.0, "the frames should move the marker ({moved:.2} px)");
+        assert_eq!(tracked.id, 17);
+        assert!(off < 0.05, "tracked corners {off} px from the whole-frame detection's");
+        assert!(error < 0.5, "tracked corners {error} px from the truth");
+        previous = tracked.corners();
+    }
+    let (gray, linear) = read(&frames[2].1);
+    // Far from where it was: not in the window.
+    let side = detect::mean_side(&previous);
+    let far = previous.map(|c| c + DVec2::new(2.5 * side, 0.0));
+    assert!(detect::track(&gray, &linear, "tag36h11", 17, &far).unwrap().is_none());
+    // Another id is not this marker.
+    assert!(detect::track(&gray, &linear, "tag36h11", 18, &previous).unwrap().is_none());
+    // No corners to start from, or an unknown family.
+    let nowhere = [DVec2::splat(f64::NAN); 4];
+    assert!(detect::track(&gray, &linear, "tag36h11", 17, &nowhere).unwrap().is_none());
+    assert!(detect::track(&gray, &linear, "tag99h1", 17, &previous).is_err());
+    // Cut by the frame's edge (the frame cropped through the tag, a quarter of its side from its
+    // left corners): the whole-frame detection may report it cut, never whole; the tracker
+    // loses it.
+    let left = previous.iter().map(|c| c.x).fold(f64::INFINITY, f64::min);
+    let x0 = (left + 0.25 * side) as u32;
+    let cropped = image::imageops::crop_imm(&frames[2].1, x0, 0, W - x0, H).to_image();
+    let (gray, linear) = read(&cropped);
+    let (whole, cut) = detect::detect_with_cut(&gray, &linear, &["tag36h11"]).unwrap();
+    assert!(whole.is_empty() && cut.len() <= 1, "{} whole, {} cut", whole.len(), cut.len());
+    let corners = previous.map(|c| c - DVec2::new(f64::from(x0), 0.0));
+    assert!(detect::track(&gray, &linear, "tag36h11", 17, &corners).unwrap().is_none());
+}

@@ -388,6 +388,49 @@ pub fn marker_detection(
     })
 }
 
+/// The marker detector on a frame of the user's own.
+#[derive(Debug, Clone, Serialize)]
+pub struct FrameBenchRow {
+    /// The file, as given.
+    pub frame: String,
+    pub width: u32,
+    pub height: u32,
+    /// Median seconds of `pose::detect::detect` for `family`.
+    pub detect_seconds: f64,
+    /// Markers found (whole ones: those cut by the frame's edge are not counted).
+    pub found: usize,
+    pub repeats: usize,
+}
+
+/// Times the detector of `family` on the image at `path` (its stored values taken as sRGB, as a
+/// photo's), after one untimed call.
+pub fn marker_detection_in(path: &Path, family: &str, repeats: usize) -> Result<FrameBenchRow> {
+    use crate::pose::refine::GrayF;
+    let img = crate::base::images::read_image(path, "frame")?;
+    let gray = img.to_luma8();
+    let linear = GrayF::from_image(&img, crate::base::images::Transfer::Srgb);
+    let run = || {
+        crate::pose::detect::detect(&gray, &linear, &[family])
+            .map_err(|e| crate::Error::input("umbra bench", "--family", e))
+    };
+    run()?;
+    let mut times = Vec::new();
+    let mut found = 0;
+    for _ in 0..repeats.max(1) {
+        let started = Instant::now();
+        found = run()?.len();
+        times.push(started.elapsed().as_secs_f64());
+    }
+    Ok(FrameBenchRow {
+        frame: path.display().to_string(),
+        width: gray.width(),
+        height: gray.height(),
+        detect_seconds: median_of(&mut times),
+        found,
+        repeats: repeats.max(1),
+    })
+}
+
 fn median_of(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values.get(values.len() / 2).copied().unwrap_or(f64::NAN)

@@ -37,6 +37,13 @@ pub struct BenchArgs {
     /// when Python with cv2 is installed).
     #[arg(long)]
     pub markers: bool,
+    /// With `--markers`: photos or frames of your own to time the detector on as well (stored
+    /// values taken as sRGB), with OpenCV's detector beside it where it has the family.
+    #[arg(long = "frame", value_name = "PATH")]
+    pub frames: Vec<PathBuf>,
+    /// With `--frame`: the marker family to look for in them.
+    #[arg(long, default_value = "tag36h11")]
+    pub family: String,
     /// Scorers to measure: cpu, gpu (any adapter, software ones too), or auto (the CPU, and
     /// the GPU when it is a hardware one).
     #[arg(long, default_value = "auto")]
@@ -73,19 +80,31 @@ struct OpenCvRow {
     found: usize,
 }
 
-/// The detector OpenCV's figures are of: its ArUco detector with AprilTag's tag36h11 dictionary
-/// and sub-pixel corner refinement, on the very frames umbra's rows time.
-const OPENCV_DETECTOR: &str = "cv2.aruco.ArucoDetector, DICT_APRILTAG_36h11, CORNER_REFINE_SUBPIX";
+/// The detector OpenCV's figures are of: its ArUco detector with AprilTag's dictionary of the
+/// family and sub-pixel corner refinement, on the very frames umbra's rows time.
+const OPENCV_DETECTOR: &str = "cv2.aruco.ArucoDetector, DICT_APRILTAG_*, CORNER_REFINE_SUBPIX";
+
+/// OpenCV's name of the dictionary of an AprilTag family, where it has one.
+fn opencv_dictionary(family: &str) -> Option<&'static str> {
+    match umbra::pose::detect::family_by_name(family)?.name {
+        "tag16h5" => Some("DICT_APRILTAG_16h5"),
+        "tag25h9" => Some("DICT_APRILTAG_25h9"),
+        "tag36h10" => Some("DICT_APRILTAG_36h10"),
+        "tag36h11" => Some("DICT_APRILTAG_36h11"),
+        _ => None,
+    }
+}
 
 const OPENCV_SCRIPT: &str = r#"
 import json, sys, time
 import cv2
 params = cv2.aruco.DetectorParameters()
 params.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
-detector = cv2.aruco.ArucoDetector(cv2.aruco.getPredefinedDictionary(cv2.aruco.DICT_APRILTAG_36h11), params)
+dictionary = cv2.aruco.getPredefinedDictionary(getattr(cv2.aruco, sys.argv[2]))
+detector = cv2.aruco.ArucoDetector(dictionary, params)
 repeats = int(sys.argv[1])
 rows = []
-for path in sys.argv[2:]:
+for path in sys.argv[3:]:
     image = cv2.imread(path, cv2.IMREAD_GRAYSCALE)
     detector.detectMarkers(image)  # a first, untimed call, as umbra's tables are built once
     times, found = [], 0
@@ -99,12 +118,24 @@ for path in sys.argv[2:]:
 print(json.dumps({"version": cv2.__version__, "rows": rows}))
 "#;
 
-/// OpenCV's detector timed on `frames` by `python3` (or `$UMBRA_PYTHON`); `None`, with a note,
+/// OpenCV's detector for `family` timed on `frames` by `python3` (or `$UMBRA_PYTHON`); `None`, with a note,
 /// where Python or cv2 is missing or the script fails.
-fn opencv_figures(frames: &[PathBuf], repeats: usize) -> Option<OpenCvFigures> {
+fn opencv_figures(frames: &[PathBuf], repeats: usize, family: &str) -> Option<OpenCvFigures> {
+    let Some(dictionary) = opencv_dictionary(family) else {
+        eprintln!("bench: no OpenCV figures (OpenCV has no dictionary of {family})");
+        return None;
+    };
+    if frames.is_empty() {
+        return None;
+    }
     let python = std::env::var("UMBRA_PYTHON").unwrap_or_else(|_| "python3".into());
-    let output =
-        std::process::Command::new(&python).arg("-c").arg(OPENCV_SCRIPT).arg(repeats.to_string()).args(frames).output();
+    let output = std::process::Command::new(&python)
+        .arg("-c")
+        .arg(OPENCV_SCRIPT)
+        .arg(repeats.to_string())
+        .arg(dictionary)
+        .args(frames)
+        .output();
     let output = match output {
         Ok(o) if o.status.success() => o,
         Ok(o) => {
@@ -140,8 +171,23 @@ fn marker_rows(
         rows.push(marker_detection(w, h, repeats, Some(&frame))?);
         frames.push(frame);
     }
-    let opencv = opencv_figures(&frames, repeats);
+    let opencv = opencv_figures(&frames, repeats, "tag36h11");
     Ok((rows, opencv))
+}
+
+/// umbra's detector on frames of the user's own, one row each (name, size, median seconds,
+/// markers found), and OpenCV's beside them.
+fn frame_rows(
+    frames: &[PathBuf],
+    family: &str,
+    repeats: usize,
+) -> Result<(Vec<umbra::bench::FrameBenchRow>, Option<OpenCvFigures>)> {
+    let mut rows = Vec::new();
+    for path in frames {
+        eprintln!("bench: markers in {} …", path.display());
+        rows.push(umbra::bench::marker_detection_in(path, family, repeats)?);
+    }
+    Ok((rows, opencv_figures(frames, repeats, family)))
 }
 
 #[derive(Debug, Serialize)]
@@ -192,14 +238,22 @@ pub fn run(args: BenchArgs) -> Result<()> {
         let rows = marker_rows(marker_sizes, args.repeats.max(5), &dir);
         let _ = std::fs::remove_dir_all(&dir);
         let (rows, opencv) = rows?;
+        let (frames, frames_opencv) = frame_rows(&args.frames, &args.family, args.repeats.max(5))?;
         let mut md = String::new();
         marker_markdown(&mut md, &rows, opencv.as_ref());
+        frames_markdown(&mut md, &frames, frames_opencv.as_ref(), &args.family);
         print!("{md}");
         if let Some(path) = &args.markdown {
             write_atomic(path, md.as_bytes())?;
         }
         if let Some(path) = &args.json {
-            let json = serde_json::json!({ "machine": machine(), "marker_detection": rows, "opencv": opencv });
+            let json = serde_json::json!({
+                "machine": machine(),
+                "marker_detection": rows,
+                "opencv": opencv,
+                "frames": frames,
+                "frames_opencv": frames_opencv,
+            });
             write_atomic(path, serde_json::to_string_pretty(&json)?.as_bytes())?;
         }
         return Ok(());
@@ -390,4 +444,30 @@ fn marker_markdown(s: &mut String, rows: &[MarkerBenchRow], opencv: Option<&Open
     if let Some(o) = opencv {
         let _ = writeln!(s, "OpenCV {}: {} on the same frames.\n", o.version, o.detector);
     }
+}
+
+/// The user's frames as Markdown, OpenCV's figures beside them where measured.
+fn frames_markdown(s: &mut String, rows: &[umbra::bench::FrameBenchRow], opencv: Option<&OpenCvFigures>, family: &str) {
+    if rows.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "## Marker detection in the given frames ({family}, medians)\n");
+    let _ = writeln!(s, "| frame | size | umbra | found | OpenCV | found | repeats |");
+    let _ = writeln!(s, "|---|---|---:|---:|---:|---:|---:|");
+    for (i, r) in rows.iter().enumerate() {
+        let cv = opencv.and_then(|o| o.rows.get(i));
+        let _ = writeln!(
+            s,
+            "| {} | {} × {} | {:.1} ms | {} | {} | {} | {} |",
+            r.frame,
+            r.width,
+            r.height,
+            r.detect_seconds * 1e3,
+            r.found,
+            cv.map_or("–".to_string(), |c| format!("{:.1} ms", c.seconds * 1e3)),
+            cv.map_or("–".to_string(), |c| c.found.to_string()),
+            r.repeats
+        );
+    }
+    let _ = writeln!(s);
 }

@@ -181,7 +181,8 @@ pub fn detect_with_cut(
     let linear8 = image::GrayImage::from_raw(
         gray.width(),
         gray.height(),
-        linear.data.iter().map(|v| v.round().clamp(0.0, 255.0) as u8).collect(),
+        // Rounded to the nearest level (non-negative values: + 0.5 and truncation is the rounding).
+        linear.data.iter().map(|v| (v.clamp(0.0, 255.0) + 0.5) as u8).collect(),
     )
     .ok_or("linear image of another size")?;
     // The families' code tables and layouts (border width, polarity).
@@ -189,26 +190,31 @@ pub fn detect_with_cut(
     // Each pass thresholds one image at one split and decodes its quads on the same values;
     // the passes run in parallel, and their reads are merged in a fixed order (split by split,
     // the stored values first), so the result does not depend on the threads.
-    // A frame stored in linear light is its own linear image: each split runs once.
+    // A frame stored in linear light is its own linear image (but for the rounding of the
+    // luminance's weights, a level at most): each split runs once.
     let mut images = vec![(LocalRange::new(gray), GrayF::from_luma(gray))];
-    if linear8 != *gray {
+    if linear8.as_raw().iter().zip(gray.as_raw()).any(|(a, b)| a.abs_diff(*b) > 1) {
         images.push((LocalRange::new(&linear8), GrayF::from_luma(&linear8)));
     }
     let count = images.len();
+    // Every family's read of every quad of one pass: (family, tag, corners).
+    let read_all = |quads: Vec<QuadCandidate>, values: &GrayF, split: f32| {
+        let mut reads = Vec::new();
+        for quad in quads {
+            for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
+                if let Some((tag, raw)) = read_quad(values, &quad, info, family, split) {
+                    reads.push((f, tag, raw));
+                }
+            }
+        }
+        reads
+    };
     let passes: Vec<(f32, usize)> = THRESHOLD_SPLITS.iter().flat_map(|&s| (0..count).map(move |i| (s, i))).collect();
     let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = passes
         .par_iter()
         .map(|&(split, i)| {
             let (range, values) = &images[i];
-            let mut reads = Vec::new();
-            for quad in range.quads(split, &search) {
-                for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
-                    if let Some((tag, raw)) = read_quad(values, &quad, info, family, split) {
-                        reads.push((f, tag, raw));
-                    }
-                }
-            }
-            reads
+            read_all(range.quads(split, &search), values, split)
         })
         .collect();
     let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
@@ -284,6 +290,20 @@ fn finish(linear: &GrayF, info: &FamilyInfo, family: &TagFamily, tag: &DecodedTa
     Detected::new(info.name, tag.id, tag.hamming as u8, tag.decision_margin as f32, raw, refined)
 }
 
+/// The pixel window `[x0, x1) × [y0, y1)` around `corners`: their box widened by `fraction` of
+/// their mean side plus `pad` pixels on every side, within the frame.
+fn window_around(corners: &[DVec2; 4], fraction: f64, pad: f64, (w, h): (u32, u32)) -> [u32; 4] {
+    let reach = fraction * mean_side(corners) + pad;
+    let (lo, hi) = corners
+        .iter()
+        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(a, b), c| (a.min(*c), b.max(*c)));
+    let x0 = (lo.x - reach).floor().clamp(0.0, f64::from(w.saturating_sub(1))) as u32;
+    let y0 = (lo.y - reach).floor().clamp(0.0, f64::from(h.saturating_sub(1))) as u32;
+    let x1 = (hi.x + reach).ceil().clamp(f64::from(x0 + 1), f64::from(w)) as u32;
+    let y1 = (hi.y + reach).ceil().clamp(f64::from(y0 + 1), f64::from(h)) as u32;
+    [x0, y0, x1, y1]
+}
+
 /// The marker `family_name` `id` found again near `previous` (its corners in the last frame,
 /// marker-frame order): only a window around them is thresholded and searched, so a tracked
 /// marker costs a small fraction of a whole frame's detection. The window reaches half the
@@ -304,14 +324,7 @@ pub fn track(
     if !previous.iter().all(|c| c.is_finite()) || w == 0 || h == 0 {
         return Ok(None);
     }
-    let reach = 0.5 * mean_side(previous) + 8.0;
-    let (lo, hi) = previous
-        .iter()
-        .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(a, b), c| (a.min(*c), b.max(*c)));
-    let x0 = (lo.x - reach).floor().clamp(0.0, f64::from(w - 1)) as u32;
-    let y0 = (lo.y - reach).floor().clamp(0.0, f64::from(h - 1)) as u32;
-    let x1 = (hi.x + reach).ceil().clamp(f64::from(x0 + 1), f64::from(w)) as u32;
-    let y1 = (hi.y + reach).ceil().clamp(f64::from(y0 + 1), f64::from(h)) as u32;
+    let [x0, y0, x1, y1] = window_around(previous, 0.5, 8.0, (w, h));
     let window = image::imageops::crop_imm(gray, x0, y0, x1 - x0, y1 - y0).to_image();
     let offset = DVec2::new(f64::from(x0), f64::from(y0));
     let (range, values) = (LocalRange::new(&window), GrayF::from_luma(&window));

@@ -130,7 +130,8 @@ impl<'a> LocalRange<'a> {
             .range
             .iter()
             .map(|&(lo, hi)| {
-                (hi - lo >= MIN_CONTRAST).then(|| (f32::from(lo) + split * f32::from(hi - lo)).ceil().min(255.0) as u8)
+                (hi >= lo && hi - lo >= MIN_CONTRAST)
+                    .then(|| (f32::from(lo) + split * f32::from(hi - lo)).ceil().min(255.0) as u8)
             })
             .collect();
         let pixels = self.gray.as_raw();
@@ -163,27 +164,39 @@ impl<'a> LocalRange<'a> {
         // An outline shorter than the smallest square's perimeter, or longer than the frame's
         // (a dark region as large as the frame), cannot be a marker.
         let (shortest, longest) = (4 * min_side, 4 * (w + h));
-        let mut quads = Vec::new();
-        trace_outlines(&classes, w, h, |cracks, (box_w, box_h), light_inside| {
-            if cracks.len() < shortest || cracks.len() > longest {
-                return;
-            }
-            // Along a convex outline the cracks add up to its box's perimeter; a ragged or
-            // concave one (most of a textured frame's) is longer. A fifth more allows for a
-            // threshold's wobble along a real edge.
-            if cracks.len() as f64 > 1.2 * 2.0 * f64::from(box_w + box_h) {
-                return;
-            }
-
-            if (light_inside && !search.reversed) || (!light_inside && !search.normal) {
-                return;
-            }
-            let outline = Outline::of_cracks(self.gray, cracks, light_inside);
-            if let Some(corners) = fit_quad(&outline, min_side) {
-                quads.push(QuadCandidate { corners, reversed: light_inside });
-            }
-        });
-        quads
+        let band = |rows: std::ops::Range<usize>| {
+            let mut quads = Vec::new();
+            trace_outlines(&classes, w, h, rows, |cracks, light_inside| {
+                if cracks.len() < shortest || cracks.len() > longest {
+                    return;
+                }
+                if (light_inside && !search.reversed) || (!light_inside && !search.normal) {
+                    return;
+                }
+                let (lo, hi) = cracks.iter().fold(((i32::MAX, i32::MAX), (i32::MIN, i32::MIN)), |(lo, hi), c| {
+                    ((lo.0.min(c.x), lo.1.min(c.y)), (hi.0.max(c.x), hi.1.max(c.y)))
+                });
+                // Along a convex outline the cracks add up to its box's perimeter; a ragged or
+                // concave one (most of a textured frame's) is longer. Half as much again allows for a
+                // threshold's wobble along a real edge.
+                if cracks.len() as f64 > 1.5 * 2.0 * f64::from(hi.0 - lo.0 + hi.1 - lo.1) {
+                    return;
+                }
+                let outline = Outline::of_cracks(self.gray, cracks, light_inside);
+                if let Some(corners) = fit_quad(&outline, min_side) {
+                    quads.push(QuadCandidate { corners, reversed: light_inside });
+                }
+            });
+            quads
+        };
+        // The upper and the lower half of the frame are followed in parallel (each outline by
+        // the half its top row is in), the upper half's quads first.
+        if h < 64 {
+            return band(0..h);
+        }
+        let (mut upper, lower) = rayon::join(|| band(0..h / 2), || band(h / 2..h));
+        upper.extend(lower);
+        upper
     }
 }
 
@@ -203,6 +216,11 @@ struct Crack {
     y: i32,
     dir: u8,
 }
+
+/// The turn at a vertex, in quarter turns to the right, by whether the pixel ahead on the right
+/// and the one ahead on the left are dark: right dark and left not, straight on (0); right
+/// not dark, a right turn (1); both dark, a left turn (3).
+const TURN: [[u8; 2]; 2] = [[1, 1], [0, 3]];
 
 /// Unit steps east, south, west, north (y down).
 const STEP: [(i32, i32); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
@@ -226,65 +244,106 @@ impl Crack {
     }
 }
 
+/// The pixels of a row where a dark run begins (dark, with a pixel that is not dark on its
+/// left): `row` holds the row's pixels after one pixel on their left, and the positions are of
+/// the pixels (0 is `row[1]`). Eight pixels are tested at a time: the outlines begin at few
+/// places of a row, and a pixel-by-pixel test mispredicted its branch at every run, most of
+/// the whole trace's time.
+fn outline_starts(row: &[u8]) -> impl Iterator<Item = usize> + '_ {
+    const LOW: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    // The high bit of each byte that is not 0 (DARK is 0).
+    let not_dark = |v: u64| (((v & LOW) + LOW) | v) & HIGH;
+    let n = row.len() - 1;
+    (0..n.div_ceil(8)).flat_map(move |block| {
+        let x0 = block * 8;
+        let word = |offset: usize| {
+            let mut bytes = [UNDECIDED; 8];
+            let end = (offset + 8).min(row.len());
+            bytes[..end - offset].copy_from_slice(&row[offset..end]);
+            u64::from_le_bytes(bytes)
+        };
+        // Byte i: pixel x0 + i dark, and the one on its left not.
+        let mut starts = !not_dark(word(x0 + 1)) & not_dark(word(x0)) & HIGH;
+        std::iter::from_fn(move || {
+            (starts != 0).then(|| {
+                let i = starts.trailing_zeros() as usize / 8;
+                starts &= starts - 1;
+                x0 + i
+            })
+        })
+        .filter(move |&x| x < n)
+    })
+}
+
 /// Follows every boundary of the dark regions of `classes` (`w × h` inside a border of one
 /// undecided pixel, as [`LocalRange::classes`] makes it) along the pixel edges, and hands
 /// each closed outline to `found`: its cracks in order, walking with the dark side on the
-/// right (clockwise on the screen around a dark region), its bounding box's width and height,
-/// and whether it bounds a light hole (counter-clockwise) rather than a dark region.
-fn trace_outlines(classes: &[u8], w: usize, h: usize, mut found: impl FnMut(&[Crack], (i32, i32), bool)) {
-    let stride = w + 2;
-    // Index of pixel (x, y) (frame coordinates; −1 and w, h are the border).
-    let at = |x: i32, y: i32| (y + 1) as usize * stride + (x + 1) as usize;
-    let dark = |x: i32, y: i32| classes[at(x, y)] == DARK;
+/// right (clockwise on the screen around a dark region), and whether it bounds a light hole
+/// (counter-clockwise) rather than a dark region. Only the outlines whose top row lies in
+/// `rows` are handed on, so that bands of rows can be followed apart (an outline that reaches
+/// up out of the band is followed to its end, as it must be marked, and dropped: the band
+/// above has it).
+fn trace_outlines(
+    classes: &[u8],
+    w: usize,
+    h: usize,
+    rows: std::ops::Range<usize>,
+    mut found: impl FnMut(&[Crack], bool),
+) {
+    let stride = (w + 2) as isize;
+    // A vertex (pixel corner) is walked by the index of the pixel south-east of it; the other
+    // three pixels around it are at fixed offsets, so the walk needs no multiplication.
+    let (se, sw, ne, nw) = (0isize, -1isize, -stride, -stride - 1);
+    // Per direction (east, south, west, north): the index step to the next vertex, and the
+    // pixels ahead of it to the left and to the right of the way on.
+    let step = [1, stride, -1, -stride];
+    let ahead = [(ne, se), (se, sw), (sw, nw), (nw, ne)];
+    let dark = |i: isize| classes[i as usize] == DARK;
     // The left edges of dark pixels already followed (every outline goes up some left edge).
     let mut followed = vec![false; classes.len()];
     let mut cracks: Vec<Crack> = Vec::new();
-    for y in 0..h as i32 {
-        let row = at(0, y);
-        for x in 0..w as i32 {
-            let k = row + x as usize;
-            if classes[k] != DARK || classes[k - 1] == DARK || followed[k] {
+    debug_assert!(rows.end <= h);
+    for y in rows.clone() {
+        let row = (y + 1) * (w + 2) + 1;
+        for x in outline_starts(&classes[row - 1..row + w]) {
+            let k = row + x;
+            if followed[k] {
                 continue;
             }
             // Start up the pixel's left edge, from its lower-left corner.
             cracks.clear();
-            let start = Crack { x, y: y + 1, dir: 3 };
-            let mut c = start;
-            let mut area2 = 0i64;
-            let (mut lo, mut hi) = ((x, y), (x, y));
+            let start = (k as isize + stride, 3usize);
+            let (mut v, mut d) = start;
+            let (mut cx, mut cy) = (x as i32, y as i32 + 1);
+            // Right turns less left turns: +4 around a dark region, −4 around a light hole.
+            let mut turns = 0i32;
+            // The outline's top row of pixels (a crack's vertex row, less one going north).
+            let mut top = y as i32;
             loop {
-                if c.dir == 3 {
-                    followed[at(c.x, c.y - 1)] = true;
+                if d == 3 {
+                    followed[(v + ne) as usize] = true;
+                    top = top.min(cy - 1);
                 }
-                cracks.push(c);
-                let (sx, sy) = STEP[c.dir as usize];
-                let (nx, ny) = (c.x + sx, c.y + sy);
-                area2 += i64::from(c.x) * i64::from(ny) - i64::from(nx) * i64::from(c.y);
-                (lo, hi) = ((lo.0.min(nx), lo.1.min(ny)), (hi.0.max(nx), hi.1.max(ny)));
-                // The two pixels ahead, to the left and to the right of the way on.
-                let (ahead_left, ahead_right) = match c.dir {
-                    0 => ((nx, ny - 1), (nx, ny)),
-                    1 => ((nx, ny), (nx - 1, ny)),
-                    2 => ((nx - 1, ny), (nx - 1, ny - 1)),
-                    _ => ((nx - 1, ny - 1), (nx, ny - 1)),
-                };
-                let dir = if !dark(ahead_right.0, ahead_right.1) {
-                    // The dark region ends ahead: turn right around it (also where only a
-                    // diagonal neighbour is dark: dark regions are 4-connected).
-                    (c.dir + 1) % 4
-                } else if dark(ahead_left.0, ahead_left.1) {
-                    // Dark on both sides ahead: the boundary turns left.
-                    (c.dir + 3) % 4
-                } else {
-                    c.dir
-                };
-                c = Crack { x: nx, y: ny, dir };
-                if c.x == start.x && c.y == start.y && c.dir == start.dir {
+                cracks.push(Crack { x: cx, y: cy, dir: d as u8 });
+                v += step[d];
+                let (sx, sy) = STEP[d];
+                (cx, cy) = (cx + sx, cy + sy);
+                // The next direction from the two pixels ahead, without a branch (the turns of a
+                // ragged outline defeat any prediction): the dark region ends ahead to the right,
+                // so turn right (also where only a diagonal neighbour is dark: dark regions are
+                // 4-connected); dark on both sides ahead, turn left; else straight on.
+                let (left, right) = ahead[d];
+                let turn = TURN[usize::from(dark(v + right))][usize::from(dark(v + left))];
+                d = (d + turn as usize) % 4;
+                turns += i32::from(turn == 1) - i32::from(turn == 3);
+                if (v, d) == start {
                     break;
                 }
             }
-            // Clockwise on the screen (y down) has a positive shoelace sum: a dark region.
-            found(&cracks, (hi.0 - lo.0, hi.1 - lo.1), area2 < 0);
+            if top >= rows.start as i32 {
+                found(&cracks, turns < 0);
+            }
         }
     }
 }
