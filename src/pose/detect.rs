@@ -1,14 +1,14 @@
-//! Marker detection: kornia-apriltag's stages find the quads ([`super::quads`]), umbra reads
-//! their codes ([`super::decode`], the C library's read with its pixel centers, and a fitted
-//! read for tiny cells), and each tag's corners are then refined by [`super::refine`] (the
-//! quad-fit corners are good to a few tenths of a pixel, on the stored values).
+//! Marker detection: umbra's quad finder gives the candidates ([`super::quads`]), its read
+//! decodes them ([`super::decode`]: cell means against the ring's and border's planes, and a
+//! fitted read for tiny cells), and each tag's corners are then refined by [`super::refine`]
+//! (the quad-fit corners are good to a few tenths of a pixel, on the stored values). A marker
+//! seen in the last video frame is found again in a window around it by [`track`].
 //!
 //! The read returns the printed tag's corners (top-left, top-right, bottom-right, bottom-left:
 //! row 0 of the layout at the top, as AprilTag's `apriltag_to_image`). umbra's marker frame has
 //! +y toward the printed tag's top (`synth::marker`), so the marker-frame corners (−, −),
 //! (+, −), (+, +), (−, +) are the printed bottom-left, bottom-right, top-right and top-left.
-//! kornia's gradient positions already carry the + 0.5 of pixel centers (`quad.rs`), so the
-//! quads' corners are in umbra's convention with no offset.
+//! The quads' corners are in umbra's pixel convention (pixel centres at i + 0.5) already.
 
 use glam::DVec2;
 use kornia_apriltag::family::{TagFamily, TagFamilyKind};
@@ -146,22 +146,21 @@ pub fn quad_area(c: &[DVec2; 4]) -> f64 {
 }
 
 /// Where each pass puts a tile's threshold between its darkest and brightest value. AprilTag
-/// uses the middle (kornia's default, 0.33, splits nearer the dark). On AprilTag's three outdoor
-/// test photos (`tests/apriltag_photos.rs`: 47 listed tags, many more on the cubes), the middle
-/// alone finds the 47 and 20 more, 0.45 adds 4 and 0.6 another 10, every detection a true one:
-/// a tag whose border is half in sun and half in shade is cut right at one split and not at
-/// another. (A fourth split, 0.55, added one more tag for a third more time.)
+/// uses the middle. On AprilTag's three outdoor test photos (`tests/apriltag_photos.rs`: 47
+/// listed tags, many more on the cubes), the middle alone on both images finds 63 tags, with
+/// 0.6 76, with 0.45 and 0.6 all 80, every detection a true one: a tag whose border is half in
+/// sun and half in shade is cut right at one split and not at another.
 pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
 
 /// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
 /// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
-/// families are refined on `linear`. Errors carry kornia's message.
+/// families are refined on `linear`. Errors name an unknown family.
 ///
-/// The detector thresholds and decodes both images at each of [`THRESHOLD_SPLITS`] and the
-/// lists are merged: on
-/// sRGB-encoded frames with noise, kornia misses some small, blurred tags that it finds in the
-/// linear image (4 of 60 frames of `tests/pose.rs`'s sweep with 5 gray levels of noise), and a
-/// tag in deep shade is clearer in the encoded values.
+/// The detector thresholds and decodes both images at each of [`THRESHOLD_SPLITS`] (six passes,
+/// in parallel; three where the two images are one) and the lists are merged: on sRGB-encoded
+/// frames some small, blurred tags are found only in the linear image and a tag in deep shade
+/// only in the encoded values (on AprilTag's test photos the middle split finds 46 tags on the
+/// stored values alone, 63 on both).
 pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Vec<Detected>, String> {
     Ok(detect_with_cut(gray, linear, family_names)?.0)
 }

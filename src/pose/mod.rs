@@ -1,6 +1,7 @@
 //! Stage 0b: the AR system of thesis 4.1.1 — the camera pose from the marker in the frame.
 //!
-//! `detect` finds and decodes AprilTags (kornia-apriltag) and `refine` moves their corners to
+//! `quads` finds the candidate squares, `decode` reads AprilTags from them and `pattern` matches
+//! ARToolKit patterns, `detect` runs them (and tracks a marker in video), `refine` moves corners to
 //! lines fitted to the outer square's edges; `solve` turns four corners into R, t (homography,
 //! IPPE's two-fold ambiguity, Levenberg–Marquardt). [`resolve`] gives a parsed scene its pose
 //! (the pipeline's `load_scene` calls it); [`pose_from_corners`] is what the app calls with four

@@ -1,8 +1,8 @@
 //! ARToolKit / AR.js pattern markers (`[marker] family = "artoolkit"`, `pattern = "hiro" |
 //! "kanji" | "PATH.patt"`): a thick black square with a picture in its central part.
 //!
-//! Candidates are kornia-apriltag's quads (the same threshold, segmentation and quad fit as for
-//! AprilTags, keeping only quads of dark inside, light outside). Each quad's central
+//! Candidates are the quad finder's quads ([`super::quads`], the same as for AprilTags at the
+//! middle split, keeping only quads of dark inside, light outside). Each quad's central
 //! `pattern_ratio` part (0.5 by default, as ARToolKit) is unwarped by the quad's homography into
 //! 16 × 16 cells, each the mean of 4 × 4 bilinear samples of the frame's stored values, and
 //! matched against the pattern's four orientations by ARToolKit's confidence: the normalized
@@ -202,7 +202,7 @@ pub fn detect_pattern(
         }
         let raw = [bl, br, tr, tl];
         let center = raw.iter().copied().sum::<DVec2>() / 4.0;
-        // The same square found twice (kornia may fit it from both sides of a gradient).
+        // The same square found twice (a guard: two outlines of one square would give it twice).
         if let Some(i) = out.iter().position(|m| {
             (m.raw_corners.iter().copied().sum::<DVec2>() / 4.0).distance(center) < 0.1 * m.area_px.sqrt()
         }) {
