@@ -757,4 +757,112 @@ mod tests {
         });
         assert!(!straight, "a circle's arcs fitted as straight sides");
     }
+
+    /// Classes of a `w × h` frame drawn by `dark(x, y)`, with the border [`trace_outlines`] needs.
+    fn classes_of(w: usize, h: usize, dark: impl Fn(usize, usize) -> bool) -> Vec<u8> {
+        let mut out = vec![UNDECIDED; (w + 2) * (h + 2)];
+        for y in 0..h {
+            for x in 0..w {
+                out[(y + 1) * (w + 2) + x + 1] = if dark(x, y) { DARK } else { LIGHT };
+            }
+        }
+        out
+    }
+
+    /// Every outline of `classes`: its cracks' count, whether it bounds a light hole, and its
+    /// cracks' midpoints' box.
+    fn outlines(classes: &[u8], w: usize, h: usize, rows: std::ops::Range<usize>) -> Vec<(usize, bool, [f64; 4])> {
+        let mut out = Vec::new();
+        trace_outlines(classes, w, h, rows, |cracks, light_inside| {
+            let mids: Vec<DVec2> = cracks.iter().map(Crack::mid).collect();
+            let lo = mids.iter().fold(DVec2::splat(f64::INFINITY), |a, b| a.min(*b));
+            let hi = mids.iter().fold(DVec2::splat(f64::NEG_INFINITY), |a, b| a.max(*b));
+            // Consecutive cracks meet end to end.
+            for (i, c) in cracks.iter().enumerate() {
+                let (sx, sy) = STEP[c.dir as usize];
+                let next = cracks[(i + 1) % cracks.len()];
+                assert_eq!((c.x + sx, c.y + sy), (next.x, next.y), "crack {i} does not meet the next");
+            }
+            out.push((cracks.len(), light_inside, [lo.x, lo.y, hi.x, hi.y]));
+        });
+        out
+    }
+
+    /// A dark ring (a square with a square hole) has two outlines: its outer boundary, a dark
+    /// region's, and its hole's, light inside; each crack once, in order, on the pixel edges.
+    #[test]
+    fn a_ring_has_an_outer_outline_and_a_hole() {
+        let (w, h) = (20, 16);
+        let classes = classes_of(w, h, |x, y| {
+            (3..15).contains(&x) && (2..12).contains(&y) && !((6..11).contains(&x) && (5..9).contains(&y))
+        });
+        let mut found = outlines(&classes, w, h, 0..h);
+        found.sort_by_key(|o| std::cmp::Reverse(o.0));
+        assert_eq!(found.len(), 2, "{found:?}");
+        // The outer boundary: 12 × 10 pixels, 44 cracks; midpoints half a pixel in from the box.
+        assert_eq!(found[0].0, 44);
+        assert!(!found[0].1);
+        assert_eq!(found[0].2, [3.0, 2.0, 15.0, 12.0]);
+        // The hole: 5 × 4 pixels, 18 cracks, light inside.
+        assert_eq!(found[1].0, 18);
+        assert!(found[1].1);
+        assert_eq!(found[1].2, [6.0, 5.0, 11.0, 9.0]);
+    }
+
+    /// Two dark squares that touch only at a corner (two tags of a board side by side) are two
+    /// outlines, not one: dark regions are 4-connected.
+    #[test]
+    fn squares_touching_at_a_corner_stay_apart() {
+        let (w, h) = (24, 24);
+        let classes = classes_of(w, h, |x, y| {
+            ((2..10).contains(&x) && (2..10).contains(&y)) || ((10..18).contains(&x) && (10..18).contains(&y))
+        });
+        let found = outlines(&classes, w, h, 0..h);
+        let dark: Vec<_> = found.iter().filter(|o| !o.1).collect();
+        assert_eq!(dark.len(), 2, "{found:?}");
+        assert!(dark.iter().all(|o| o.0 == 32), "{found:?}");
+        // And as quads, in a frame of gray levels: two quads, one per square.
+        let gray = image::GrayImage::from_fn(w as u32 * 4, h as u32 * 4, |x, y| {
+            let (x, y) = (x / 4, y / 4);
+            let dark =
+                ((2..10).contains(&x) && (2..10).contains(&y)) || ((10..18).contains(&x) && (10..18).contains(&y));
+            image::Luma([if dark { 30 } else { 220 }])
+        });
+        let search = QuadSearch { min_width_cells: 8, normal: true, reversed: false };
+        assert_eq!(LocalRange::new(&gray).quads(0.5, &search).len(), 2);
+    }
+
+    /// Followed in two bands of rows, a frame's outlines are the same as followed whole: each
+    /// once, by the band its top row lies in, also where it crosses into the other band.
+    #[test]
+    fn bands_of_rows_give_every_outline_once() {
+        let (w, h) = (40, 30);
+        let dark = |x: usize, y: usize| {
+            let (dx, dy) = (x as f64 - 20.0, y as f64 - 15.0);
+            (dx * dx + dy * dy < 90.0 && dx * dx + dy * dy > 20.0)
+                || (x * 7 + y * 13) % 11 == 0
+                || (30..36).contains(&x) && (12..20).contains(&y)
+        };
+        let classes = classes_of(w, h, dark);
+        let mut whole = outlines(&classes, w, h, 0..h);
+        let mut banded = outlines(&classes, w, h, 0..h / 2);
+        banded.extend(outlines(&classes, w, h, h / 2..h));
+        let key = |o: &(usize, bool, [f64; 4])| (o.0, o.1, o.2.map(|v| (v * 2.0) as i64));
+        whole.sort_by_key(key);
+        banded.sort_by_key(key);
+        assert!(whole.len() > 5);
+        assert_eq!(whole, banded);
+    }
+
+    /// The dark-run starts found eight pixels at a time are those found one by one.
+    #[test]
+    fn run_starts_match_a_pixel_by_pixel_scan() {
+        let mut rng = crate::base::SplitMix64::new(5);
+        for len in [1usize, 7, 8, 9, 31, 64, 100] {
+            let row: Vec<u8> = (0..len + 1).map(|_| [DARK, LIGHT, UNDECIDED][(rng.next_u64() % 3) as usize]).collect();
+            let fast: Vec<usize> = outline_starts(&row).collect();
+            let slow: Vec<usize> = (0..len).filter(|&x| row[x + 1] == DARK && row[x] != DARK).collect();
+            assert_eq!(fast, slow, "{row:?}");
+        }
+    }
 }
