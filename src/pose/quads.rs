@@ -177,8 +177,8 @@ impl<'a> LocalRange<'a> {
                     ((lo.0.min(c.x), lo.1.min(c.y)), (hi.0.max(c.x), hi.1.max(c.y)))
                 });
                 // Along a convex outline the cracks add up to its box's perimeter; a ragged or
-                // concave one (most of a textured frame's) is longer. Half as much again allows for a
-                // threshold's wobble along a real edge.
+                // concave one (most of a textured frame's) is longer. Half as much again allows
+                // for a threshold's wobble along a real edge in a noisy photo.
                 if cracks.len() as f64 > 1.5 * 2.0 * f64::from(hi.0 - lo.0 + hi.1 - lo.1) {
                     return;
                 }
