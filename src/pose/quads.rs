@@ -119,34 +119,42 @@ impl<'a> LocalRange<'a> {
         LocalRange { gray, tiles_x, tiles_y, range }
     }
 
-    /// The frame's pixels classified at `split` of each tile's range: [`DARK`], [`LIGHT`] or
-    /// [`UNDECIDED`], row by row, with a border of one undecided pixel all round (so that the
-    /// outlines' walk needs no bounds checks): `(w + 2) × (h + 2)` values.
+    /// The frame's pixels classified at `split` of each tile's range: [`DARK`] or [`LIGHT`]
+    /// (pixels of tiles too flat to decide are never dark), row by row, with a border of one
+    /// light pixel all round (so that the outlines' walk needs no bounds checks):
+    /// `(w + 2) × (h + 2)` values.
     fn classes(&self, split: f32) -> Vec<u8> {
         let (w, h) = (self.gray.width() as usize, self.gray.height() as usize);
         // Each tile's threshold as a whole gray level: v < lo + split (hi − lo) exactly when
-        // v < its ceiling; `None` for tiles too flat to decide.
-        let thresholds: Vec<Option<u8>> = self
+        // v < its ceiling; 0 (nothing below it) for tiles too flat to decide.
+        let thresholds: Vec<u8> = self
             .range
             .iter()
             .map(|&(lo, hi)| {
-                (hi >= lo && hi - lo >= MIN_CONTRAST)
-                    .then(|| (f32::from(lo) + split * f32::from(hi - lo)).ceil().min(255.0) as u8)
+                if hi >= lo && hi - lo >= MIN_CONTRAST {
+                    (f32::from(lo) + split * f32::from(hi - lo)).ceil().min(255.0) as u8
+                } else {
+                    0
+                }
             })
             .collect();
         let pixels = self.gray.as_raw();
         let stride = w + 2;
-        let mut out = vec![UNDECIDED; stride * (h + 2)];
+        let mut out = vec![LIGHT; stride * (h + 2)];
+        // A row of each pixel's threshold, made once per row of tiles, so that the comparison
+        // runs over whole rows (which the compiler vectorises).
+        let mut row_thresholds = vec![0u8; w];
         for y in 0..h {
-            let tiles = &thresholds[(y / TILE).min(self.tiles_y - 1) * self.tiles_x..][..self.tiles_x];
+            if y % TILE == 0 {
+                let tiles = &thresholds[(y / TILE).min(self.tiles_y - 1) * self.tiles_x..][..self.tiles_x];
+                for (x, t) in row_thresholds.iter_mut().enumerate() {
+                    *t = tiles[x / TILE];
+                }
+            }
             let src = &pixels[y * w..(y + 1) * w];
             let dst = &mut out[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
-            for (tx, (s, d)) in src.chunks(TILE).zip(dst.chunks_mut(TILE)).enumerate() {
-                if let Some(t) = tiles[tx] {
-                    for (v, c) in s.iter().zip(d.iter_mut()) {
-                        *c = if *v < t { DARK } else { LIGHT };
-                    }
-                }
+            for ((c, v), t) in dst.iter_mut().zip(src).zip(&row_thresholds) {
+                *c = u8::from(*v >= *t);
             }
         }
         out
@@ -202,10 +210,8 @@ impl<'a> LocalRange<'a> {
 
 /// A pixel below its tile's threshold.
 const DARK: u8 = 0;
-/// A pixel at or above its tile's threshold.
+/// A pixel at or above its tile's threshold, or in a tile too flat to decide.
 const LIGHT: u8 = 1;
-/// A pixel of a tile with too little contrast to decide.
-const UNDECIDED: u8 = 2;
 
 /// One crack of an outline: where it starts (a pixel corner: pixel (i, j) spans
 /// [i, i + 1] × [j, j + 1]) and its direction, east, south, west or north (y down). The dark
@@ -258,7 +264,7 @@ fn outline_starts(row: &[u8]) -> impl Iterator<Item = usize> + '_ {
     (0..n.div_ceil(8)).flat_map(move |block| {
         let x0 = block * 8;
         let word = |offset: usize| {
-            let mut bytes = [UNDECIDED; 8];
+            let mut bytes = [LIGHT; 8];
             let end = (offset + 8).min(row.len());
             bytes[..end - offset].copy_from_slice(&row[offset..end]);
             u64::from_le_bytes(bytes)
@@ -277,7 +283,7 @@ fn outline_starts(row: &[u8]) -> impl Iterator<Item = usize> + '_ {
 }
 
 /// Follows every boundary of the dark regions of `classes` (`w × h` inside a border of one
-/// undecided pixel, as [`LocalRange::classes`] makes it) along the pixel edges, and hands
+/// light pixel, as [`LocalRange::classes`] makes it) along the pixel edges, and hands
 /// each closed outline to `found`: its cracks in order, walking with the dark side on the
 /// right (clockwise on the screen around a dark region), and whether it bounds a light hole
 /// (counter-clockwise) rather than a dark region. Only the outlines whose top row lies in
@@ -760,7 +766,7 @@ mod tests {
 
     /// Classes of a `w × h` frame drawn by `dark(x, y)`, with the border [`trace_outlines`] needs.
     fn classes_of(w: usize, h: usize, dark: impl Fn(usize, usize) -> bool) -> Vec<u8> {
-        let mut out = vec![UNDECIDED; (w + 2) * (h + 2)];
+        let mut out = vec![LIGHT; (w + 2) * (h + 2)];
         for y in 0..h {
             for x in 0..w {
                 out[(y + 1) * (w + 2) + x + 1] = if dark(x, y) { DARK } else { LIGHT };
@@ -859,7 +865,7 @@ mod tests {
     fn run_starts_match_a_pixel_by_pixel_scan() {
         let mut rng = crate::base::SplitMix64::new(5);
         for len in [1usize, 7, 8, 9, 31, 64, 100] {
-            let row: Vec<u8> = (0..len + 1).map(|_| [DARK, LIGHT, UNDECIDED][(rng.next_u64() % 3) as usize]).collect();
+            let row: Vec<u8> = (0..len + 1).map(|_| [DARK, LIGHT][(rng.next_u64() % 2) as usize]).collect();
             let fast: Vec<usize> = outline_starts(&row).collect();
             let slow: Vec<usize> = (0..len).filter(|&x| row[x + 1] == DARK && row[x] != DARK).collect();
             assert_eq!(fast, slow, "{row:?}");
