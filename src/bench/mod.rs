@@ -351,37 +351,30 @@ pub fn marker_detection(
     // A first, untimed call builds the family's code table, which is kept for the process.
     crate::pose::detect::detect(&gray, &linear, &["tag36h11"])
         .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
-    let mut times = Vec::new();
-    let mut found = Vec::new();
-    for _ in 0..repeats.max(1) {
-        let started = Instant::now();
-        found = crate::pose::detect::detect(&gray, &linear, &["tag36h11"])
-            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
-        times.push(started.elapsed().as_secs_f64());
-    }
+    let (detect_seconds, found) = timed(repeats, || {
+        crate::pose::detect::detect(&gray, &linear, &["tag36h11"])
+            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))
+    })?;
     let tag17 = found.iter().find(|m| m.id == 17);
     let corner_error_px =
         tag17.map_or(f64::NAN, |m| m.corners().iter().zip(&truth).map(|(c, t)| c.distance(*t)).sum::<f64>() / 4.0);
     // The tracker, from the corners moved 3 px as by the motion between two frames.
     let previous = tag17.map_or(truth, |m| m.corners()).map(|c| c + glam::DVec2::new(3.0, -2.0));
-    let (mut track_times, mut tracked) = (Vec::new(), false);
-    for _ in 0..repeats.max(1) {
-        let started = Instant::now();
-        let again = crate::pose::detect::track(&gray, &linear, "tag36h11", 17, &previous)
-            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))?;
-        track_times.push(started.elapsed().as_secs_f64());
-        tracked = match (again, tag17) {
-            (Some(t), Some(d)) => t.corners().iter().zip(d.corners()).all(|(a, b)| a.distance(b) < 0.5),
-            _ => false,
-        };
-    }
+    let (track_seconds, again) = timed(repeats, || {
+        crate::pose::detect::track(&gray, &linear, "tag36h11", 17, &previous)
+            .map_err(|e| crate::Error::input("umbra bench", "marker.family", e))
+    })?;
+    let tracked = match (again, tag17) {
+        (Some(t), Some(d)) => t.corners().iter().zip(d.corners()).all(|(a, b)| a.distance(b) < 0.5),
+        _ => false,
+    };
     Ok(MarkerBenchRow {
         width,
         height,
         marker_px,
-        detect_seconds: median_of(&mut times),
+        detect_seconds,
         found: found.len(),
-        track_seconds: median_of(&mut track_times),
+        track_seconds,
         tracked,
         corner_error_px,
         repeats: repeats.max(1),
@@ -414,21 +407,28 @@ pub fn marker_detection_in(path: &Path, family: &str, repeats: usize) -> Result<
             .map_err(|e| crate::Error::input("umbra bench", "--family", e))
     };
     run()?;
-    let mut times = Vec::new();
-    let mut found = 0;
-    for _ in 0..repeats.max(1) {
-        let started = Instant::now();
-        found = run()?.len();
-        times.push(started.elapsed().as_secs_f64());
-    }
+    let (detect_seconds, found) = timed(repeats, run)?;
     Ok(FrameBenchRow {
         frame: path.display().to_string(),
         width: gray.width(),
         height: gray.height(),
-        detect_seconds: median_of(&mut times),
-        found,
+        detect_seconds,
+        found: found.len(),
         repeats: repeats.max(1),
     })
+}
+
+/// `work` run `repeats` times (at least once): the median seconds of a run and the last result.
+fn timed<T>(repeats: usize, mut work: impl FnMut() -> Result<T>) -> Result<(f64, T)> {
+    let mut times = Vec::new();
+    let mut last = None;
+    for _ in 0..repeats.max(1) {
+        let started = Instant::now();
+        last = Some(work()?);
+        times.push(started.elapsed().as_secs_f64());
+    }
+    let last = last.ok_or_else(|| crate::Error::input("umbra bench", "--repeats", "no run"))?;
+    Ok((median_of(&mut times), last))
 }
 
 fn median_of(values: &mut [f64]) -> f64 {

@@ -176,7 +176,6 @@ pub fn detect_with_cut(
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
         .collect::<Result<_, _>>()?;
-    let search = quad_search(&infos);
     let linear8 = image::GrayImage::from_raw(
         gray.width(),
         gray.height(),
@@ -186,6 +185,7 @@ pub fn detect_with_cut(
     .ok_or("linear image of another size")?;
     // The families' code tables and layouts (border width, polarity).
     let tables: Vec<&TagFamily> = infos.iter().map(|f| family_table(&f.kind)).collect::<Result<_, _>>()?;
+    let search = quad_search(&tables);
     // Each pass thresholds one image at one split and decodes its quads on the same values;
     // the passes run in parallel, and their reads are merged in a fixed order (split by split,
     // the stored values first), so the result does not depend on the threads.
@@ -240,17 +240,13 @@ pub fn detect_with_cut(
     Ok((out, cut))
 }
 
-/// The quads `infos`' families need: the smallest family's square and the borders they have.
-fn quad_search(infos: &[FamilyInfo]) -> QuadSearch {
-    let layouts: Vec<(usize, bool)> = infos
-        .iter()
-        .filter_map(|f| family_table(&f.kind).ok())
-        .map(|t| (t.width_at_border, t.reversed_border))
-        .collect();
+/// The quads the families of `tables` need: the smallest family's square and the borders they
+/// have.
+fn quad_search(tables: &[&TagFamily]) -> QuadSearch {
     QuadSearch {
-        min_width_cells: layouts.iter().map(|l| l.0).min().unwrap_or(3),
-        normal: layouts.iter().any(|l| !l.1),
-        reversed: layouts.iter().any(|l| l.1),
+        min_width_cells: tables.iter().map(|t| t.width_at_border).min().unwrap_or(3),
+        normal: tables.iter().any(|t| !t.reversed_border),
+        reversed: tables.iter().any(|t| t.reversed_border),
     }
 }
 
@@ -318,7 +314,7 @@ pub fn track(
 ) -> Result<Option<Detected>, String> {
     let info = family_by_name(family_name).ok_or_else(|| format!("unknown marker family {family_name:?}"))?;
     let family = family_table(&info.kind)?;
-    let search = quad_search(std::slice::from_ref(&info));
+    let search = quad_search(&[family]);
     let (w, h) = gray.dimensions();
     if !previous.iter().all(|c| c.is_finite()) || w == 0 || h == 0 {
         return Ok(None);
