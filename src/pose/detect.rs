@@ -145,22 +145,28 @@ pub fn quad_area(c: &[DVec2; 4]) -> f64 {
     (0..4).map(|i| c[i].perp_dot(c[(i + 1) % 4])).sum::<f64>().abs() / 2.0
 }
 
-/// Where each pass puts a tile's threshold between its darkest and brightest value. AprilTag
-/// uses the middle. On AprilTag's three outdoor test photos (`tests/apriltag_photos.rs`: 47
-/// listed tags, many more on the cubes), the middle alone on both images finds 63 tags, with
-/// 0.6 76, with 0.45 and 0.6 all 80, every detection a true one: a tag whose border is half in
-/// sun and half in shade is cut right at one split and not at another.
-pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.45, 0.6];
+/// Where each pass puts a tile's threshold between its darkest and brightest value, on the
+/// frame's stored values. AprilTag uses the middle. A tag whose border is half in sun and half
+/// in shade, or blurred thin, is cut right at one split and not at another, so the detector
+/// runs three. The higher two stand in for thresholding the frame in linear light: the sRGB
+/// curve is monotonic, so the middle of a tile's range in linear light is a threshold on the
+/// stored values too, about three quarters of the way up a tile that spans black to white
+/// (0.5 in linear light is 0.735 on the sRGB curve). Measured on AprilTag's three outdoor test
+/// photos (`tests/apriltag_photos.rs`: 47 listed tags, many more on the cubes; every detection
+/// a true one): the middle alone finds 46 tags and misses 2 of the listed ones; 0.5 and 0.62
+/// find 54; 0.5, 0.62 and 0.78 find 80, as many as the six passes this replaced (0.5, 0.45 and
+/// 0.6 on both the stored and the linear values) at half their cost.
+pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.62, 0.78];
 
-/// Detects every marker of `family_names` in `gray` (the frame's stored values) and in `linear`
+/// Detects every marker of `family_names` in `gray` (the frame's stored values) and `linear`
 /// (the same frame in linear light, [`GrayF::from_image`]); the corners of black-bordered
 /// families are refined on `linear`. Errors name an unknown family.
 ///
-/// The detector thresholds and decodes both images at each of [`THRESHOLD_SPLITS`] (six passes,
-/// in parallel; three where the two images are one) and the lists are merged: on sRGB-encoded
-/// frames some small, blurred tags are found only in the linear image and a tag in deep shade
-/// only in the encoded values (on AprilTag's test photos the middle split finds 46 tags on the
-/// stored values alone, 63 on both).
+/// The detector thresholds the stored values at each of [`THRESHOLD_SPLITS`] (three passes, in
+/// parallel) and reads each quad's cells on the stored values, then, where that finds no tag,
+/// on the linear ones; the lists are merged. A tag in deep shade reads only on the stored
+/// values (its dark half is crushed in linear light), and some small, blurred tags only on the
+/// linear ones (a lens blurs light, so their cells mix linearly).
 pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Vec<Detected>, String> {
     Ok(detect_with_cut(gray, linear, family_names)?.0)
 }
@@ -176,44 +182,36 @@ pub fn detect_with_cut(
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
         .collect::<Result<_, _>>()?;
-    let linear8 = image::GrayImage::from_raw(
-        gray.width(),
-        gray.height(),
-        // Rounded to the nearest level (non-negative values: + 0.5 and truncation is the rounding).
-        linear.data.iter().map(|v| (v.clamp(0.0, 255.0) + 0.5) as u8).collect(),
-    )
-    .ok_or("linear image of another size")?;
+    if (linear.width, linear.height) != (gray.width() as usize, gray.height() as usize) {
+        return Err("linear image of another size".into());
+    }
     // The families' code tables and layouts (border width, polarity).
     let tables: Vec<&TagFamily> = infos.iter().map(|f| family_table(&f.kind)).collect::<Result<_, _>>()?;
     let search = quad_search(&tables);
-    // Each pass thresholds one image at one split and decodes its quads on the same values;
-    // the passes run in parallel, and their reads are merged in a fixed order (split by split,
-    // the stored values first), so the result does not depend on the threads.
+    let range = LocalRange::new(gray);
+    let stored = GrayF::from_luma(gray);
     // A frame stored in linear light is its own linear image (but for the rounding of the
-    // luminance's weights, a level at most): each split runs once.
-    let mut images = vec![(LocalRange::new(gray), GrayF::from_luma(gray))];
-    if linear8.as_raw().iter().zip(gray.as_raw()).any(|(a, b)| a.abs_diff(*b) > 1) {
-        images.push((LocalRange::new(&linear8), GrayF::from_luma(&linear8)));
-    }
-    let count = images.len();
-    // Every family's read of every quad of one pass: (family, tag, corners).
-    let read_all = |quads: Vec<QuadCandidate>, values: &GrayF, split: f32| {
-        let mut reads = Vec::new();
-        for quad in quads {
-            for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
-                if let Some((tag, raw)) = read_quad(values, &quad, info, family, split) {
-                    reads.push((f, tag, raw));
+    // luminance's weights, a level at most): its cells are read once.
+    let linear_differs = linear.data.iter().zip(gray.as_raw()).any(|(a, &b)| (a - f32::from(b)).abs() > 1.5);
+    let read = |quad: &QuadCandidate, info: &FamilyInfo, family: &TagFamily, split: f32| {
+        read_quad(&stored, quad, info, family, split)
+            .or_else(|| linear_differs.then(|| read_quad(linear, quad, info, family, split)).flatten())
+    };
+    // Each pass thresholds the frame at one split and reads its quads; the passes run in
+    // parallel, and their reads are merged in a fixed order (split by split), so the result
+    // does not depend on the threads. Every family's read of every quad: (family, tag, corners).
+    let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = THRESHOLD_SPLITS
+        .par_iter()
+        .map(|&split| {
+            let mut reads = Vec::new();
+            for quad in range.quads(split, &search) {
+                for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
+                    if let Some((tag, raw)) = read(&quad, info, family, split) {
+                        reads.push((f, tag, raw));
+                    }
                 }
             }
-        }
-        reads
-    };
-    let passes: Vec<(f32, usize)> = THRESHOLD_SPLITS.iter().flat_map(|&s| (0..count).map(move |i| (s, i))).collect();
-    let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = passes
-        .par_iter()
-        .map(|&(split, i)| {
-            let (range, values) = &images[i];
-            read_all(range.quads(split, &search), values, split)
+            reads
         })
         .collect();
     let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
