@@ -197,45 +197,56 @@ pub fn detect_with_cut(
         read_quad(&stored, quad, info, family, split)
             .or_else(|| linear_differs.then(|| read_quad(linear, quad, info, family, split)).flatten())
     };
-    // Each pass thresholds the frame at one split and reads its quads; the passes run in
-    // parallel, and their reads are merged in a fixed order (split by split), so the result
-    // does not depend on the threads. Every family's read of every quad: (family, tag, corners).
-    let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = THRESHOLD_SPLITS
-        .par_iter()
-        .map(|&split| {
-            let mut reads = Vec::new();
-            for quad in range.quads(split, &search) {
-                for (f, (info, &family)) in infos.iter().zip(&tables).enumerate() {
-                    if let Some((tag, raw)) = read(&quad, info, family, split) {
-                        reads.push((f, tag, raw));
-                    }
+    // Each pass thresholds the frame at one split and finds its quads; the passes run in
+    // parallel.
+    let quads: Vec<Vec<QuadCandidate>> = THRESHOLD_SPLITS.par_iter().map(|&split| range.quads(split, &search)).collect();
+    // Then the quads are read split by split (each split's quads in parallel), and the reads
+    // merged in a fixed order, so the result does not depend on the threads. A quad of a later
+    // split on a tag already read is not read again: most tags are found at every split, and
+    // reading a small tag's cells (the fitted read above all) costs more than finding it.
+    let (mut whole, mut cut): (Vec<(usize, DecodedTag, [DVec2; 4])>, Vec<Detected>) = (Vec::new(), Vec::new());
+    for (&split, quads) in THRESHOLD_SPLITS.iter().zip(&quads) {
+        let known: Vec<(DVec2, f64)> = whole.iter().map(|(_, _, raw)| (centre(raw), mean_side(raw))).collect();
+        let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = quads
+            .par_iter()
+            .filter(|quad| {
+                let (c, side) = (centre(&quad.corners), mean_side(&quad.corners));
+                !known.iter().any(|&(k, s)| k.distance(c) < 0.25 * s.min(side))
+            })
+            .map(|quad| {
+                let tags = infos.iter().zip(&tables).enumerate();
+                tags.filter_map(|(f, (info, &family))| read(quad, info, family, split).map(|(t, raw)| (f, t, raw)))
+                    .collect()
+            })
+            .collect();
+        for (f, tag, raw) in reads.into_iter().flatten() {
+            let (info, family) = (&infos[f], tables[f]);
+            if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
+                if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
+                    let margin = tag.decision_margin as f32;
+                    cut.push(Detected::new(info.name, tag.id, tag.hamming as u8, margin, raw, None));
                 }
+                continue;
             }
-            reads
-        })
-        .collect();
-    let (mut out, mut cut): (Vec<Detected>, Vec<Detected>) = (Vec::new(), Vec::new());
-    for (f, tag, raw) in reads.into_iter().flatten() {
-        let (info, family) = (&infos[f], tables[f]);
-        if reaches_frame_edge(&raw, family.width_at_border, gray.dimensions()) {
-            if !cut.iter().any(|m| m.family == info.name && m.id == tag.id) {
-                let margin = tag.decision_margin as f32;
-                cut.push(Detected::new(info.name, tag.id, tag.hamming as u8, margin, raw, None));
+            let seen = whole.iter().any(|(g, other, known)| {
+                *g == f && other.id == tag.id && centre(known).distance(centre(&raw)) < 0.25 * quad_area(known).sqrt()
+            });
+            if !seen {
+                whole.push((f, tag, raw));
             }
-            continue;
-        }
-        let center = raw.iter().copied().sum::<DVec2>() / 4.0;
-        let seen = out.iter().any(|m| {
-            let other = m.raw_corners.iter().copied().sum::<DVec2>() / 4.0;
-            m.family == info.name && m.id == tag.id && other.distance(center) < 0.25 * m.area_px.sqrt()
-        });
-        if !seen {
-            out.push(finish(linear, info, family, &tag, raw));
         }
     }
+    // The tags' corners refined, the tags in parallel.
+    let out: Vec<Detected> =
+        whole.par_iter().map(|(f, tag, raw)| finish(linear, &infos[*f], tables[*f], tag, *raw)).collect();
     // A cut marker also found whole (another quad of it) is not cut.
     cut.retain(|c| !out.iter().any(|m| m.family == c.family && m.id == c.id));
     Ok((out, cut))
+}
+
+/// The mean of a quadrilateral's corners.
+fn centre(c: &[DVec2; 4]) -> DVec2 {
+    c.iter().copied().sum::<DVec2>() / 4.0
 }
 
 /// The quads the families of `tables` need: the smallest family's square and the borders they

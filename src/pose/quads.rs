@@ -56,8 +56,13 @@ pub struct QuadSearch {
 /// The side of a tile of the local threshold, pixels.
 const TILE: usize = 4;
 /// Tiles whose darkest and brightest values (over 3 × 3 tiles) are closer than this make no
-/// decision (AprilTag's published `min_white_black_diff`).
-const MIN_CONTRAST: u8 = 5;
+/// decision. AprilTag publishes 5 (`min_white_black_diff`); umbra takes 10, from what a read
+/// needs: a tag is kept only when its cells clear the threshold by 15 levels
+/// (`detect::MIN_DECISION_MARGIN`), and the read's sharpening at most doubles a contrast, so an
+/// edge of under 10 levels (over 12 pixels) can hold no tag umbra keeps, while it is what a
+/// smooth texture or a gradient is made of: between 5 and 10 a textured floor at 1280 × 960
+/// gives twice the outlines to follow (`umbra bench --markers`, the same tags found).
+const MIN_CONTRAST: u8 = 10;
 /// The largest mean squared distance of a side's points from its line (pixels²; AprilTag's
 /// published `max_line_fit_mse`).
 const MAX_LINE_MSE: f64 = 10.0;
@@ -237,17 +242,6 @@ impl Crack {
         let (sx, sy) = STEP[self.dir as usize];
         DVec2::new(f64::from(self.x) + 0.5 * f64::from(sx), f64::from(self.y) + 0.5 * f64::from(sy))
     }
-
-    /// The pixels on its right (dark) and on its left.
-    fn sides(&self) -> ((i32, i32), (i32, i32)) {
-        let (x, y) = (self.x, self.y);
-        match self.dir {
-            0 => ((x, y), (x, y - 1)),
-            1 => ((x - 1, y), (x, y)),
-            2 => ((x - 1, y - 1), (x - 1, y)),
-            _ => ((x, y - 1), (x - 1, y - 1)),
-        }
-    }
 }
 
 /// The pixels of a row where a dark run begins (dark, with a pixel that is not dark on its
@@ -263,11 +257,14 @@ fn outline_starts(row: &[u8]) -> impl Iterator<Item = usize> + '_ {
     let n = row.len() - 1;
     (0..n.div_ceil(8)).flat_map(move |block| {
         let x0 = block * 8;
-        let word = |offset: usize| {
-            let mut bytes = [LIGHT; 8];
-            let end = (offset + 8).min(row.len());
-            bytes[..end - offset].copy_from_slice(&row[offset..end]);
-            u64::from_le_bytes(bytes)
+        let word = |offset: usize| match row.get(offset..offset + 8) {
+            Some(bytes) => u64::from_le_bytes(bytes.try_into().unwrap_or([LIGHT; 8])),
+            // The row's last pixels, padded with light ones.
+            None => {
+                let mut bytes = [LIGHT; 8];
+                bytes[..row.len() - offset].copy_from_slice(&row[offset..]);
+                u64::from_le_bytes(bytes)
+            }
         };
         // Byte i: pixel x0 + i dark, and the one on its left not.
         let mut starts = !not_dark(word(x0 + 1)) & not_dark(word(x0)) & HIGH;
@@ -487,25 +484,32 @@ impl Outline {
     /// pixels across it plus one (a crack on the frame's edge weighs one), put clockwise on
     /// the screen (a light hole's cracks come counter-clockwise and are reversed).
     fn of_cracks(gray: &image::GrayImage, cracks: &[Crack], light_inside: bool) -> Outline {
-        let w = gray.width() as usize;
+        let (w, h) = (gray.width() as usize, gray.height() as usize);
         let pixels = gray.as_raw();
         let n = cracks.len();
-        let centroid = cracks.iter().map(Crack::mid).sum::<DVec2>() / n as f64;
+        // The midpoints' mean: a closed outline's steps add up to nothing, so it is the mean of
+        // the cracks' starting vertices, summed exactly in integers.
+        let (sx, sy) = cracks.iter().fold((0i64, 0i64), |(a, b), c| (a + i64::from(c.x), b + i64::from(c.y)));
+        let centroid = DVec2::new(sx as f64, sy as f64) / n as f64;
+        // Per direction, the pixel on the crack's right (dark) and on its left, as offsets from
+        // its starting vertex: what `Crack::sides` gives, without a branch on the direction.
+        const SIDES: [[(i32, i32); 2]; 4] = [[(0, 0), (0, -1)], [(-1, 0), (0, 0)], [(-1, -1), (-1, 0)], [(0, -1), (-1, -1)]];
+        // A pixel's value and whether it lies in the frame (the read is clamped into it, so it
+        // never fails; a value from outside is not used).
+        let value = |(x, y): (i32, i32)| {
+            let inside = (x as u32 as usize) < w && (y as u32 as usize) < h;
+            let (cx, cy) = ((x.max(0) as usize).min(w - 1), (y.max(0) as usize).min(h - 1));
+            (f64::from(pixels[cy * w + cx]), inside)
+        };
         let mut points = Vec::with_capacity(n);
         let mut prefix = Vec::with_capacity(n + 1);
         let mut acc = Moments::default();
         prefix.push(acc);
         for i in 0..n {
             let c = &cracks[if light_inside { n - 1 - i } else { i }];
-            let (dark, other) = c.sides();
-            let value = |(x, y): (i32, i32)| {
-                (x >= 0 && y >= 0 && (x as usize) < w && (y as u32) < gray.height())
-                    .then(|| f64::from(pixels[y as usize * w + x as usize]))
-            };
-            let weight = match (value(dark), value(other)) {
-                (Some(a), Some(b)) => (a - b).abs() + 1.0,
-                _ => 1.0,
-            };
+            let [(dx, dy), (ox, oy)] = SIDES[c.dir as usize];
+            let ((a, a_in), (b, b_in)) = (value((c.x + dx, c.y + dy)), value((c.x + ox, c.y + oy)));
+            let weight = if a_in && b_in { (a - b).abs() + 1.0 } else { 1.0 };
             let q = c.mid() - centroid;
             acc = acc.add(Moments::of(q, weight));
             prefix.push(acc);
@@ -524,8 +528,16 @@ impl Outline {
 fn corner_indices(outline: &Outline) -> Option<[usize; 4]> {
     let n = outline.len();
     let pts = &outline.points;
+    // The index of `range` whose point has the largest key (the first of equals).
     let farthest = |range: &mut dyn Iterator<Item = usize>, key: &dyn Fn(DVec2) -> f64| {
-        range.max_by(|&a, &b| key(pts[a]).total_cmp(&key(pts[b])))
+        range.fold(None, |best: Option<(usize, f64)>, i| {
+            let k = key(pts[i]);
+            match best {
+                Some((_, b)) if b >= k => best,
+                _ => Some((i, k)),
+            }
+        })
+        .map(|(i, _)| i)
     };
     let a = farthest(&mut (0..n), &|p| p.length_squared())?;
     let c = farthest(&mut (0..n), &|p| p.distance_squared(pts[a]))?;
