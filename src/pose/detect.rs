@@ -199,7 +199,8 @@ pub fn detect_with_cut(
     };
     // Each pass thresholds the frame at one split and finds its quads; the passes run in
     // parallel.
-    let quads: Vec<Vec<QuadCandidate>> = THRESHOLD_SPLITS.par_iter().map(|&split| range.quads(split, &search)).collect();
+    let quads: Vec<Vec<QuadCandidate>> =
+        THRESHOLD_SPLITS.par_iter().map(|&split| range.quads(split, &search)).collect();
     // Then the quads are read split by split (each split's quads in parallel), and the reads
     // merged in a fixed order, so the result does not depend on the threads. A quad of a later
     // split on a tag already read is not read again: most tags are found at every split, and

@@ -5,8 +5,8 @@
 //! 1. The threshold ([`LocalRange`]): AprilTag 3's local threshold (Wang & Olson 2016): the
 //!    frame cut into 4 × 4-pixel tiles, each tile's darkest and brightest value taken over its
 //!    3 × 3 tiles, a pixel dark below `split` of that range, and no decision in tiles whose
-//!    range is under 5 gray levels. The ranges are computed once per frame; each split only
-//!    compares.
+//!    range is under 10 gray levels ([`MIN_CONTRAST`]). The ranges are computed once per
+//!    frame; each split only compares.
 //! 2. The outlines ([`trace_outlines`]): every boundary between dark and not-dark pixels,
 //!    followed along the pixel edges ("cracks") from a raster scan, each edge once (border
 //!    following as in Suzuki & Abe 1985, on cracks rather than pixels). A dark region's outer
@@ -491,9 +491,11 @@ impl Outline {
         // the cracks' starting vertices, summed exactly in integers.
         let (sx, sy) = cracks.iter().fold((0i64, 0i64), |(a, b), c| (a + i64::from(c.x), b + i64::from(c.y)));
         let centroid = DVec2::new(sx as f64, sy as f64) / n as f64;
-        // Per direction, the pixel on the crack's right (dark) and on its left, as offsets from
-        // its starting vertex: what `Crack::sides` gives, without a branch on the direction.
-        const SIDES: [[(i32, i32); 2]; 4] = [[(0, 0), (0, -1)], [(-1, 0), (0, 0)], [(-1, -1), (-1, 0)], [(0, -1), (-1, -1)]];
+        // Per direction (east, south, west, north), the pixel on the crack's right (the dark
+        // one) and on its left, as offsets from its starting vertex: a table, not a branch on
+        // the direction (which a ragged outline's turns make unpredictable).
+        const SIDES: [[(i32, i32); 2]; 4] =
+            [[(0, 0), (0, -1)], [(-1, 0), (0, 0)], [(-1, -1), (-1, 0)], [(0, -1), (-1, -1)]];
         // A pixel's value and whether it lies in the frame (the read is clamped into it, so it
         // never fails; a value from outside is not used).
         let value = |(x, y): (i32, i32)| {
@@ -528,16 +530,17 @@ impl Outline {
 fn corner_indices(outline: &Outline) -> Option<[usize; 4]> {
     let n = outline.len();
     let pts = &outline.points;
-    // The index of `range` whose point has the largest key (the first of equals).
+    // The index of `range` whose point has the largest key (the last of equals).
     let farthest = |range: &mut dyn Iterator<Item = usize>, key: &dyn Fn(DVec2) -> f64| {
-        range.fold(None, |best: Option<(usize, f64)>, i| {
-            let k = key(pts[i]);
-            match best {
-                Some((_, b)) if b >= k => best,
-                _ => Some((i, k)),
-            }
-        })
-        .map(|(i, _)| i)
+        range
+            .fold(None, |best: Option<(usize, f64)>, i| {
+                let k = key(pts[i]);
+                match best {
+                    Some((_, b)) if b > k => best,
+                    _ => Some((i, k)),
+                }
+            })
+            .map(|(i, _)| i)
     };
     let a = farthest(&mut (0..n), &|p| p.length_squared())?;
     let c = farthest(&mut (0..n), &|p| p.distance_squared(pts[a]))?;
