@@ -8,6 +8,7 @@ use clap::Parser;
 
 fn main() {
     quiet_vulkan_loader();
+    quiet_broken_pipe();
     let args = cli::Cli::parse();
     let outcome = match args.command.unwrap_or(cli::Command::App(cli::app::AppArgs { scene: None })) {
         cli::Command::App(a) => cli::app::run(a),
@@ -39,6 +40,26 @@ fn main() {
         };
         std::process::exit(status);
     }
+}
+
+/// A reader that stops early (`umbra pose scene.toml | head -3`) closes the pipe, and Rust's
+/// `println!` then panics on the failed write. Like `ls | head`, umbra ends quietly instead:
+/// status 0, nothing on stderr (what it had to say was no longer wanted). Every other panic
+/// goes to the default hook.
+fn quiet_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let message = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.starts_with("failed printing to stdout") && message.contains("Broken pipe") {
+            std::process::exit(0);
+        }
+        default(info);
+    }));
 }
 
 /// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid or not set" on stderr when the

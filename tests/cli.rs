@@ -1058,3 +1058,33 @@ fn umbra_method_on_the_demo_reports_its_uncertainty() {
         assert!(u["ellipse"][key].is_number(), "{key}");
     }
 }
+
+/// `umbra --version` names the version and the features built in (a newcomer's first check
+/// that the install worked, and what a bug report should carry).
+#[test]
+fn version_names_the_version_and_the_features() {
+    let out = Command::new(BIN).arg("--version").output().expect("run umbra");
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with(&format!("umbra {}", env!("CARGO_PKG_VERSION"))), "{text}");
+    assert!(text.contains("features:") && text.contains("cli"), "{text}");
+}
+
+/// A reader that stops early (`umbra estimate … | head -3`) ends umbra quietly with status 0,
+/// as `ls | head` does, instead of a panic about a failed print.
+#[test]
+fn a_closed_pipe_ends_quietly_with_status_zero() {
+    let mut child = Command::new(BIN)
+        .args(["estimate", "assets/demo/scene.toml", "--method", "thesis", "--preset", "fast"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("run umbra");
+    // The read end closed before umbra writes its report: its first line meets a broken pipe.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("wait for umbra");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}

@@ -19,10 +19,16 @@ pub mod tradeoff;
 
 use clap::{Parser, Subcommand};
 
+/// `umbra --version`: the version and the cargo features built in.
+#[cfg(feature = "app")]
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (features: app, cli)");
+#[cfg(not(feature = "app"))]
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (features: cli)");
+
 #[derive(Debug, Parser)]
 #[command(
     name = "umbra",
-    version,
+    version = VERSION,
     about = "Recover the main directional light of a scene from a marker, a known object and a shadow mask"
 )]
 pub struct Cli {
