@@ -135,6 +135,18 @@ fn min_distance(family: &str) -> u32 {
     family.rsplit('h').next().and_then(|n| n.parse().ok()).unwrap_or(0)
 }
 
+/// The mean of a quadrilateral's corners.
+pub fn centre(c: &[DVec2; 4]) -> DVec2 {
+    c.iter().copied().sum::<DVec2>() / 4.0
+}
+
+/// Whether `corners` lie on the tag `known` was read from: their centres closer than a quarter
+/// of its side. A later read there is the same tag again, so such a quad is neither read nor
+/// kept twice.
+fn on_tag(known: &[DVec2; 4], corners: &[DVec2; 4]) -> bool {
+    centre(known).distance(centre(corners)) < 0.25 * quad_area(known).sqrt()
+}
+
 /// The mean length of a quadrilateral's four sides.
 pub fn mean_side(c: &[DVec2; 4]) -> f64 {
     (0..4).map(|i| c[i].distance(c[(i + 1) % 4])).sum::<f64>() / 4.0
@@ -207,13 +219,9 @@ pub fn detect_with_cut(
     // reading a small tag's cells (the fitted read above all) costs more than finding it.
     let (mut whole, mut cut): (Vec<(usize, DecodedTag, [DVec2; 4])>, Vec<Detected>) = (Vec::new(), Vec::new());
     for (&split, quads) in THRESHOLD_SPLITS.iter().zip(&quads) {
-        let known: Vec<(DVec2, f64)> = whole.iter().map(|(_, _, raw)| (centre(raw), mean_side(raw))).collect();
         let reads: Vec<Vec<(usize, DecodedTag, [DVec2; 4])>> = quads
             .par_iter()
-            .filter(|quad| {
-                let (c, side) = (centre(&quad.corners), mean_side(&quad.corners));
-                !known.iter().any(|&(k, s)| k.distance(c) < 0.25 * s.min(side))
-            })
+            .filter(|quad| !whole.iter().any(|(_, _, known)| on_tag(known, &quad.corners)))
             .map(|quad| {
                 let tags = infos.iter().zip(&tables).enumerate();
                 tags.filter_map(|(f, (info, &family))| read(quad, info, family, split).map(|(t, raw)| (f, t, raw)))
@@ -229,9 +237,7 @@ pub fn detect_with_cut(
                 }
                 continue;
             }
-            let seen = whole.iter().any(|(g, other, known)| {
-                *g == f && other.id == tag.id && centre(known).distance(centre(&raw)) < 0.25 * quad_area(known).sqrt()
-            });
+            let seen = whole.iter().any(|(g, other, known)| *g == f && other.id == tag.id && on_tag(known, &raw));
             if !seen {
                 whole.push((f, tag, raw));
             }
@@ -243,11 +249,6 @@ pub fn detect_with_cut(
     // A cut marker also found whole (another quad of it) is not cut.
     cut.retain(|c| !out.iter().any(|m| m.family == c.family && m.id == c.id));
     Ok((out, cut))
-}
-
-/// The mean of a quadrilateral's corners.
-fn centre(c: &[DVec2; 4]) -> DVec2 {
-    c.iter().copied().sum::<DVec2>() / 4.0
 }
 
 /// The quads the families of `tables` need: the smallest family's square and the borders they
@@ -333,7 +334,7 @@ pub fn track(
     let window = image::imageops::crop_imm(gray, x0, y0, x1 - x0, y1 - y0).to_image();
     let offset = DVec2::new(f64::from(x0), f64::from(y0));
     let (range, values) = (LocalRange::new(&window), GrayF::from_luma(&window));
-    let predicted = previous.iter().copied().sum::<DVec2>() / 4.0;
+    let predicted = centre(previous);
     // The splits in turn, the next only when the last did not find the marker.
     for split in THRESHOLD_SPLITS {
         let found = range
@@ -344,7 +345,7 @@ pub fn track(
             .map(|(tag, raw)| (tag, raw.map(|c| c + offset)))
             .filter(|(_, raw)| !reaches_frame_edge(raw, family.width_at_border, (w, h)))
             .min_by(|a, b| {
-                let d = |raw: &[DVec2; 4]| (raw.iter().copied().sum::<DVec2>() / 4.0).distance(predicted);
+                let d = |raw: &[DVec2; 4]| centre(raw).distance(predicted);
                 d(&a.1).total_cmp(&d(&b.1))
             });
         if let Some((tag, raw)) = found {

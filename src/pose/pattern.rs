@@ -21,7 +21,7 @@ use glam::{DMat3, DVec2, DVec3};
 
 use super::quads::{LocalRange, QuadSearch};
 
-use super::detect::Detected;
+use super::detect::{centre, Detected};
 use super::refine::{refine_corners, GrayF};
 use super::solve::homography;
 
@@ -201,11 +201,9 @@ pub fn detect_pattern(
             continue;
         }
         let raw = [bl, br, tr, tl];
-        let center = raw.iter().copied().sum::<DVec2>() / 4.0;
+        let center = centre(&raw);
         // The same square found twice (a guard: two outlines of one square would give it twice).
-        if let Some(i) = out.iter().position(|m| {
-            (m.raw_corners.iter().copied().sum::<DVec2>() / 4.0).distance(center) < 0.1 * m.area_px.sqrt()
-        }) {
+        if let Some(i) = out.iter().position(|m| centre(&m.raw_corners).distance(center) < 0.1 * m.area_px.sqrt()) {
             if f64::from(out[i].decision_margin) >= score {
                 continue;
             }

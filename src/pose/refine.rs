@@ -165,7 +165,7 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
         DVec2::new(v.x / v.z, v.y / v.z)
     };
     let cell = 1.0 / cells as f64;
-    let center = corners.iter().copied().sum::<DVec2>() / 4.0;
+    let center = super::detect::centre(&corners);
     // The four edges are measured independently (in parallel: the profiles' samples are most
     // of the time a tracked marker costs); each gives its line and its squared residuals.
     let edge = |e: usize| -> Option<(EdgeLine, f64, usize)> {
