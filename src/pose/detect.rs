@@ -331,7 +331,13 @@ pub fn track(
         return Ok(None);
     }
     let [x0, y0, x1, y1] = window_around(previous, 0.5, 8.0, (w, h));
-    let window = image::imageops::crop_imm(gray, x0, y0, x1 - x0, y1 - y0).to_image();
+    // The window's rows copied whole (the image crate's crop copies pixel by pixel, a tenth of
+    // a tracked marker's time at 1280 × 960).
+    let mut pixels = Vec::with_capacity(((x1 - x0) * (y1 - y0)) as usize);
+    for row in gray.as_raw().chunks_exact(w as usize).take(y1 as usize).skip(y0 as usize) {
+        pixels.extend_from_slice(&row[x0 as usize..x1 as usize]);
+    }
+    let window = image::GrayImage::from_raw(x1 - x0, y1 - y0, pixels).ok_or("a tracking window outside the frame")?;
     let offset = DVec2::new(f64::from(x0), f64::from(y0));
     let (range, values) = (LocalRange::new(&window), GrayF::from_luma(&window));
     let predicted = centre(previous);
