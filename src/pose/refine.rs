@@ -149,7 +149,9 @@ pub fn refine_corners(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<
         let moved = r.corners.iter().zip(&current).map(|(a, b)| a.distance(*b)).fold(0.0, f64::max);
         current = r.corners;
         result = Some(r);
-        if moved < 1e-3 {
+        // A round that moves no corner by a hundredth of a pixel leaves the next one nothing
+        // to do (the corners' own uncertainty is several times that on a sharp frame).
+        if moved < 0.01 {
             break;
         }
     }
@@ -185,7 +187,10 @@ fn refine_once(img: &GrayF, corners: [DVec2; 4], cells: usize) -> Option<Refined
             (m - c).normalize()
         };
         let length = pa.distance(pb);
-        let n_samples = ((length * 0.7) / 0.5).ceil().max(6.0) as usize;
+        // One profile per pixel along the middle 70 % of the edge: profiles closer than a pixel
+        // share pixels and add little (the line's σ below counts them a pixel apart anyway),
+        // and at half a pixel apart they were most of a tracked marker's time.
+        let n_samples = (length * 0.7).ceil().max(6.0) as usize;
         let mut profiles: Vec<(DVec2, f64, Vec<f64>)> = Vec::with_capacity(n_samples);
         for k in 0..n_samples {
             let s = 0.15 + 0.7 * (k as f64 + 0.5) / n_samples as f64;
