@@ -45,6 +45,9 @@ pub mod code {
     /// The camera's intrinsics come from the frame's EXIF focal length (no K, field of view or
     /// calibration in the scene): good to a few per cent, where a calibration is exact.
     pub const INTRINSICS_FROM_EXIF: &str = "intrinsics_from_exif";
+    /// A marker side outside 5 mm – 2 m, or an object over 100 × the marker: most likely a unit
+    /// slip (a bare number in a scene file is metres).
+    pub const IMPLAUSIBLE_SIZE: &str = "implausible_size";
     /// Every code, in the order docs/warnings.md lists them.
     pub const ALL: &[&str] = &[
         MASK_INVERTED,
@@ -55,5 +58,6 @@ pub mod code {
         OBJECT_OUTSIDE_IMAGE,
         EDGES_DISAGREE,
         INTRINSICS_FROM_EXIF,
+        IMPLAUSIBLE_SIZE,
     ];
 }

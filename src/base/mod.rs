@@ -7,6 +7,7 @@ pub mod files;
 pub mod images;
 pub mod matrix;
 pub mod random;
+pub mod units;
 
 pub use angles::{angle_between, azimuth_elevation_deg};
 pub use files::write_atomic;

@@ -24,8 +24,8 @@ use umbra::Error;
 
 #[derive(Debug, Args)]
 pub struct EgtArgs {
-    /// The scene file (scene.toml) with `[inputs] frame` and `frame_with_object` (with --edge:
-    /// any scene with a camera pose).
+    /// The scene file (scene.toml) with `[inputs] frame_with_object`, and `frame` where there is
+    /// one (with --edge: any scene with a camera pose).
     pub scene: PathBuf,
     /// A vertical edge clicked in the frame: its foot on the plane, its top and the tip of its
     /// shadow, frame pixels in umbra's convention (pixel (i, j)'s centre at (i + 0.5, j + 0.5)).
@@ -170,7 +170,7 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
     }
     // The scene needs no mask here: only the camera and its pose.
     let text = std::fs::read_to_string(&args.scene).map_err(|error| Error::Read { path: args.scene.clone(), error })?;
-    let scene = super::pose::scene_without_mask(&text, &args.scene)?;
+    let scene = umbra::pipeline::scene_from_toml_str(&text, &args.scene)?;
     refuse_to_replace_a_known_truth(&args, &scene)?;
     let found =
         edge::light_from_edges(&scene.camera, scene.distortion.as_ref(), &args.edges, sigma).map_err(|e| match e {
@@ -225,9 +225,8 @@ fn run_edges(args: &EgtArgs) -> Result<()> {
     if args.write {
         let edited =
             umbra::scene::edit::with_truth_radius(&text, &args.scene, l, TruthKind::Egt, Some(found.radius90_deg))?;
-        // Saved only once the edited text loads as a scene (as `pipeline::edit_scene_file`
-        // does, without requiring a mask).
-        super::pose::scene_without_mask(&edited, &args.scene)?;
+        // Saved only once the edited text loads as a scene.
+        umbra::pipeline::scene_from_toml_str(&edited, &args.scene)?;
         write_atomic(&args.scene, edited.as_bytes())?;
         println!(
             "wrote        [truth] light, kind = \"egt\" and radius90_deg = {:.3} into {}",

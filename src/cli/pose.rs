@@ -23,36 +23,19 @@ pub struct PoseArgs {
     pub json: Option<PathBuf>,
 }
 
-/// Loads a scene for the pose tools: a scene of a photo may have no shadow mask yet, so a
-/// missing `inputs.mask` is filled with the estimator's output file (it is not read here).
-/// Returns the scene and the text it was read from.
+/// Loads a scene for the pose tools (a scene of a photo may have no shadow mask yet: the pose
+/// needs none). Returns the scene and the text it was read from.
 pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
     let text = std::fs::read_to_string(path).map_err(|error| Error::Read { path: path.to_path_buf(), error })?;
-    let scene = scene_without_mask(&text, path)?;
+    let scene = umbra::pipeline::scene_from_toml_str(&text, path)?;
     Ok((scene, text))
-}
-
-/// Validates scene text as `load_scene` does: a missing `inputs.mask` (and no
-/// `frame_with_object` to extract one from) is filled with the estimator's output file, which
-/// is not read, so a scene that only gives the camera, the marker and a frame loads.
-pub fn scene_without_mask(text: &str, path: &Path) -> Result<Scene> {
-    let mut table: toml::Table =
-        toml::from_str(text).map_err(|e| Error::input(path, "scene", format!("not valid TOML: {e}")))?;
-    let needs_mask = match table.get("inputs") {
-        Some(toml::Value::Table(t)) => !t.contains_key("mask"),
-        _ => false,
-    };
-    if !needs_mask {
-        return Ok(umbra::pipeline::scene_from_toml_str(text, path)?);
-    }
-    if let Some(toml::Value::Table(t)) = table.get_mut("inputs") {
-        t.insert("mask".into(), toml::Value::String(umbra::render::estimator_inputs::SHADOW_MASK_FILE.into()));
-    }
-    Ok(umbra::pipeline::scene_from_toml_str(&toml::to_string(&table)?, path)?)
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {
     let (scene, _) = load_scene(&args.scene)?;
+    for warning in &scene.warnings {
+        eprintln!("warning: {warning}");
+    }
     let file = pipeline::pose_file(&scene)?;
     if let Some(path) = &args.json {
         write_atomic(path, &serde_json::to_vec_pretty(&file)?)?;
@@ -78,7 +61,8 @@ fn print_summary(scene: &Scene, r: &PoseReport, difference: Option<&pipeline::Sc
         pose::PoseSource::Corners => "scene corners",
         pose::PoseSource::Detected => "detected",
     };
-    println!("marker       {marker} ({source}, {}), side {}", r.chosen_by, scene.marker.size);
+    let side = umbra::base::units::describe_length(scene.marker.size);
+    println!("marker       {marker} ({source}, {}), side {side}", r.chosen_by);
     if r.markers_found.len() > 1 {
         let all: Vec<String> = r.markers_found.iter().map(|m| format!("{} id {}", m.family, m.id)).collect();
         println!("found        {}", all.join(", "));

@@ -380,9 +380,72 @@ fn object_validation() {
     assert_input_error(&edit("object", "size", "size = [1, 1, 1]\nposition = [0, inf]"), "object.position");
 }
 
+/// Lengths are metres or strings with a unit, converted on load; a bad unit names its key.
+#[test]
+fn lengths_take_a_unit() {
+    let scene = load(&edit("marker", "size", "size = \"5.3cm\""))
+        .expect("a marker size with a unit");
+    assert!((scene.marker.size - 0.053).abs() < 1e-12);
+    let text = edit("object", "size", "size = [\"20mm\", \"3cm\", 0.04]\nposition = [\"1cm\", \"-2mm\"]");
+    let scene = load(&text).expect("object lengths with units");
+    assert_eq!(scene.object.shape, Shape::Box { size: DVec3::new(0.02, 0.03, 0.04) });
+    assert!((scene.object.position - glam::DVec2::new(0.01, -0.002)).length() < 1e-12);
+    let cylinder = edit("object", "kind", "kind = \"cylinder\"").replace("size = [1.0, 1.0, 1.0]", "radius = \"25 mm\"\nheight = \"0.1m\"");
+    match load(&cylinder).expect("a cylinder with units").object.shape {
+        Shape::Cylinder { radius, height } => assert!((radius - 0.025).abs() < 1e-12 && (height - 0.1).abs() < 1e-12),
+        other => panic!("not a cylinder: {other:?}"),
+    }
+    let message = assert_input_error(&edit("marker", "size", "size = \"5.3 furlongs\""), "marker.size");
+    assert!(message.contains("unknown unit"), "{message}");
+    assert_input_error(&edit("marker", "size", "size = \"53\""), "marker.size"); // a string needs its unit
+    assert_input_error(&edit("marker", "size", "size = \"-5cm\""), "marker.size");
+    let message = assert_input_error(&edit("marker", "size", "size = true"), "marker.size");
+    assert!(message.contains("5.3cm"), "the message shows what a length looks like: {message}");
+    assert_input_error(&edit("object", "size", "size = [1, \"1ft\", 1]"), "object.size");
+    assert_input_error(&edit("object", "size", "size = [1, 1, 1]\nposition = [0, \"x\"]"), "object.position");
+}
+
+/// A marker side that looks like a unit slip warns, naming the key and the spelling meant; a
+/// plausible one, or one written with its unit in range, does not.
+#[test]
+fn implausible_sizes_warn_with_the_likely_unit() {
+    let codes = |text: &str| {
+        let scene = load(text).expect("loads: a warning is not an error");
+        scene.warnings.iter().map(|w| (w.code, w.message.clone())).collect::<Vec<_>>()
+    };
+    assert!(codes(EXAMPLE).is_empty(), "{:?}", codes(EXAMPLE));
+    let slip = codes(&edit("marker", "size", "size = 53").replace("size = [1.0, 1.0, 1.0]", "size = [0.05, 0.05, 0.05]"));
+    assert_eq!(slip.len(), 1, "{slip:?}");
+    assert_eq!(slip[0].0, crate::warning::code::IMPLAUSIBLE_SIZE);
+    assert!(slip[0].1.contains("marker.size") && slip[0].1.contains("\"53mm\""), "{}", slip[0].1);
+    let tiny = codes(&edit("marker", "size", "size = 0.001").replace("size = [1.0, 1.0, 1.0]", "size = [0.0005, 0.0005, 0.0005]"));
+    assert!(tiny.iter().any(|(_, m)| m.contains("marker.size") && m.contains("1 mm")), "{tiny:?}");
+    // The marker in centimetres, the box's bare numbers meant as centimetres too: 5 m of box on a
+    // 4 cm marker.
+    let mixed = codes(&edit("marker", "size", "size = \"4cm\"").replace("size = [1.0, 1.0, 1.0]", "size = [5, 5, 5]"));
+    assert_eq!(mixed.len(), 1, "{mixed:?}");
+    assert!(mixed[0].1.contains("object.size") && mixed[0].1.contains("has a unit"), "{}", mixed[0].1);
+    assert!(codes(&edit("marker", "size", "size = \"53mm\"").replace("size = [1.0, 1.0, 1.0]", "size = [\"5cm\", \"5cm\", \"5cm\"]")).is_empty());
+}
+
+/// A scene without `[inputs] mask` loads (the pose needs no mask); an estimate then takes the
+/// mask from `--mask`, or says both ways to give one.
+#[test]
+fn a_scene_without_a_mask_loads_and_takes_one_from_the_command_line() {
+    let scene = load(&edit("inputs", "mask", "")).expect("no mask is not an error on load");
+    assert_eq!(scene.inputs.mask, None);
+    let message = scene.mask_path(None).unwrap_err().to_string();
+    assert!(message.contains("scene.toml") && message.contains("inputs.mask"), "{message}");
+    assert!(message.contains("--mask PATH") && message.contains("[inputs] mask"), "{message}");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("mine.png");
+    std::fs::write(&file, b"").unwrap();
+    let given = file.to_string_lossy().to_string();
+    assert_eq!(scene.mask_path(Some(&given)).expect("a path on the command line"), (given.clone(), file));
+}
+
 #[test]
 fn inputs_validation() {
-    assert_input_error(&edit("inputs", "mask", ""), "inputs.mask");
     assert_input_error(&edit("inputs", "mask", "mask = \"\""), "inputs.mask");
     assert_input_error(&edit("inputs", "mask", "mask = \"m.png\"\nmask_region = [0, 0, 0, 10]"), "inputs.mask_region");
     assert_input_error(

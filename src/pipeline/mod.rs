@@ -189,6 +189,9 @@ pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &Prepa
         _ if mask_choice.is_some() && Some(&mask_path) != scene.inputs.mask.as_ref() => "--mask".to_string(),
         _ => "inputs.mask".to_string(),
     };
+    if field != "--mask" {
+        crate::scene::check_input_exists(&scene.path, &scene.dir, &mask_path, &field)?;
+    }
     let gray = mask::load_gray(&mask_path, &field)?;
     prepare_gray(scene, mask_name, mask_path, field, MaskImage { gray, fraction: None }, options, started)
 }
@@ -256,6 +259,10 @@ pub fn photo_mask(scene: &Scene) -> Result<mask::photo::PhotoMask> {
 /// a reference, the single route without.
 pub fn photo_mask_from(scene: &Scene, input: &PhotoInput) -> Result<mask::photo::PhotoMask> {
     let field = input.photo_field.as_str();
+    crate::scene::check_input_exists(&scene.path, &scene.dir, &input.photo, field)?;
+    if let Some(reference) = &input.reference {
+        crate::scene::check_input_exists(&scene.path, &scene.dir, reference, &input.reference_field)?;
+    }
     let photo_path = &input.photo;
     // Both photos are decoded at once (decoding is most of the extraction's time).
     let (photo, reference) = rayon::join(
@@ -393,7 +400,8 @@ fn prepare_gray(
     let polarity = if scene.inputs.mask_black { Polarity::Black } else { Polarity::White };
     let pre = mask::preprocess_near(&gray, polarity, Some(&object_region), &mask_path, &field)?;
     let label = format!("{} ({})", mask_name, mask_path.display());
-    let mut warnings = mask::checks::mask_warnings(&pre.report, polarity, &label);
+    let mut warnings = scene.warnings.clone();
+    warnings.extend(mask::checks::mask_warnings(&pre.report, polarity, &label));
     if let Some(w) = object_outside_image(&scene) {
         warnings.push(w);
     }

@@ -53,6 +53,11 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
     if let Some((r, t)) = parsed.given_pose {
         return parsed.with_pose(r, t, None, "camera.t");
     }
+    let frame_field = if parsed.inputs.frame.is_some() { "inputs.frame" } else { "inputs.frame_with_object" };
+    let frame = parsed.inputs.frame.as_deref().or(parsed.inputs.frame_with_object.as_deref());
+    if let (Some(frame), None) = (frame, &parsed.marker.corners) {
+        crate::scene::check_input_exists(&parsed.path, &parsed.dir, frame, frame_field)?;
+    }
     let report = solve_scene_pose(&PoseInputs {
         scene_file: &parsed.path,
         scene_dir: &parsed.dir,
@@ -64,8 +69,8 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
         distortion: parsed.distortion.as_ref(),
         marker: &parsed.marker,
         // A scene of one photo (the photo mask's single route) shows the marker in it.
-        frame: parsed.inputs.frame.as_deref().or(parsed.inputs.frame_with_object.as_deref()),
-        frame_field: if parsed.inputs.frame.is_some() { "inputs.frame" } else { "inputs.frame_with_object" },
+        frame,
+        frame_field,
     })?;
     let field = match report.source {
         PoseSource::Corners => "marker.corners",

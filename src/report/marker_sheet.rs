@@ -189,22 +189,11 @@ fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// A length with its unit ("10cm", "100 mm", "0.1m", "4in") in millimetres.
+/// A length with its unit ("10cm", "100 mm", "0.1m", "4in") in millimetres, between the 5 mm
+/// and 2 m a printed marker can have.
 pub fn parse_length_mm(text: &str) -> Result<f64, String> {
-    let t = text.trim();
-    let split = t.find(|c: char| c.is_ascii_alphabetic()).unwrap_or(t.len());
-    let (number, unit) = (t[..split].trim(), t[split..].trim());
-    let value: f64 = number.parse().map_err(|_| format!("{text:?} is not a length (e.g. 10cm, 100mm, 4in)"))?;
-    let scale = match unit {
-        "mm" => 1.0,
-        "cm" => 10.0,
-        "m" => 1000.0,
-        "in" => 25.4,
-        "" => return Err(format!("{text:?} has no unit: write e.g. 10cm or 100mm")),
-        other => return Err(format!("unknown unit {other:?} in {text:?} (mm, cm, m or in)")),
-    };
-    let mm = value * scale;
-    if !(mm.is_finite() && mm >= 5.0 && mm <= 2000.0) {
+    let mm = crate::base::units::parse_length_m(text)? * 1000.0;
+    if !(mm >= 5.0 && mm <= 2000.0) {
         return Err(format!("{text:?}: the black square must be between 5 mm and 2 m"));
     }
     Ok(mm)

@@ -54,7 +54,7 @@ pub struct CameraTable {
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MarkerTable {
-    pub size: Option<f64>,
+    pub size: Option<LengthField>,
     pub family: Option<String>,
     pub id: Option<u32>,
     pub corners: Option<Vec<[f64; 2]>>,
@@ -65,6 +65,57 @@ pub struct MarkerTable {
     pub pattern: Option<String>,
     /// `family = "artoolkit"`: the pattern's share of the black square's side (0.5).
     pub pattern_ratio: Option<f64>,
+}
+
+/// A length in a scene file: a number, in metres, or a string with its unit (`"5.3cm"`,
+/// `"53mm"`, `"0.053m"`, `"2in"`). Converted by `metres` during validation, so that a bad unit
+/// is reported with the key it was under.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LengthField {
+    Metres(f64),
+    Text(String),
+}
+
+/// By hand rather than `#[serde(untagged)]`, whose error for a wrong type ("data did not match
+/// any variant") does not say what a length looks like.
+impl<'de> Deserialize<'de> for LengthField {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = LengthField;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a length: a number in metres, or a string with its unit such as \"5.3cm\" or \"53mm\"")
+            }
+            fn visit_f64<E>(self, v: f64) -> std::result::Result<LengthField, E> {
+                Ok(LengthField::Metres(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> std::result::Result<LengthField, E> {
+                Ok(LengthField::Metres(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> std::result::Result<LengthField, E> {
+                Ok(LengthField::Metres(v as f64))
+            }
+            fn visit_str<E>(self, v: &str) -> std::result::Result<LengthField, E> {
+                Ok(LengthField::Text(v.to_string()))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
+impl LengthField {
+    /// The length in metres; an error says what is wrong with the text.
+    pub fn metres(&self) -> std::result::Result<f64, String> {
+        match self {
+            LengthField::Metres(v) => Ok(*v),
+            LengthField::Text(t) => crate::base::units::parse_length_m(t),
+        }
+    }
+
+    /// Whether the file gave the length as a bare number (no unit written).
+    pub fn is_bare_number(&self) -> bool {
+        matches!(self, LengthField::Metres(_))
+    }
 }
 
 /// The kinds of object a scene can hold.
@@ -82,11 +133,11 @@ pub enum ObjectKindField {
 #[serde(deny_unknown_fields)]
 pub struct ObjectTable {
     pub kind: Option<ObjectKindField>,
-    pub size: Option<[f64; 3]>,
-    pub radius: Option<f64>,
-    pub height: Option<f64>,
+    pub size: Option<[LengthField; 3]>,
+    pub radius: Option<LengthField>,
+    pub height: Option<LengthField>,
     pub path: Option<String>,
-    pub position: Option<[f64; 2]>,
+    pub position: Option<[LengthField; 2]>,
     pub yaw_deg: Option<f64>,
     /// How far the object's real size may differ from the declared one: one relative fraction
     /// for every axis, or three (the object's x, y, z).

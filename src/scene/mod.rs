@@ -48,6 +48,8 @@ pub struct Scene {
     pub inputs: Inputs,
     pub truth: Option<Truth>,
     pub search: SearchSection,
+    /// What looks wrong in the file without being an error (a size that suggests a unit slip).
+    pub warnings: Vec<crate::warning::Warning>,
 }
 
 /// `[marker]`.
@@ -206,6 +208,8 @@ pub struct ParsedScene {
     pub truth: Option<Truth>,
     /// `[search]` as given; the search stage checks it (`crate::search::check_section`).
     pub search: SearchSection,
+    /// What looks wrong in the file without being an error (`size_warnings`).
+    pub warnings: Vec<crate::warning::Warning>,
 }
 
 impl ParsedScene {
@@ -248,6 +252,7 @@ impl ParsedScene {
         let truth = table.truth.as_ref().map(|t| validate_truth(t, path)).transpose()?;
         let search = table.search.clone().unwrap_or_default();
         let mesh = object.build_mesh(path)?;
+        let warnings = size_warnings(&table, marker.size, &mesh);
         Ok(ParsedScene {
             path: path.to_path_buf(),
             dir,
@@ -264,6 +269,7 @@ impl ParsedScene {
             inputs,
             truth,
             search,
+            warnings,
         })
     }
 
@@ -293,6 +299,7 @@ impl ParsedScene {
             inputs: self.inputs,
             truth: self.truth,
             search: self.search,
+            warnings: self.warnings,
         })
     }
 }
@@ -304,6 +311,14 @@ impl Scene {
     pub fn mask_path(&self, name_or_path: Option<&str>) -> Result<(String, PathBuf)> {
         let Some(wanted) = name_or_path else {
             let Some(mask) = &self.inputs.mask else {
+                if self.inputs.frame_with_object.is_none() {
+                    return Err(Error::input(
+                        &self.path,
+                        "inputs.mask",
+                        "the scene has no shadow mask: give one on the command line (--mask PATH) or in the scene \
+                         ([inputs] mask = \"mask.png\"), or give [inputs] frame_with_object to extract it from the photo",
+                    ));
+                }
                 return self.mask_path(Some(PHOTO_MASK));
             };
             let name = self.inputs.masks.iter().find(|(_, p)| p == mask).map_or("mask".to_string(), |(n, _)| n.clone());
@@ -526,9 +541,14 @@ fn check_pose(camera: &camera::Camera, path: &Path, field: &str) -> Result<()> {
 
 fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
     let err = |field: &str, message: String| Error::input(path, format!("marker.{field}"), message);
-    let size = t.size.ok_or_else(|| err("size", "missing (side of the marker's outer black square)".into()))?;
+    let size = t
+        .size
+        .as_ref()
+        .ok_or_else(|| err("size", "missing (side of the marker's outer black square: 0.053 or \"5.3cm\")".into()))?
+        .metres()
+        .map_err(|m| err("size", m))?;
     if !(size.is_finite() && size > 0.0) {
-        return Err(err("size", format!("must be a positive finite number, not {size}")));
+        return Err(err("size", format!("must be a positive finite length, not {size}")));
     }
     let corners = match &t.corners {
         None => None,
@@ -588,6 +608,68 @@ fn validate_marker(t: &file::MarkerTable, path: &Path) -> Result<Marker> {
     Ok(Marker { size, family: t.family.clone(), id: t.id, corners, orientation, pattern })
 }
 
+/// The range of printed marker sides umbra expects (as `umbra marker` prints them): 5 mm to 2 m.
+pub const PLAUSIBLE_MARKER_M: std::ops::RangeInclusive<f64> = 0.005..=2.0;
+
+/// How many times the marker's side an object may measure before its size looks like a slip.
+pub const PLAUSIBLE_OBJECT_TO_MARKER: f64 = 100.0;
+
+/// Warnings for sizes that suggest a unit slip: a marker side outside `PLAUSIBLE_MARKER_M` or an
+/// object over `PLAUSIBLE_OBJECT_TO_MARKER` times the marker. Not errors: a synthetic scene may
+/// use any unit consistently (the light does not depend on the scale), but a real marker of 53 m
+/// is almost always "53" written for 53 mm, which silently turns the light by tens of degrees.
+fn size_warnings(table: &file::SceneTable, marker_m: f64, mesh: &mesh::Mesh) -> Vec<crate::warning::Warning> {
+    use crate::base::units::describe_length;
+    use crate::warning::{code, Warning};
+    let mut out = Vec::new();
+    let bare_marker = table.marker.as_ref().and_then(|m| m.size.as_ref()).is_some_and(|s| s.is_bare_number());
+    if !PLAUSIBLE_MARKER_M.contains(&marker_m) {
+        let slip = if !bare_marker {
+            String::new()
+        } else if marker_m > *PLAUSIBLE_MARKER_M.end() {
+            // A bare number is metres; the likely intent is the same digits in mm or cm.
+            let v = marker_m;
+            format!(" A number without a unit is metres: if you meant {v} mm or {v} cm, write \"{v}mm\" or \"{v}cm\".")
+        } else {
+            format!(" A number without a unit is metres: if you meant {marker_m} cm, write \"{marker_m}cm\".")
+        };
+        out.push(Warning::new(
+            code::IMPLAUSIBLE_SIZE,
+            format!(
+                "marker.size: the marker's side is {} — printed markers measure 5 mm to 2 m.{slip}",
+                describe_length(marker_m)
+            ),
+        ));
+    }
+    let extent = mesh.bounds().map(|(lo, hi)| (hi - lo).max_element()).unwrap_or(0.0);
+    if extent > PLAUSIBLE_OBJECT_TO_MARKER * marker_m {
+        let object = table.object.as_ref();
+        let bare_object = object.is_some_and(|o| {
+            o.size.iter().flatten().chain(o.radius.iter()).chain(o.height.iter()).any(|l| l.is_bare_number())
+        });
+        let key = match object.map(|o| (o.size.is_some(), o.radius.is_some())) {
+            Some((true, _)) => "object.size",
+            Some((false, true)) => "object.radius",
+            _ => "object",
+        };
+        let hint = if bare_object && !bare_marker {
+            " The marker's size has a unit and the object's does not (metres): give the object's unit too, e.g. \"5cm\"."
+        } else {
+            " Check that the marker and the object are in the same unit (a number without a unit is metres)."
+        };
+        out.push(Warning::new(
+            code::IMPLAUSIBLE_SIZE,
+            format!(
+                "{key}: the object measures {} across, {:.0} × the marker's side ({}).{hint}",
+                describe_length(extent),
+                extent / marker_m,
+                describe_length(marker_m)
+            ),
+        ));
+    }
+    out
+}
+
 fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inputs> {
     let err = |field: &str, message: String| Error::input(path, format!("inputs.{field}"), message);
     let resolve = |field: &str, p: &str| -> Result<PathBuf> {
@@ -596,14 +678,10 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
         }
         Ok(dir.join(p))
     };
-    let mask = match (t.mask.as_deref(), &t.frame_with_object) {
-        (Some(m), _) => Some(resolve("mask", m)?),
-        // Two photos and no mask file: the mask is extracted from the photos.
-        (None, Some(_)) => None,
-        (None, None) => {
-            return Err(err("mask", "missing (the shadow mask image, or frame_with_object to extract it from)".into()))
-        }
-    };
+    // No mask file is fine: the mask is then extracted from the photos (frame_with_object), or
+    // given on the command line (`--mask PATH`), or not needed at all (`umbra pose`); what
+    // needs one and has none says so then (`Scene::mask_path`).
+    let mask = t.mask.as_deref().map(|m| resolve("mask", m)).transpose()?;
     if let Some((name, _)) = t.masks.iter().flatten().find(|(name, _)| is_photo_mask(name)) {
         return Err(err(
             &format!("masks.{name}"),
@@ -643,19 +721,43 @@ fn validate_inputs(t: &file::InputsTable, path: &Path, dir: &Path) -> Result<Inp
                 if let Some(message) = photo_variant_name_error(name) {
                     return Err(err(&format!("photos.{name}"), message));
                 }
-                let photo = v
+                let photo_at = &resolve;
+                let with_object = v
                     .frame_with_object
                     .as_deref()
                     .ok_or_else(|| err(&field("frame_with_object"), "missing (the photo with the object)".into()))?;
                 Ok(PhotoVariant {
                     name: name.clone(),
-                    frame_with_object: resolve(&field("frame_with_object"), photo)?,
-                    frame: v.frame.as_deref().map(|p| resolve(&field("frame"), p)).transpose()?,
+                    frame_with_object: photo_at(&field("frame_with_object"), with_object)?,
+                    frame: v.frame.as_deref().map(|p| photo_at(&field("frame"), p)).transpose()?,
                     transfer: v.transfer,
                 })
             })
             .collect::<Result<Vec<_>>>()?,
     })
+}
+
+/// An input file the scene names (`field`, resolved to `path`) that must exist now: a missing
+/// one is the scene file's fault, said against the file and the key, with the folder relative
+/// paths start from (a path written relative to the shell's folder is the usual slip). Checked
+/// where a file is used, not when the scene loads: synthetic sets and `umbra prepare` validate
+/// scenes before they write the files those scenes name.
+pub fn check_input_exists(scene_file: &Path, dir: &Path, path: &Path, field: &str) -> Result<()> {
+    if path.exists() {
+        return Ok(());
+    }
+    let message = if path.is_absolute() && !path.starts_with(dir) {
+        format!("{} does not exist", path.display())
+    } else {
+        let folder = std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf());
+        let written = path.strip_prefix(dir).unwrap_or(path);
+        format!(
+            "{} does not exist (relative paths start from the scene file's folder, {})",
+            written.display(),
+            folder.display()
+        )
+    };
+    Err(Error::input(scene_file, field, message))
 }
 
 fn validate_truth(t: &file::TruthTable, path: &Path) -> Result<Truth> {

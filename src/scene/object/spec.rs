@@ -10,7 +10,7 @@ use glam::{DMat3, DVec2, DVec3};
 use super::gltf::load_gltf;
 use super::primitives::{box_mesh, cylinder_mesh, sphere_mesh};
 use crate::error::{Error, Result};
-use crate::scene::file::{ObjectKindField, ObjectTable};
+use crate::scene::file::{LengthField, ObjectKindField, ObjectTable};
 use crate::scene::mesh::Mesh;
 
 /// The shape of the object, with the measurements its kind needs.
@@ -50,11 +50,12 @@ impl ObjectSpec {
     /// Validates `[object]` of scene file `file`; relative paths are taken from `dir`.
     pub fn from_table(table: &ObjectTable, file: &Path, dir: &Path) -> Result<ObjectSpec> {
         let err = |field: &str, message: String| Error::input(file, format!("object.{field}"), message);
-        let positive = |field: &str, value: Option<f64>| -> Result<f64> {
-            match value {
+        let length = |field: &str, value: &LengthField| value.metres().map_err(|m| err(field, m));
+        let positive = |field: &str, value: Option<&LengthField>| -> Result<f64> {
+            match value.map(|v| length(field, v)).transpose()? {
                 None => Err(err(field, format!("missing (a {} object needs it)", kind_name(table.kind)))),
                 Some(v) if v.is_finite() && v > 0.0 => Ok(v),
-                Some(v) => Err(err(field, format!("must be a positive finite number, not {v}"))),
+                Some(v) => Err(err(field, format!("must be a positive finite length, not {v}"))),
             }
         };
         let kind = table.kind.ok_or_else(|| err("kind", "missing (box, cylinder, sphere or gltf)".to_string()))?;
@@ -79,16 +80,17 @@ impl ObjectSpec {
 
         let shape = match kind {
             ObjectKindField::Box => {
-                let size = table.size.ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
+                let size = table.size.as_ref().ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
+                let size = [length("size", &size[0])?, length("size", &size[1])?, length("size", &size[2])?];
                 if let Some(bad) = size.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
                     return Err(err("size", format!("extents must be positive finite numbers, not {bad}")));
                 }
                 Shape::Box { size: DVec3::from_array(size) }
             }
             ObjectKindField::Cylinder => {
-                Shape::Cylinder { radius: positive("radius", table.radius)?, height: positive("height", table.height)? }
+                Shape::Cylinder { radius: positive("radius", table.radius.as_ref())?, height: positive("height", table.height.as_ref())? }
             }
-            ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius)? },
+            ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius.as_ref())? },
             ObjectKindField::Gltf => {
                 let path =
                     table.path.as_deref().ok_or_else(|| err("path", "missing (a gltf object needs it)".to_string()))?;
@@ -99,7 +101,10 @@ impl ObjectSpec {
             }
         };
 
-        let position = table.position.unwrap_or([0.0, 0.0]);
+        let position = match &table.position {
+            None => [0.0, 0.0],
+            Some([x, y]) => [length("position", x)?, length("position", y)?],
+        };
         if position.iter().any(|v| !v.is_finite()) {
             return Err(err("position", "must be two finite numbers".to_string()));
         }
