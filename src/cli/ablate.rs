@@ -39,8 +39,11 @@ pub struct AblateArgs {
     /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
     #[arg(long)]
     pub mask: Option<String>,
-    /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
-    #[arg(long, value_enum, default_value = "thesis")]
+    /// The method: "thesis" (the thesis's method exactly; its α, r, s are what this varies) or
+    /// "umbra" (umbra's own).
+    // The values' own descriptions (umbra::search::Method) call umbra "the default", which it is
+    // not here: they stay out of this help, the text above names both values.
+    #[arg(long, value_enum, default_value = "thesis", hide_possible_values = true)]
     pub method: Method,
     #[command(flatten)]
     pub search: super::search_flags::SearchFlags,

@@ -29,8 +29,11 @@ pub struct CalibrateArgs {
     /// calibration.json and reliability_METHOD.png.
     #[arg(long)]
     pub out: PathBuf,
-    /// The methods to fit, comma-separated (a method without rows keeps the bundled constants).
-    #[arg(long, value_enum, value_delimiter = ',', default_value = "umbra,thesis")]
+    /// The methods to fit, comma-separated: "umbra", "thesis" or both (a method without rows
+    /// keeps the bundled constants).
+    // The values' own descriptions (umbra::search::Method) call umbra alone "the default", which
+    // it is not here: they stay out of this help, the text above names the values.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "umbra,thesis", hide_possible_values = true)]
     pub method: Vec<Method>,
 }
 

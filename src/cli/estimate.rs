@@ -42,7 +42,8 @@ pub struct EstimateArgs {
     #[arg(long, value_delimiter = ',')]
     pub ensemble: Vec<String>,
     /// A mask named in [inputs.masks], a mask file, "photo" (the mask extracted from [inputs]
-    /// frame_with_object against frame) or "photo:NAME" (from the photos [inputs.photos.NAME]).
+    /// frame_with_object, against frame when the scene has it) or "photo:NAME" (from the photos
+    /// [inputs.photos.NAME]).
     #[arg(long)]
     pub mask: Option<String>,
     #[command(flatten)]

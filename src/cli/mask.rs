@@ -1,5 +1,6 @@
 //! `umbra mask SCENE --out PATH [--soft PATH] [--ratio PATH]`: the shadow mask extracted from
-//! the scene's photos (`[inputs] frame_with_object` against `frame`), written in the frame's
+//! the scene's photos (`[inputs] frame_with_object`, against `frame` when the scene has one: the
+//! pair route; alone otherwise: the single route), written in the frame's
 //! pixels so other tools can use it: 8-bit, white where shadow; the soft mask as the fraction of
 //! shadow (0–255); the ratio image (photo / reference, 0–2 as 0–255).
 
@@ -13,7 +14,8 @@ use umbra::report::overlay::png_bytes_gray;
 
 #[derive(Debug, Args)]
 pub struct MaskArgs {
-    /// The scene file (scene.toml) with `[inputs] frame_with_object` and `frame`.
+    /// The scene file (scene.toml) with `[inputs] frame_with_object`, and `frame` where there is
+    /// one (without it, the shadow is cut from frame_with_object alone: the single route).
     pub scene: PathBuf,
     /// Where to write the mask (PNG, white = shadow).
     #[arg(long)]
@@ -24,8 +26,8 @@ pub struct MaskArgs {
     /// Also write the ratio image (PNG, photo / reference: 128 = unchanged, 0 = black).
     #[arg(long)]
     pub ratio: Option<PathBuf>,
-    /// Which photos: "photo" ([inputs] frame_with_object against frame) or "photo:NAME" (the
-    /// variant [inputs.photos.NAME]).
+    /// Which photos: "photo" ([inputs] frame_with_object, against frame when the scene has it)
+    /// or "photo:NAME" (the variant [inputs.photos.NAME]).
     #[arg(long, default_value = umbra::scene::PHOTO_MASK)]
     pub mask: String,
 }

@@ -61,7 +61,7 @@ pub enum Command {
     Pose(pose::PoseArgs),
     /// Write a printable marker (SVG or PNG) at its exact size, with its quiet zone and a scale bar.
     Marker(marker::MarkerArgs),
-    /// Extract the shadow mask from the scene's photos (frame_with_object against frame).
+    /// Extract the shadow mask from the scene's photos (frame_with_object, against frame when the scene has one).
     Mask(mask::MaskArgs),
     /// Estimate the light from the scene's photos (an objective EGT) and optionally save it as its truth.
     Egt(egt::EgtArgs),

@@ -62,23 +62,23 @@ pub struct SearchFlags {
 /// The search parameters by value: a preset, then single values over it.
 #[derive(Debug, Clone, Default, Args)]
 pub struct ParamFlags {
-    /// Parameter preset: fast, default or precise (see `umbra tradeoff`); the flags below
-    /// override its values, and it overrides a scene's [search] (`umbra estimate`).
+    /// The thesis's method: parameter preset, fast, default or precise (see `umbra tradeoff`);
+    /// the flags below override its values, and it overrides a scene's [search] (`umbra estimate`).
     #[arg(long, value_parser = PRESET_NAMES)]
     pub preset: Option<String>,
-    /// Cap opening α in degrees (default 30).
+    /// The thesis's method: cap opening α in degrees (default 30).
     #[arg(long = "alpha-deg")]
     pub alpha_deg: Option<f64>,
-    /// Cap samplings (default 3).
+    /// The thesis's method: cap samplings (default 3).
     #[arg(long)]
     pub r: Option<u32>,
-    /// Subdivision levels of the sector descent (default 3).
+    /// The thesis's method: subdivision levels of the sector descent (default 3).
     #[arg(long)]
     pub s: Option<u32>,
-    /// Rings per cap (default 129).
+    /// The thesis's method: rings per cap (default 129).
     #[arg(long)]
     pub m: Option<u32>,
-    /// Columns per cap (default 513).
+    /// The thesis's method: columns per cap (default 513).
     #[arg(long)]
     pub n: Option<u32>,
 }

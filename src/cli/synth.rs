@@ -48,7 +48,7 @@ pub struct SynthArgs {
     pub ground: String,
     /// Photo variants of every scene, comma-separated (or "all"): exposure, white-balance, noise,
     /// jpeg, shift, distractor, sun, photo-like, single; each declared as [inputs.photos.NAME]
-    /// (--mask photo:NAME) with its drawn parameters in set.json. Default: none.
+    /// (--mask photo:NAME) with its drawn parameters in set.json; "none" adds none.
     #[arg(long, default_value = "none")]
     pub photos: String,
     /// Replace the scenes and set.json of a folder that already holds a set.

@@ -21,13 +21,19 @@ pub struct TradeoffArgs {
     /// A mask named in each scene's [inputs.masks] (default: the scene's [inputs] mask).
     #[arg(long)]
     pub mask: Option<String>,
-    /// The method: "thesis" (its α, r, s are what this varies) or "umbra".
-    #[arg(long, value_enum, default_value = "thesis")]
+    /// The method: "thesis" (the thesis's method exactly; its α, r, s are what this varies) or
+    /// "umbra" (umbra's own).
+    // The values' own descriptions (umbra::search::Method) call umbra "the default", which it is
+    // not here: they stay out of this help, the text above names both values.
+    #[arg(long, value_enum, default_value = "thesis", hide_possible_values = true)]
     pub method: Method,
     #[command(flatten)]
     pub search: super::search_flags::SearchFlags,
-    /// Cap resolutions m × n, comma-separated [default: 17x65,33x129,65x257,129x513]; the
-    /// presets' configurations always run too.
+    /// Cap resolutions m × n, comma-separated; the presets' configurations always run too
+    /// [default: 17x65,33x129,65x257,129x513].
+    // This default and the three below are written by hand, where clap would print its own,
+    // because an absent flag means `tradeoff::default_spec()`: keep them equal to it (docs/cli.md
+    // lists them as the defaults).
     #[arg(long = "mn")]
     pub resolutions: Option<String>,
     /// Cap openings α in degrees, comma-separated [default: 15,30,45].

@@ -25,7 +25,7 @@ use crate::shadow::Counts;
 #[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Method {
     /// umbra's own method (docs/methods.md, "umbra's method"): global stage, continuous score and
-    /// optimizer, near-best region. The default.
+    /// optimizer, near-best region.
     #[default]
     Umbra,
     /// The thesis's method exactly (docs/conventions.md): the baseline.
