@@ -21,6 +21,7 @@ fn main() {
         cli::Command::Merge(a) => cli::merge::run(a),
         cli::Command::Calibrate(a) => cli::calibrate::run(a),
         cli::Command::Synth(a) => cli::synth::run(a),
+        cli::Command::New(a) => cli::new::run(a),
         cli::Command::Pose(a) => cli::pose::run(a),
         cli::Command::Marker(a) => cli::marker::run(a),
         cli::Command::Mask(a) => cli::mask::run(a),

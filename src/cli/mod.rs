@@ -11,6 +11,7 @@ pub mod eval;
 pub mod marker;
 pub mod mask;
 pub mod merge;
+pub mod new;
 pub mod pose;
 pub mod prepare;
 pub mod search_flags;
@@ -57,6 +58,8 @@ pub enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Combine the outputs of `--shard K/N` runs of eval, ablate or tradeoff.
     Merge(merge::MergeArgs),
+    /// Write a short, commented scene for a photo of your own: the marker detected, the pose checked.
+    New(new::NewArgs),
     /// Solve the camera pose from the marker (detected in the frame, or clicked corners).
     Pose(pose::PoseArgs),
     /// Write a printable marker (SVG or PNG) at its exact size, with its quiet zone and a scale bar.

@@ -2,6 +2,7 @@
 //! and the app call this; each stage lives in its own module.
 
 mod load;
+pub mod new_scene;
 
 pub use load::{edit_scene_file, load_scene, resolve, save_new_scene, scene_from_toml_str};
 
@@ -490,7 +491,7 @@ fn marker_image(camera: &Camera, size: f64) -> Vec<bool> {
 /// Part of the object outside the image (of the scene's camera, not the mask's crop): a vertex
 /// projects outside it or lies behind the camera. The mask cannot show the shadow next to the
 /// part that is out of view.
-fn object_outside_image(scene: &Scene) -> Option<Warning> {
+pub fn object_outside_image(scene: &Scene) -> Option<Warning> {
     let camera = &scene.camera;
     let (w, h) = (camera.width as f64, camera.height as f64);
     let vertices = &scene.mesh.vertices;

@@ -161,13 +161,42 @@ pub fn parse_pose_text(text: &str) -> std::result::Result<Option<([[f64; 3]; 3],
     }
 }
 
-/// A path as written in a scene file in `dir`: relative when it lies below `dir`.
-fn relative_to(path: &Path, dir: &Path) -> String {
-    let absolute = |p: &Path| p.canonicalize().unwrap_or_else(|_| p.to_path_buf());
+/// A path as written in a scene file in `dir`: relative to `dir` (with `..` where it lies
+/// beside it, so a folder of photos and scenes can move as a whole), absolute only where the two
+/// share nothing but the root.
+pub fn relative_to(path: &Path, dir: &Path) -> String {
+    use std::path::Component;
+    let absolute = |p: &Path| {
+        p.canonicalize().unwrap_or_else(|_| {
+            if p.is_absolute() {
+                p.to_path_buf()
+            } else {
+                std::env::current_dir().map(|d| d.join(p)).unwrap_or_else(|_| p.to_path_buf())
+            }
+        })
+    };
     let (file, folder) = (absolute(path), absolute(dir));
     let written = match file.strip_prefix(&folder) {
         Ok(rel) => rel.to_path_buf(),
-        Err(_) => path.strip_prefix(dir).map(Path::to_path_buf).unwrap_or(file),
+        Err(_) => {
+            let f: Vec<Component> = file.components().collect();
+            let d: Vec<Component> = folder.components().collect();
+            let common = f.iter().zip(&d).take_while(|(a, b)| a == b).count();
+            // Only the root (and on Windows the drive) in common: an absolute path says more.
+            let shares_a_folder = f[..common].iter().any(|c| matches!(c, Component::Normal(_)));
+            if shares_a_folder {
+                let mut rel = PathBuf::new();
+                for _ in common..d.len() {
+                    rel.push("..");
+                }
+                for c in &f[common..] {
+                    rel.push(c.as_os_str());
+                }
+                rel
+            } else {
+                file
+            }
+        }
     };
     written.to_string_lossy().replace('\\', "/")
 }
