@@ -1088,3 +1088,32 @@ fn a_closed_pipe_ends_quietly_with_status_zero() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(0), "{stderr}");
 }
+
+/// Output paths that cannot be written (a read-only place such as /proc, a file where a folder
+/// must be) stop before any work with exit status 2, naming the flag.
+#[test]
+fn unwritable_outputs_exit_2_before_work() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, b"x").unwrap();
+    let under_file = file.join("out.json");
+    let under_file = under_file.to_str().unwrap();
+    let file = file.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["pose", "assets/demo/scene.toml", "--json", "/proc/umbra.json"], "--json"),
+        (vec!["estimate", "assets/demo/scene.toml", "--json", "/proc/umbra.json"], "--json"),
+        (vec!["estimate", "assets/demo/scene.toml", "--json", under_file], "--json"),
+        (vec!["synth", "/proc/umbra-set", "--count", "1"], "OUT"),
+        (vec!["eval", "assets/demo", "--out", file], "--out"),
+        (vec!["prepare", "assets/demo/scene.toml", "--out", "/proc/umbra-prep"], "--out"),
+        (vec!["bench", "--markers", "--quick", "--json", "/proc/umbra.json"], "--json"),
+    ];
+    for (args, flag) in cases {
+        let out = Command::new(BIN).args(&args).current_dir(root).output().expect("run umbra");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(flag), "{args:?}: {stderr:?} does not name {flag}");
+        assert!(out.stdout.is_empty() || !String::from_utf8_lossy(&out.stdout).contains("wrote"), "{args:?} wrote");
+    }
+}

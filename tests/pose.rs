@@ -632,8 +632,15 @@ fn pose_and_prepare_commands() {
     assert_eq!(crop.dimensions(), (256, 256));
     assert!(crop.pixels().any(|p| p.0[0] == 255), "the object is in the crop");
     let scene = umbra::pipeline::load_scene(&prep.join("scene.toml")).expect("the prepared scene loads");
-    assert!(scene.pose.is_none(), "R and t are written");
+    // The pose stays detected (and so keeps its σ in the bound), not frozen into R and t.
+    let report = scene.pose.as_ref().expect("the prepared scene solves its pose from the marker");
+    assert_eq!(report.source, umbra::pose::PoseSource::Detected);
     assert!(angle_deg(&scene.camera.r, &cam.r) < 0.2);
+    let text = std::fs::read_to_string(prep.join("scene.toml")).unwrap();
+    assert!(!text.contains("\nR = ") && !text.contains("\nt = "), "R and t written: {text}");
+    // Paths relative to the prepared scene's folder (its frame is one folder up).
+    assert!(text.contains("frame = \"../frame.png\""), "{text}");
+    assert!(!text.contains(dir.path().to_str().unwrap()), "an absolute path: {text}");
     assert!(scene.inputs.mask_region.is_some());
     assert!(scene.inputs.mask.as_ref().unwrap().ends_with("shadow_mask.png"));
 }

@@ -75,6 +75,7 @@ pub fn parse_resolutions(text: &str, flag: &str) -> Result<Vec<(u32, u32)>> {
 }
 
 pub fn run(args: AblateArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     let set = SceneSet::load(&args.set)?;
     let method = args.method;
     let spec = AblateSpec {

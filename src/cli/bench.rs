@@ -218,6 +218,12 @@ enum GpuWanted {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(p) = &args.json {
+        super::check_output_path(p, "--json", None)?;
+    }
+    if let Some(p) = &args.markdown {
+        super::check_output_path(p, "--markdown", None)?;
+    }
     let cancel = super::cancel_flag();
     let (want_cpu, want_gpu) = match args.scorer.as_str() {
         "cpu" => (true, GpuWanted::No),

@@ -96,6 +96,7 @@ fn samples_of(folders: &[PathBuf]) -> Result<Vec<Sample>> {
 }
 
 pub fn run(args: CalibrateArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     std::fs::create_dir_all(&args.out).map_err(|e| Error::input(&args.out, "--out", format!("cannot create: {e}")))?;
     let fit_folders = result_folders(&args.fit, &args.method, &args.out)?;
     let check_folders = result_folders(&args.check, &args.method, &args.out)?;

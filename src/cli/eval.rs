@@ -109,6 +109,7 @@ pub fn apply_umbra_options(plan: &mut Plan, umbra: &UmbraArgs) -> Result<()> {
 }
 
 pub fn run(args: EvalArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     let set = SceneSet::load(&args.set)?;
     if args.compare || args.search.both_methods()? {
         return run_compare(&args, &set);

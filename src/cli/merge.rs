@@ -19,6 +19,7 @@ pub struct MergeArgs {
 }
 
 pub fn run(args: MergeArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     if let Some((plan, runs)) = umbra::experiments::compare::merge(&args.out, &args.dirs)? {
         let items: usize = runs.iter().map(|m| m.items).sum();
         let failed: usize = runs.iter().map(|m| m.failed).sum();

@@ -112,6 +112,49 @@ impl std::fmt::Display for Flagged {
 
 impl std::error::Error for Flagged {}
 
+/// Checks an output folder (`--out DIR`) before any work: not a file, and the folder or the
+/// nearest existing one above it writable (it is created as needed).
+pub fn check_output_dir(dir: &std::path::Path, flag: &str) -> Result<(), umbra::Error> {
+    if dir.as_os_str().is_empty() {
+        return Err(umbra::Error::input("command line", flag, "the path is empty"));
+    }
+    if dir.exists() && !dir.is_dir() {
+        return Err(umbra::Error::input(dir, flag, "is a file, not a folder"));
+    }
+    check_writable_folder(Some(dir), dir, flag)
+}
+
+/// The nearest existing folder at or above `start` must be a folder and accept a new file: a
+/// file created there and removed at once is the only test that sees every reason it may not
+/// (permissions, a read-only mount, /proc), where reading the permission bits does not.
+fn check_writable_folder(
+    start: Option<&std::path::Path>,
+    path: &std::path::Path,
+    flag: &str,
+) -> Result<(), umbra::Error> {
+    let err = |m: String| umbra::Error::input(path, flag, m);
+    let mut folder = start;
+    while let Some(p) = folder {
+        let p = if p.as_os_str().is_empty() { std::path::Path::new(".") } else { p };
+        if p.exists() {
+            if !p.is_dir() {
+                return Err(err(format!("{} is a file, not a folder", p.display())));
+            }
+            let probe = p.join(format!(".umbra-write-test-{}", std::process::id()));
+            return match std::fs::OpenOptions::new().write(true).create_new(true).open(&probe) {
+                Ok(_) => {
+                    let _ = std::fs::remove_file(&probe);
+                    Ok(())
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(()),
+                Err(e) => Err(err(format!("cannot write into {}: {e}", p.display()))),
+            };
+        }
+        folder = p.parent();
+    }
+    Ok(())
+}
+
 /// Checks an output path before any work: not a folder, no regular file on the way to it, and
 /// the extension `ext` where one is required. Missing folders are fine (they are created).
 pub fn check_output_path(path: &std::path::Path, flag: &str, ext: Option<&str>) -> Result<(), umbra::Error> {
@@ -122,16 +165,10 @@ pub fn check_output_path(path: &std::path::Path, flag: &str, ext: Option<&str>) 
     if path.is_dir() {
         return Err(err("is a folder; give a file name".into()));
     }
-    let mut parent = path.parent();
-    while let Some(p) = parent.filter(|p| !p.as_os_str().is_empty()) {
-        if p.exists() {
-            if !p.is_dir() {
-                return Err(err(format!("{} is a file, not a folder", p.display())));
-            }
-            break;
-        }
-        parent = p.parent();
+    if path.exists() && std::fs::OpenOptions::new().append(true).open(path).is_err() {
+        return Err(err("exists and cannot be written (read-only?)".into()));
     }
+    check_writable_folder(path.parent(), path, flag)?;
     if let Some(ext) = ext {
         let ok = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case(ext));
         if !ok {

@@ -32,6 +32,9 @@ pub fn load_scene(path: &Path) -> Result<(Scene, String)> {
 }
 
 pub fn run(args: PoseArgs) -> Result<()> {
+    if let Some(p) = &args.json {
+        super::check_output_path(p, "--json", None)?;
+    }
     let (scene, _) = load_scene(&args.scene)?;
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");

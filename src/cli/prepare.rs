@@ -2,7 +2,8 @@
 //! virtual object into the frame with the solved pose (composite.png), writes the object's
 //! mask (object_mask.png) and, with `--crop256`, the 256 × 256 crop an estimator such as
 //! ARShadowGAN expects (composite_256.png, object_mask_256.png), plus a scene.toml whose mask
-//! is the estimator's output (shadow_mask.png in DIR) with the matching `mask_region`.
+//! is the estimator's output (shadow_mask.png in DIR) with the matching `mask_region`, its paths
+//! relative to DIR and its pose solved as the original's is (a detected marker stays detected).
 
 use std::path::PathBuf;
 
@@ -32,8 +33,13 @@ fn png(img: image::DynamicImage) -> Result<Vec<u8>> {
 }
 
 pub fn run(args: PrepareArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     let (scene, text) = super::pose::load_scene(&args.scene)?;
-    let prepared = prepare_inputs(&scene, &text, args.crop256)?;
+    // Said before the rendering: an object out of the frame gives an estimator a cut shadow.
+    for warning in scene.warnings.iter().cloned().chain(umbra::pipeline::object_outside_image(&scene)) {
+        eprintln!("warning: {warning}");
+    }
+    let prepared = prepare_inputs(&scene, &text, args.crop256, &args.out)?;
     // Everything is encoded before anything is written.
     let mut files = vec![
         ("composite.png", png(prepared.composite.into())?),

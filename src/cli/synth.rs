@@ -120,6 +120,7 @@ pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
 }
 
 pub fn run(args: SynthArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "OUT")?;
     let started = Instant::now();
     let cancel = super::cancel_flag();
     let options = options(&args)?;

@@ -54,6 +54,7 @@ pub struct TradeoffArgs {
 }
 
 pub fn run(args: TradeoffArgs) -> Result<()> {
+    super::check_output_dir(&args.out, "--out")?;
     let set = SceneSet::load(&args.set)?;
     let method = args.method;
     let d = tradeoff::default_spec();

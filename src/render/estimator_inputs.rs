@@ -8,7 +8,7 @@
 //! lens puts it in the photo. Shading is a headlight (ambient 0.35 + 0.65 |n · ray|) on a light
 //! gray: the estimator needs the object's silhouette and some shading, not a light.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{DVec2, DVec3};
 use image::{GrayImage, RgbImage};
@@ -197,15 +197,13 @@ pub fn crop_gray(img: &GrayImage, region: [f64; 4]) -> GrayImage {
     })
 }
 
-fn absolute(p: &Path) -> PathBuf {
-    std::fs::canonicalize(p).unwrap_or_else(|_| std::env::current_dir().map(|d| d.join(p)).unwrap_or(p.to_path_buf()))
-}
-
 /// Renders the estimator's inputs for `scene` (whose file text is `text`) and the scene file for
-/// its output: the original scene with `R`, `t` set to the solved pose, paths made absolute,
-/// `inputs.mask` = [`SHADOW_MASK_FILE`] in the output folder and, with `crop`, the crop's
-/// `mask_region`.
-pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedInputs> {
+/// its output, to be written into `out_dir`: the original scene with its paths rewritten
+/// relative to `out_dir`, `inputs.mask` = [`SHADOW_MASK_FILE`] there and, with `crop`, the
+/// crop's `mask_region`. The pose stays as the original gives it: R and t where it has them,
+/// else its marker, so a detected pose is detected again (and keeps its σ in the bound) rather
+/// than frozen into R and t.
+pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool, out_dir: &Path) -> Result<PreparedInputs> {
     let frame_path = scene.inputs.frame.as_ref().ok_or_else(|| {
         Error::input(&scene.path, "inputs.frame", "missing: the camera frame to render the object into")
     })?;
@@ -232,11 +230,6 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
     // The scene file for the estimator's output.
     let mut table: toml::Table = toml::from_str(text)
         .map_err(|e| Error::input(&scene.path, "scene", format!("cannot re-read the scene file: {e}")))?;
-    let as_value = |rows: [[f64; 3]; 3]| {
-        toml::Value::Array(
-            rows.iter().map(|r| toml::Value::Array(r.iter().map(|v| toml::Value::Float(*v)).collect())).collect(),
-        )
-    };
     let vec_value = |v: &[f64]| toml::Value::Array(v.iter().map(|x| toml::Value::Float(*x)).collect());
     let section = |table: &mut toml::Table, name: &str| -> Result<toml::Table> {
         match table.remove(name) {
@@ -245,10 +238,8 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
             Some(_) => Err(Error::input(&scene.path, name, "must be a table")),
         }
     };
-    let path_value = |p: &Path| toml::Value::String(absolute(p).display().to_string());
+    let path_value = |p: &Path| toml::Value::String(crate::scene::edit::relative_to(p, out_dir));
     let mut camera = section(&mut table, "camera")?;
-    camera.insert("R".into(), as_value(crate::base::mat3_rows(scene.camera.r)));
-    camera.insert("t".into(), vec_value(&scene.camera.t.to_array()));
     camera.insert(
         "image_size".into(),
         toml::Value::Array(vec![
@@ -260,6 +251,14 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
         camera.insert("calibration".into(), path_value(&scene.dir.join(c)));
     }
     table.insert("camera".into(), toml::Value::Table(camera));
+    // A pattern file's path starts from the scene's folder too.
+    let mut marker = section(&mut table, "marker")?;
+    if let Some(toml::Value::String(p)) = marker.get("pattern").cloned() {
+        if p.ends_with(".patt") {
+            marker.insert("pattern".into(), path_value(&scene.dir.join(p)));
+        }
+    }
+    table.insert("marker".into(), toml::Value::Table(marker));
     let mut object = section(&mut table, "object")?;
     if let Some(toml::Value::String(p)) = object.get("path").cloned() {
         object.insert("path".into(), path_value(&scene.dir.join(p)));
@@ -284,7 +283,8 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
         .map_err(|e| Error::input(&scene.path, "scene", format!("cannot write the scene file: {e}")))?;
     let source = match &scene.pose {
         Some(p) => format!(
-            "# Pose: {} ({}), reprojection error {:.3} px.\n",
+            "# Pose: solved from the marker when this scene loads, as for the original: {} ({}), \
+             reprojection error {:.3} px.\n",
             match p.source {
                 crate::scene::pose_report::PoseSource::Corners => "from [marker] corners".to_string(),
                 crate::scene::pose_report::PoseSource::Detected => format!(
@@ -301,7 +301,7 @@ pub fn prepare_inputs(scene: &Scene, text: &str, crop: bool) -> Result<PreparedI
     let header = format!(
         "# Written by `umbra prepare` from {}.\n{source}# Give the shadow estimator {} and {}; save its shadow mask as {SHADOW_MASK_FILE}\n\
          # next to this file, then run `umbra estimate` on it.\n\n",
-        scene.path.display(),
+        crate::scene::edit::relative_to(&scene.path, out_dir),
         if crop.is_some() { "composite_256.png" } else { "composite.png" },
         if crop.is_some() { "object_mask_256.png" } else { "object_mask.png" },
     );
