@@ -619,6 +619,10 @@ fn a_new_scene_is_assembled_saved_and_opened() {
     for _ in 0..3 {
         h.step();
     }
+    h.get_by_label("By hand").click();
+    for _ in 0..2 {
+        h.step();
+    }
     let new_path = dir.path().join("made/scene.toml");
     std::fs::create_dir_all(new_path.parent().unwrap()).unwrap();
     set_text(&mut h, "Save as", &new_path.display().to_string());
@@ -648,6 +652,52 @@ fn a_new_scene_is_assembled_saved_and_opened() {
         dir.path().join("mask.png").canonicalize().unwrap()
     );
     assert_eq!(made.mesh.vertices.len(), demo.mesh.vertices.len(), "a unit box by default");
+}
+
+/// File → New scene, from a photo (the default), does what `umbra new` does: the marker is
+/// detected in the photo and the pose solved, the scene written with the side and field of view
+/// typed, and opened. The photo is a synthetic frame whose camera is known.
+#[test]
+fn a_new_scene_from_a_photo_detects_its_marker_and_opens() {
+    let (dir, scene) = demo_copy();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_umbra"))
+        .args(["synth", "set", "--count", "1", "--seed", "11"])
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let truth = umbra::pipeline::load_scene(&dir.path().join("set/scene_000/scene.toml")).unwrap();
+    let fov = 2.0 * (truth.camera.k.z_axis.y / truth.camera.k.y_axis.y).atan().to_degrees();
+    let mut h = harness(&scene);
+    h.step();
+    h.get_by_label("File").click();
+    for _ in 0..4 {
+        h.step();
+    }
+    h.get_by_label("New scene…").click();
+    for _ in 0..3 {
+        h.step();
+    }
+    let new_path = dir.path().join("mine.toml");
+    set_text(&mut h, "Save as", &new_path.display().to_string());
+    set_text(&mut h, "Photo", &dir.path().join("set/scene_000/frame.png").display().to_string());
+    set_text(&mut h, "Photo with object", &dir.path().join("set/scene_000/frame_with_object.png").display().to_string());
+    set_text(&mut h, "Marker side", "100cm");
+    set_text(&mut h, "Field of view (°)", &format!("{fov:.6}"));
+    h.get_by_label("Create").click_accesskit();
+    for _ in 0..3 {
+        h.step();
+    }
+    let app = h.state();
+    assert!(app.notices.iter().all(|n| !n.error), "{:?}", app.notices);
+    assert!(app.new_scene.is_none(), "the form closed: {:?}", app.new_scene);
+    assert_eq!(app.doc.as_ref().expect("the new scene is open").path(), new_path.as_path());
+    let made = umbra::pipeline::load_scene(&new_path).expect("the saved scene loads");
+    assert_eq!(made.pose.as_ref().map(|p| p.source), Some(umbra::pose::PoseSource::Detected));
+    let off = (made.camera.t - truth.camera.t).length() / truth.camera.t.length();
+    assert!(off < 0.01, "t off by {:.3} %", off * 100.0);
+    let text = std::fs::read_to_string(&new_path).unwrap();
+    assert!(text.contains("frame = \"set/scene_000/frame.png\""), "relative paths: {text}");
 }
 
 /// An inverted mask: the status strip shows its warning as soon as the scene opens, and the

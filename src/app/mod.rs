@@ -77,9 +77,23 @@ impl Default for Annotate {
     }
 }
 
-/// The "New scene" form.
+/// The "New scene" form: from a photo (as `umbra new`: the marker detected, K from EXIF, a
+/// calibration or a field of view, lengths with units), or by hand (every number typed).
 #[derive(Debug, Clone)]
 pub struct NewSceneForm {
+    /// From a photo (the default) or by hand.
+    pub from_photo: bool,
+    /// From a photo: the marker (`tag36h11:8`; empty: the largest found).
+    pub marker: String,
+    /// From a photo: the printed marker's side with its unit.
+    pub marker_side: String,
+    /// From a photo: the object (`box:5cm`, `cylinder:2cm,8cm`, a model; empty: a cube of the
+    /// marker's side).
+    pub object_spec: String,
+    /// From a photo: an OpenCV calibration file (empty: the field of view, else EXIF).
+    pub calibration: String,
+    /// From a photo: the vertical field of view, degrees (empty: EXIF).
+    pub fov_text: String,
     pub save_as: String,
     pub frame: String,
     pub mask: String,
@@ -99,6 +113,12 @@ pub struct NewSceneForm {
 impl Default for NewSceneForm {
     fn default() -> Self {
         NewSceneForm {
+            from_photo: true,
+            marker: String::new(),
+            marker_side: String::new(),
+            object_spec: String::new(),
+            calibration: String::new(),
+            fov_text: String::new(),
             save_as: String::new(),
             frame: String::new(),
             mask: String::new(),

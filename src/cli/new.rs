@@ -22,6 +22,9 @@ pub struct NewArgs {
     /// The same view with the real object on the marker: the shadow is then taken from the photos.
     #[arg(long)]
     pub frame_with_object: Option<PathBuf>,
+    /// A shadow mask of the view you already have (white = shadow), written as `[inputs] mask`.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
     /// The marker the object stands on: FAMILY:ID (tag36h11:8), FAMILY (its largest tag in view) or
     /// artoolkit:hiro|kanji|FILE.patt. Without it: the largest tag of tag36h11, tag36h10, tag25h9.
     #[arg(long)]
@@ -63,6 +66,7 @@ pub fn run(args: NewArgs) -> Result<()> {
         scene_path: args.scene.clone(),
         frame: args.frame.clone(),
         frame_with_object: args.frame_with_object.clone(),
+        mask: args.mask.clone(),
         marker,
         size: args.size.clone(),
         object,
@@ -97,7 +101,7 @@ pub fn run(args: NewArgs) -> Result<()> {
             umbra::base::units::describe_length(t.length())
         );
     }
-    let shadow = if scene.inputs.frame_with_object.is_some() {
+    let shadow = if scene.inputs.frame_with_object.is_some() || scene.inputs.mask.is_some() {
         format!("umbra estimate {}", args.scene.display())
     } else {
         format!("umbra estimate {} --mask YOUR_MASK.png", args.scene.display())

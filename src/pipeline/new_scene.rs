@@ -122,6 +122,8 @@ pub struct NewSceneRequest {
     pub frame: PathBuf,
     /// The same view with the real object, for the shadow from the photos (`--mask photo`).
     pub frame_with_object: Option<PathBuf>,
+    /// A shadow mask of the view already made (`[inputs] mask`).
+    pub mask: Option<PathBuf>,
     /// `None`: the largest marker of the default families.
     pub marker: Option<MarkerChoice>,
     /// The printed marker's side with its unit (`"5.3cm"`); `None` lists the markers and asks.
@@ -161,6 +163,9 @@ pub fn draft_new_scene(request: &NewSceneRequest) -> Result<NewSceneDraft> {
                 format!("{}: {} × {} pixels, but the frame is {width} × {height}", with.display(), other.width(), other.height()),
             ));
         }
+    }
+    if let Some(mask) = request.mask.as_ref().filter(|m| !m.is_file()) {
+        return Err(flag("--mask", format!("{} does not exist", mask.display())));
     }
     match &request.intrinsics {
         NewIntrinsics::Exif if crate::base::images::exif_focal_35mm(&request.frame).is_none() => {
@@ -236,6 +241,7 @@ fn as_request_error(e: Error, request: &NewSceneRequest) -> Error {
             let flag = match field.as_str() {
                 "inputs.frame" => "--frame",
                 "inputs.frame_with_object" => "--frame-with-object",
+                "inputs.mask" => "--mask",
                 "marker.size" => "--size",
                 f if f.starts_with("marker.") => "--marker",
                 f if f.starts_with("object.") => "--object",
@@ -364,7 +370,13 @@ fn scene_text(request: &NewSceneRequest, (width, height): (u32, u32), marker: Op
         }
         None => out += "# frame_with_object = \"with_object.jpg\"  # the same view with the real object: the shadow from the photos\n",
     }
-    out += "# mask = \"mask.png\"               # a shadow estimator's mask (or umbra estimate --mask PATH)\n";
+    match &request.mask {
+        Some(p) => {
+            let line = format!("mask = {}", rel(p));
+            out += &format!("{line}{}# the shadow mask (white = shadow)\n", pad(&line));
+        }
+        None => out += "# mask = \"mask.png\"               # a shadow estimator's mask (or umbra estimate --mask PATH)\n",
+    }
     out
 }
 

@@ -68,6 +68,17 @@ fn new_scene_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
     let mut open = true;
     let mut create = false;
     egui::Window::new("New scene").open(&mut open).collapsible(false).show(ctx, |ui| {
+        ui.horizontal(|ui| {
+            ui.selectable_value(&mut form.from_photo, true, "From a photo")
+                .on_hover_text("detect the marker in your photo and solve the pose, as `umbra new` does");
+            ui.selectable_value(&mut form.from_photo, false, "By hand")
+                .on_hover_text("type the image size, field of view and pose, and give a mask");
+        });
+        if form.from_photo {
+            photo_form(ui, form);
+            create = ui.button("Create").clicked();
+            return;
+        }
         egui::Grid::new("new scene").num_columns(2).show(ui, |ui| {
             for (label, value) in [
                 ("Save as", &mut form.save_as),
@@ -156,7 +167,8 @@ fn new_scene_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
     }
     if create {
         let form = form.clone();
-        match build_new_scene(&form) {
+        let built = if form.from_photo { build_scene_from_photo(&form) } else { build_new_scene(&form) };
+        match built {
             Ok(path) => {
                 app.new_scene = None;
                 app.open_scene(&path);
@@ -164,6 +176,92 @@ fn new_scene_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
             Err(e) => app.error(e),
         }
     }
+}
+
+/// The form's "From a photo" fields: the same inputs as `umbra new`.
+fn photo_form(ui: &mut egui::Ui, form: &mut NewSceneForm) {
+    egui::Grid::new("new scene from a photo").num_columns(2).show(ui, |ui| {
+        let rows: [(&str, &mut String, &str, Option<&[&str]>); 9] = [
+            ("Save as", &mut form.save_as, "scene.toml", None),
+            ("Photo", &mut form.frame, "the photo with the marker", Some(&["png", "jpg", "jpeg"][..])),
+            ("Photo with object", &mut form.frame_with_object, "the same view with the real object, or:", Some(&["png", "jpg", "jpeg"][..])),
+            ("Shadow mask", &mut form.mask, "a shadow mask of the view (white = shadow)", Some(&["png", "jpg", "jpeg"][..])),
+            ("Marker", &mut form.marker, "tag36h11:8 (empty: the largest found)", None),
+            ("Marker side", &mut form.marker_side, "as printed, with its unit: 5.3cm", None),
+            ("Object", &mut form.object_spec, "box:5cm, cylinder:2cm,8cm, sphere:3cm or a .glb", Some(&["glb", "gltf"][..])),
+            ("Calibration", &mut form.calibration, "optional: OpenCV's camera.yaml", Some(&["yaml", "yml", "json"][..])),
+            ("Field of view (°)", &mut form.fov_text, "optional: vertical, else the photo's EXIF", None),
+        ];
+        for (label, value, hint, filter) in rows {
+            let l = ui.label(label);
+            ui.horizontal(|ui| {
+                ui.add(egui::TextEdit::singleline(value).desired_width(300.0).hint_text(hint)).labelled_by(l.id);
+                let picked = match filter {
+                    _ if label == "Save as" => ui
+                        .small_button("…")
+                        .clicked()
+                        .then(|| rfd::FileDialog::new().set_file_name("scene.toml").save_file())
+                        .flatten(),
+                    Some(extensions) => ui.small_button("…").clicked().then(|| pick(label, extensions)).flatten(),
+                    None => None,
+                };
+                if let Some(p) = picked {
+                    *value = p.display().to_string();
+                }
+            });
+            ui.end_row();
+        }
+    });
+}
+
+/// Writes the scene of the "From a photo" form (as `umbra new`, the file saved only once it loads).
+fn build_scene_from_photo(form: &NewSceneForm) -> Result<PathBuf, String> {
+    use crate::pipeline::new_scene::{draft_new_scene, MarkerChoice, NewIntrinsics, NewObjectSpec, NewSceneRequest};
+    let text = |s: &str| (!s.trim().is_empty()).then(|| s.trim().to_string());
+    let scene_path = PathBuf::from(text(&form.save_as).ok_or("name the scene file to save")?);
+    let frame = PathBuf::from(text(&form.frame).ok_or("choose the photo with the marker")?);
+    let marker = text(&form.marker).map(|m| MarkerChoice::parse(&m)).transpose().map_err(|e| format!("Marker: {e}"))?;
+    let object =
+        text(&form.object_spec).map(|o| NewObjectSpec::parse(&o)).transpose().map_err(|e| format!("Object: {e}"))?;
+    let intrinsics = match (text(&form.calibration), text(&form.fov_text)) {
+        (Some(c), _) => NewIntrinsics::Calibration(PathBuf::from(c)),
+        (None, Some(f)) => {
+            NewIntrinsics::FovDeg(f.parse().map_err(|_| format!("Field of view: {f:?} is not a number of degrees"))?)
+        }
+        (None, None) => NewIntrinsics::Exif,
+    };
+    let frame_with_object = text(&form.frame_with_object).map(PathBuf::from);
+    let mask = text(&form.mask).map(PathBuf::from);
+    if frame_with_object.is_none() && mask.is_none() {
+        // The app shows a scene with its shadow: without either there is none to show (the
+        // command line's `umbra new` writes such a scene, for `umbra prepare` to make the mask).
+        return Err("give the photo with the real object or a shadow mask: the app shows the scene's shadow".into());
+    }
+    let request = NewSceneRequest {
+        scene_path: scene_path.clone(),
+        frame,
+        frame_with_object,
+        mask,
+        marker,
+        size: text(&form.marker_side),
+        object,
+        intrinsics,
+    };
+    // The command line's flags are the form's fields here.
+    let draft = draft_new_scene(&request).map_err(|e| {
+        e.to_string()
+            .replace("command line: ", "")
+            .replace("--frame-with-object", "Photo with object")
+            .replace("--mask", "Shadow mask")
+            .replace("--frame", "Photo")
+            .replace("--size", "Marker side")
+            .replace("--marker", "Marker")
+            .replace("--object", "Object")
+            .replace("--calibration", "Calibration")
+            .replace("--fov", "Field of view")
+    })?;
+    crate::base::write_atomic(&scene_path, draft.text.as_bytes()).map_err(|e| e.to_string())?;
+    Ok(scene_path)
 }
 
 fn build_new_scene(form: &NewSceneForm) -> Result<PathBuf, String> {
