@@ -248,6 +248,8 @@ fn as_request_error(e: Error, request: &NewSceneRequest) -> Error {
                 f if f.starts_with("camera.") => "--calibration",
                 _ => "scene",
             };
+            // The draft's keys are the command's flags here.
+            let message = message.replace("set [marker] family = ", "give --marker ");
             Error::input("command line", flag, message)
         }
         other => other,
