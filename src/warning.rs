@@ -48,6 +48,9 @@ pub mod code {
     /// A marker side outside 5 mm – 2 m, or an object over 100 × the marker: most likely a unit
     /// slip (a bare number in a scene file is metres).
     pub const IMPLAUSIBLE_SIZE: &str = "implausible_size";
+    /// The scene names no `[marker] family`, and a tag of another family than the chosen one's
+    /// was read on the chosen tag's square: one of the two reads is a misread.
+    pub const MARKER_FAMILY_AMBIGUOUS: &str = "marker_family_ambiguous";
     /// Every code, in the order docs/warnings.md lists them.
     pub const ALL: &[&str] = &[
         MASK_INVERTED,
@@ -59,5 +62,6 @@ pub mod code {
         EDGES_DISAGREE,
         INTRINSICS_FROM_EXIF,
         IMPLAUSIBLE_SIZE,
+        MARKER_FAMILY_AMBIGUOUS,
     ];
 }

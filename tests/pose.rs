@@ -772,3 +772,85 @@ fn a_tracked_marker_is_found_again_near_its_last_corners() {
     let corners = previous.map(|c| c - DVec2::new(f64::from(x0), 0.0));
     assert!(detect::track(&gray, &linear, "tag36h11", 17, &corners).unwrap().is_none());
 }
+
+// ---------------------------------------------------------------------------------------------
+// Phantom tags and ambiguous families ("The first hour with your own photo", item 6).
+
+/// tag36h11 id 0 with two of the four cells by which it differs from tag36h10 id 1158 (turned
+/// by a half turn; the two families' closest codes) worn to tag36h10's: a print that reads as
+/// both, each within the 2 bits a read corrects.
+fn worn_tag36h11() -> TagPattern {
+    let mut tag = TagPattern::tag36h11(0).unwrap();
+    let other = umbra::pose::tags::TagLayout::new("tag36h10", 1158).unwrap();
+    let w = tag.width;
+    let turns = [
+        |c, r, _w| (c, r),
+        |c, r, w: usize| (r, w - 1 - c),
+        |c, r, w: usize| (w - 1 - c, w - 1 - r),
+        |c, r, w: usize| (w - 1 - r, c),
+    ];
+    let differing = |turn: &fn(usize, usize, usize) -> (usize, usize)| -> Vec<(usize, usize)> {
+        let mut cells = Vec::new();
+        for r in 0..w {
+            for c in 0..w {
+                let (oc, or) = turn(c, r, w);
+                if tag.is_white(c, r) != other.is_white(oc, or) {
+                    cells.push((c, r));
+                }
+            }
+        }
+        cells
+    };
+    let cells = turns.iter().map(differing).find(|cells| cells.len() == 4).expect("a turn 4 cells apart");
+    for &(c, r) in &cells[..2] {
+        tag.white[r * w + c] = !tag.white[r * w + c];
+    }
+    tag
+}
+
+#[test]
+fn a_print_read_as_two_families_on_one_square_warns_when_the_scene_names_no_family() {
+    let cam = camera(0.7, 48.0, 30.0, 50.0, DVec3::new(0.01, 0.0, 0.0));
+    let img = render(&cam, &worn_tag36h11(), 0.6, 2.0, 7);
+    let ambiguous = |scene: &Scene| scene.warnings.iter().filter(|w| w.code == "marker_family_ambiguous").count();
+    // No family in the scene: the default families are searched, and both read the square.
+    let (_d, path) = write_scene(&img, &cam, "", "");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose");
+    let report = scene.pose.as_ref().unwrap();
+    let found: Vec<(&str, u32)> = report.markers_found.iter().map(|m| (m.family.as_str(), m.id)).collect();
+    assert!(found.contains(&("tag36h11", 0)) && found.contains(&("tag36h10", 1158)), "{found:?}");
+    assert_eq!(ambiguous(&scene), 1, "{:?}", scene.warnings);
+    let warning = scene.warnings.iter().find(|w| w.code == "marker_family_ambiguous").unwrap();
+    for part in ["tag36h11 id 0", "tag36h10 id 1158", "[marker] family"] {
+        assert!(warning.message.contains(part), "{part}: {}", warning.message);
+    }
+    // `umbra pose` prints it, as every command prints warnings.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_umbra")).arg("pose").arg(&path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("warning: marker_family_ambiguous: "), "{stderr}");
+    // Named, the family is searched alone: no other read, no warning.
+    let (_d, path) = write_scene(&img, &cam, "family = \"tag36h11\"", "");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose");
+    assert_eq!(ambiguous(&scene), 0, "{:?}", scene.warnings);
+    assert_eq!(scene.pose.as_ref().unwrap().id, Some(0));
+    // An intact tag36h11 under the default families raises nothing.
+    let (cam, img) = test_frame(0);
+    let (_d, path) = write_scene(&img, &cam, "", "");
+    let scene = umbra::pipeline::load_scene(&path).expect("pose");
+    assert_eq!(ambiguous(&scene), 0, "{:?}", scene.warnings);
+}
+
+#[test]
+fn tag16h5_asked_on_a_tag36h11_finds_nothing_and_names_the_family_in_the_frame() {
+    // tag36h11 id 117's square reads as tag16h5 id 25 with no wrong bit (tests/phantom_tags.rs).
+    let (cam, img) = test_frame(117);
+    for extra in ["family = \"tag16h5\"", "family = \"tag16h5\"\nid = 25", "family = \"tag16h5\"\nid = 0"] {
+        let (_d, path) = write_scene(&img, &cam, extra, "");
+        let (field, message) = input_error(&path);
+        assert_eq!(field, "inputs.frame", "{extra}: {message}");
+        assert!(message.contains("no marker found"), "{extra}: {message}");
+        assert!(message.contains("the frame shows tag36h11 id 117"), "{extra}: {message}");
+        assert!(message.contains("family = \"tag36h11\""), "{extra}: {message}");
+    }
+}

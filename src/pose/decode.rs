@@ -29,8 +29,9 @@
 //! finds more of the tags on AprilTag's test photos' cubes. There every pixel over the tag is
 //! modelled as the cells' brightness seen through the pixel's footprint and a Gaussian blur, and
 //! the cells' brightness is solved for in least squares, at the blur that fits best. The sampled
-//! read has to come within [`MODEL_GATE_BITS`] of the same id in the same rotation first, so a
-//! texture gets no second, independent chance to pass for a code.
+//! read has to come within [`MODEL_GATE_BITS`] ([`EXACT_MODEL_GATE_BITS`] for the families read
+//! with no corrected bit) of the same id in the same rotation first, so a texture gets no
+//! second, independent chance to pass for a code.
 
 use glam::{DMat3, DVec2, DVec3};
 use kornia_apriltag::family::TagFamily;
@@ -106,6 +107,24 @@ fn turn(p: DVec2) -> DVec2 {
 const SMALL_CELL_PX: f64 = 3.0;
 /// The sampled read must be within this many bits of an id for the modelled read to be tried.
 const MODEL_GATE_BITS: u32 = 6;
+/// [`MODEL_GATE_BITS`] for a read that corrects no bit (`detect`'s families of few bits, whose
+/// codes lie close): 2. Within 6 bits of one of tag16h5's codes lies nearly every pattern of 16
+/// cells, so every quad of a textured frame went on to the fit (AprilTag's second test photo
+/// searched as tag16h5: 40–51 ms; 21–24 ms with 2, where a quarter of random patterns pass).
+/// Of 30 tag16h5 tags turned and blurred at 1.4 px a cell this finds 12 where 6 found 15 (and
+/// the 2 corrected bits of before 17, with 2 wrong ids at 1.4 and 1.6 px); all find every one
+/// from 1.8 px a cell up (`tests/phantom_tags.rs`).
+const EXACT_MODEL_GATE_BITS: u32 = 2;
+
+/// The bits the sampled read may be off for the modelled read to be tried.
+fn model_gate(max_hamming: u32) -> u32 {
+    if max_hamming == 0 {
+        EXACT_MODEL_GATE_BITS
+    } else {
+        MODEL_GATE_BITS
+    }
+}
+
 /// Blurs the modelled read tries (Gaussian σ, pixels, besides the pixel's own square).
 const MODEL_BLURS_PX: [f64; 3] = [0.35, 0.7, 1.0];
 /// Ridge added to the modelled read's normal equations (relative to a pixel's unit weight):
@@ -209,7 +228,7 @@ pub fn decode_quad(
         first
     } else {
         if super::detect::mean_side(&corners) / family.width_at_border as f64 >= SMALL_CELL_PX
-            || first.hamming > MODEL_GATE_BITS
+            || first.hamming > model_gate(max_hamming)
         {
             return None;
         }

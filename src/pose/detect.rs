@@ -18,25 +18,32 @@ use super::quads::{LocalRange, QuadCandidate, QuadSearch};
 use super::refine::{refine_corners, EdgeLine, GrayF, Refined};
 use rayon::prelude::*;
 
-/// A family umbra can detect: its name in scene files, kornia's kind, and whether its outer
-/// square is a black border on white (which the edge refinement measures).
+/// A family umbra can detect: its name in scene files, kornia's kind, the bits of its codes and
+/// whether its border is reversed (light inside a dark ring), known without building its code
+/// table (the phantom check below weighs families against each other; a table of the large
+/// families takes milliseconds to build).
 pub struct FamilyInfo {
     pub name: &'static str,
     pub kind: TagFamilyKind,
+    /// Bits of a code (the table's `nbits`: the 36 of "tag36h11").
+    pub bits: usize,
+    /// The table's `reversed_border`: the family's quads are light inside, dark around.
+    pub reversed_border: bool,
 }
 
 /// Families by scene-file name (AprilTag's own names).
 pub fn families() -> Vec<FamilyInfo> {
+    let family = |name, kind, bits, reversed_border| FamilyInfo { name, kind, bits, reversed_border };
     vec![
-        FamilyInfo { name: "tag36h11", kind: TagFamilyKind::Tag36H11 },
-        FamilyInfo { name: "tag36h10", kind: TagFamilyKind::Tag36H10 },
-        FamilyInfo { name: "tag25h9", kind: TagFamilyKind::Tag25H9 },
-        FamilyInfo { name: "tag16h5", kind: TagFamilyKind::Tag16H5 },
-        FamilyInfo { name: "tagCircle21h7", kind: TagFamilyKind::TagCircle21H7 },
-        FamilyInfo { name: "tagCircle49h12", kind: TagFamilyKind::TagCircle49H12 },
-        FamilyInfo { name: "tagCustom48h12", kind: TagFamilyKind::TagCustom48H12 },
-        FamilyInfo { name: "tagStandard41h12", kind: TagFamilyKind::TagStandard41H12 },
-        FamilyInfo { name: "tagStandard52h13", kind: TagFamilyKind::TagStandard52H13 },
+        family("tag36h11", TagFamilyKind::Tag36H11, 36, false),
+        family("tag36h10", TagFamilyKind::Tag36H10, 36, false),
+        family("tag25h9", TagFamilyKind::Tag25H9, 25, false),
+        family("tag16h5", TagFamilyKind::Tag16H5, 16, false),
+        family("tagCircle21h7", TagFamilyKind::TagCircle21H7, 21, true),
+        family("tagCircle49h12", TagFamilyKind::TagCircle49H12, 49, true),
+        family("tagCustom48h12", TagFamilyKind::TagCustom48H12, 48, true),
+        family("tagStandard41h12", TagFamilyKind::TagStandard41H12, 41, true),
+        family("tagStandard52h13", TagFamilyKind::TagStandard52H13, 52, true),
     ]
 }
 
@@ -130,6 +137,26 @@ pub fn family_table(kind: &TagFamilyKind) -> Result<&'static TagFamily, String> 
     Ok(table)
 }
 
+/// Families of fewer bits than this take only exact codes: no wrong bit is corrected.
+///
+/// A read corrects up to the table's 2 wrong bits, so a pattern of random cells passes for a
+/// code with a chance of (codes × 4 rotations × the patterns within 2 bits of one) / 2^bits.
+/// That is 0.002 % for tag36h11 (587 × 4 × 667 / 2³⁶), 0.009 % for tag36h10 and 0.14 % for
+/// tag25h9, but 1.7 % for tagCircle21h7 (38 × 4 × 232 / 2²¹) and 25 % for tag16h5
+/// (30 × 4 × 137 / 2¹⁶): a quarter of any dark square's textures, and of the cells of a larger
+/// tag's square, read as a tag16h5 (its codes are only 5 bits apart; AprilTag's authors advise
+/// using it with no corrected bit). Exact, the chances are 0.007 % and 0.18 %.
+const EXACT_BELOW_BITS: usize = 25;
+
+/// The wrong bits a read of `info`'s family may correct (see [`EXACT_BELOW_BITS`]).
+fn corrected_bits(info: &FamilyInfo, family: &TagFamily) -> u32 {
+    if info.bits < EXACT_BELOW_BITS {
+        0
+    } else {
+        u32::from(family.quick_decode.max_hamming())
+    }
+}
+
 /// The smallest Hamming distance between a family's codes: the N of its name's "hN".
 fn min_distance(family: &str) -> u32 {
     family.rsplit('h').next().and_then(|n| n.parse().ok()).unwrap_or(0)
@@ -145,6 +172,35 @@ pub fn centre(c: &[DVec2; 4]) -> DVec2 {
 /// kept twice.
 fn on_tag(known: &[DVec2; 4], corners: &[DVec2; 4]) -> bool {
     centre(known).distance(centre(corners)) < 0.25 * quad_area(known).sqrt()
+}
+
+/// Whether `p` lies inside the convex quadrilateral `c` (its edge included), in either winding;
+/// never for a point or corner that is not finite.
+fn inside(c: &[DVec2; 4], p: DVec2) -> bool {
+    if !p.is_finite() || !c.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    let sides = (0..4).map(|i| (c[(i + 1) % 4] - c[i]).perp_dot(p - c[i]));
+    let (mut left, mut right) = (false, false);
+    for s in sides {
+        left |= s > 0.0;
+        right |= s < 0.0;
+    }
+    !(left && right)
+}
+
+/// Whether the square `outer` holds the tag `inner`: `inner`'s centre lies inside it and it is
+/// not much smaller (at least 0.8 of its area: the same square fitted at another split, or by
+/// another family's read, is a few per cent larger or smaller).
+fn holds(outer: &[DVec2; 4], inner: &[DVec2; 4]) -> bool {
+    inside(outer, centre(inner)) && quad_area(outer) >= 0.8 * quad_area(inner)
+}
+
+/// Whether two markers' corners lie on one printed square: the centre of either lies inside
+/// the other's quadrilateral. Two true tags never do; a tag and a misread of its cells as
+/// another family's code do.
+pub fn shares_square(a: &[DVec2; 4], b: &[DVec2; 4]) -> bool {
+    inside(a, centre(b)) || inside(b, centre(a))
 }
 
 /// The mean length of a quadrilateral's four sides.
@@ -179,8 +235,11 @@ pub const THRESHOLD_SPLITS: [f32; 3] = [0.5, 0.62, 0.78];
 /// on the linear ones; the lists are merged. A tag in deep shade reads only on the stored
 /// values (its dark half is crushed in linear light), and some small, blurred tags only on the
 /// linear ones (a lens blurs light, so their cells mix linearly).
+///
+/// A tag of a family with few bits read on the square of a tag of a family with more is not
+/// reported ([`Detections::phantoms`]).
 pub fn detect(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Vec<Detected>, String> {
-    Ok(detect_with_cut(gray, linear, family_names)?.0)
+    Ok(detect_all(gray, linear, family_names)?.found)
 }
 
 /// [`detect`]'s markers, and beside them the markers it left out because they are cut by the
@@ -190,6 +249,44 @@ pub fn detect_with_cut(
     linear: &GrayF,
     family_names: &[&str],
 ) -> Result<(Vec<Detected>, Vec<Detected>), String> {
+    let all = detect_all(gray, linear, family_names)?;
+    Ok((all.found, all.cut))
+}
+
+/// What [`detect_all`] found.
+#[derive(Debug, Clone, Default)]
+pub struct Detections {
+    /// The markers ([`detect`]).
+    pub found: Vec<Detected>,
+    /// The markers cut by the frame's edge ([`detect_with_cut`]).
+    pub cut: Vec<Detected>,
+    /// The reads dropped as phantoms: a tag of a family with few bits read on the square of a
+    /// tag of a family with more bits (asked for or not), which is that tag's cells.
+    pub phantoms: Vec<Phantom>,
+}
+
+/// A read dropped as a phantom, and the tag whose square it lay on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Phantom {
+    pub family: &'static str,
+    pub id: u32,
+    pub centre: DVec2,
+    /// The family and id of the tag whose square holds it.
+    pub within: (&'static str, u32),
+}
+
+/// [`detect_with_cut`]'s markers and the phantoms it dropped.
+///
+/// Phantoms: the cells of a tag's square, read on a grid of fewer cells (its whole square) or
+/// inside its border (a dark patch of its code), can pass for a code of a family with fewer
+/// bits: with 2 corrected bits, tag16h5 "found" 3 tags on a rendered sheet of 12 tag36h11s and
+/// 33 on AprilTag's three test photos (26 of them on the tag36h11s found there), and exact codes
+/// still read on tag36h11 ids 117 and 543 (`tests/phantom_tags.rs`). A true tag never lies on
+/// another tag's square, so a read of a family is dropped when a tag of a family with more bits
+/// (and the same polarity) holds it: one found, or one read from a quad that holds it, with the
+/// larger family's own table whether or not it was asked for. The check costs nothing where no
+/// family with fewer bits than another is found (tag36h11 alone, or tag36h11 and tag36h10).
+pub fn detect_all(gray: &image::GrayImage, linear: &GrayF, family_names: &[&str]) -> Result<Detections, String> {
     let infos: Vec<FamilyInfo> = family_names
         .iter()
         .map(|n| family_by_name(n).ok_or_else(|| format!("unknown marker family {n:?}")))
@@ -243,12 +340,86 @@ pub fn detect_with_cut(
             }
         }
     }
+    // The phantoms dropped, whole or cut.
+    let mut phantoms = Vec::new();
+    let holders = |f: usize| -> Vec<FamilyInfo> {
+        let small = &infos[f];
+        families().into_iter().filter(|g| g.bits > small.bits && g.reversed_border == small.reversed_border).collect()
+    };
+    let larger: Vec<Vec<FamilyInfo>> = (0..infos.len()).map(holders).collect();
+    let known: Vec<(&FamilyInfo, u32, [DVec2; 4])> = whole
+        .iter()
+        .map(|(f, tag, raw)| (&infos[*f], tag.id, *raw))
+        .chain(cut.iter().filter_map(|m| {
+            let f = infos.iter().position(|i| i.name == m.family)?;
+            Some((&infos[f], m.id, m.raw_corners))
+        }))
+        .collect();
+    let mut phantom_of = |f: usize, id: u32, raw: &[DVec2; 4]| -> Result<bool, String> {
+        if larger[f].is_empty() {
+            return Ok(false);
+        }
+        let within = holding_tag(&infos[f], raw, &larger[f], &known, &quads, &read)?;
+        if let Some(within) = within {
+            phantoms.push(Phantom { family: infos[f].name, id, centre: centre(raw), within });
+        }
+        Ok(within.is_some())
+    };
+    let mut kept = Vec::with_capacity(whole.len());
+    for entry in whole {
+        if !phantom_of(entry.0, entry.1.id, &entry.2)? {
+            kept.push(entry);
+        }
+    }
+    let mut kept_cut = Vec::with_capacity(cut.len());
+    for m in cut {
+        let f = infos.iter().position(|i| i.name == m.family);
+        if !f.map_or(Ok(false), |f| phantom_of(f, m.id, &m.raw_corners))? {
+            kept_cut.push(m);
+        }
+    }
+    let (whole, mut cut) = (kept, kept_cut);
     // The tags' corners refined, the tags in parallel.
     let out: Vec<Detected> =
         whole.par_iter().map(|(f, tag, raw)| finish(linear, &infos[*f], tables[*f], tag, *raw)).collect();
     // A cut marker also found whole (another quad of it) is not cut.
     cut.retain(|c| !out.iter().any(|m| m.family == c.family && m.id == c.id));
-    Ok((out, cut))
+    Ok(Detections { found: out, cut, phantoms })
+}
+
+/// A read of a quad as a family at a split: [`read_quad`] on the stored values, else on the linear.
+type QuadRead<'a> = dyn Fn(&QuadCandidate, &FamilyInfo, &TagFamily, f32) -> Option<(DecodedTag, [DVec2; 4])> + 'a;
+
+/// The tag of a family of `larger` (more bits than `small`, the same polarity) whose square
+/// holds `small`'s read at `raw`: first among the tags found (`known`), then read from each quad
+/// of every split that holds it, the read's own quad included (the larger tag's border is the
+/// same square where the smaller family's grid was laid over its whole). `None` when no such
+/// tag is there: the read stands.
+fn holding_tag(
+    small: &FamilyInfo,
+    raw: &[DVec2; 4],
+    larger: &[FamilyInfo],
+    known: &[(&FamilyInfo, u32, [DVec2; 4])],
+    quads: &[Vec<QuadCandidate>],
+    read: &QuadRead,
+) -> Result<Option<(&'static str, u32)>, String> {
+    let found = known.iter().find(|(info, _, corners)| {
+        info.bits > small.bits && info.reversed_border == small.reversed_border && holds(corners, raw)
+    });
+    if let Some((info, id, _)) = found {
+        return Ok(Some((info.name, *id)));
+    }
+    for (&split, quads) in THRESHOLD_SPLITS.iter().zip(quads) {
+        for quad in quads.iter().filter(|q| q.reversed == small.reversed_border && holds(&q.corners, raw)) {
+            for info in larger {
+                let table = family_table(&info.kind)?;
+                if let Some((tag, _)) = read(quad, info, table, split) {
+                    return Ok(Some((info.name, tag.id)));
+                }
+            }
+        }
+    }
+    Ok(None)
 }
 
 /// The quads the families of `tables` need: the smallest family's square and the borders they
@@ -280,8 +451,7 @@ fn read_quad(
     if split != THRESHOLD_SPLITS[0] && min_distance(info.name) < 11 {
         return None;
     }
-    let max_hamming = u32::from(family.quick_decode.max_hamming());
-    let tag = decode_quad(values, family, quad.corners, max_hamming, SHARPENING)?;
+    let tag = decode_quad(values, family, quad.corners, corrected_bits(info, family), SHARPENING)?;
     if tag.decision_margin < MIN_DECISION_MARGIN {
         return None;
     }
@@ -390,4 +560,50 @@ pub fn padded(gray: &image::GrayImage, pad: u32) -> image::GrayImage {
         let sy = (y as i64 - pad as i64).clamp(0, h as i64 - 1) as u32;
         *gray.get_pixel(sx, sy)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The bits and polarity each family is listed with are its table's (the phantom check
+    /// weighs families by them without building the tables).
+    #[test]
+    fn listed_bits_and_polarity_are_the_tables() {
+        for info in families() {
+            let table = family_table(&info.kind).expect("table");
+            assert_eq!((info.bits, info.reversed_border), (table.nbits, table.reversed_border), "{}", info.name);
+        }
+    }
+
+    #[test]
+    fn only_families_of_few_bits_read_exact_codes() {
+        let exact: Vec<&str> = families()
+            .iter()
+            .filter(|f| corrected_bits(f, family_table(&f.kind).unwrap()) == 0)
+            .map(|f| f.name)
+            .collect();
+        assert_eq!(exact, vec!["tag16h5", "tagCircle21h7"]);
+        let tag36h11 = family_by_name("tag36h11").unwrap();
+        assert_eq!(corrected_bits(&tag36h11, family_table(&tag36h11.kind).unwrap()), 2);
+    }
+
+    #[test]
+    fn squares_held_and_shared() {
+        let square = |x: f64, y: f64, side: f64| {
+            [DVec2::new(x, y), DVec2::new(x + side, y), DVec2::new(x + side, y + side), DVec2::new(x, y + side)]
+        };
+        let big = square(0.0, 0.0, 80.0);
+        // Wound the other way (marker-frame order runs counter-clockwise on the screen).
+        let mut reversed = big;
+        reversed.reverse();
+        for outer in [big, reversed] {
+            assert!(holds(&outer, &square(30.0, 30.0, 20.0)), "a patch inside its border");
+            assert!(holds(&outer, &square(1.0, 1.0, 79.0)), "the same square fitted again");
+            assert!(!holds(&outer, &square(70.0, 70.0, 30.0)), "centre outside");
+            assert!(!holds(&square(30.0, 30.0, 20.0), &outer), "a smaller quad does not hold it");
+        }
+        assert!(shares_square(&big, &square(30.0, 30.0, 20.0)) && shares_square(&square(30.0, 30.0, 20.0), &big));
+        assert!(!shares_square(&big, &square(100.0, 0.0, 80.0)), "two tags side by side");
+    }
 }

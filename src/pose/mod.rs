@@ -26,6 +26,7 @@ use crate::scene::{ParsedScene, Scene};
 use refine::GrayF;
 pub use solve::{SolveError, SquarePose};
 
+use crate::warning::{code, Warning};
 use crate::{Error, Result};
 
 /// The pose of a marker of side `size` from four corners seen in the frame (marker-frame order
@@ -58,7 +59,7 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
     if let (Some(frame), None) = (frame, &parsed.marker.corners) {
         crate::scene::check_input_exists(&parsed.path, &parsed.dir, frame, frame_field)?;
     }
-    let report = solve_scene_pose(&PoseInputs {
+    let (report, warnings) = solve_scene_pose_with_warnings(&PoseInputs {
         scene_file: &parsed.path,
         scene_dir: &parsed.dir,
         k: parsed.k,
@@ -78,7 +79,9 @@ pub fn resolve(parsed: ParsedScene) -> Result<Scene> {
         PoseSource::Detected => "inputs.frame_with_object",
     };
     let (r, t) = (report.rotation(), report.translation());
-    parsed.with_pose(r, t, Some(report), field)
+    let mut scene = parsed.with_pose(r, t, Some(report), field)?;
+    scene.warnings.extend(warnings);
+    Ok(scene)
 }
 
 /// What [`solve_scene_pose`] needs of a scene (the intrinsics are resolved, the pose is not).
@@ -111,6 +114,12 @@ pub const EDGE_MARGIN_PX: f64 = 1.0;
 /// Solves the scene's camera pose: from `[marker] corners` when given, else by detecting the
 /// marker in `frame` (the scene's `id` if given, else the largest marker).
 pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
+    Ok(solve_scene_pose_with_warnings(p)?.0)
+}
+
+/// [`solve_scene_pose`], with the warnings about the marker it chose
+/// ([`code::MARKER_FAMILY_AMBIGUOUS`]; [`resolve`] adds them to the scene's).
+pub fn solve_scene_pose_with_warnings(p: &PoseInputs) -> Result<(PoseReport, Vec<Warning>)> {
     let file = p.scene_file;
     let size = p.marker.size;
     let to_report = |pose: &SquarePose| {
@@ -142,7 +151,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             .map_err(|e| Error::input(file, "marker.corners", e.to_string()))?;
         let (r, t, err, alt) = to_report(&pose);
         let sigma = uncertainty::from_clicks(&p.k, p.distortion, size, &corners, CLICK_SIGMA_PX);
-        return Ok(PoseReport {
+        let report = PoseReport {
             source: PoseSource::Corners,
             r,
             t,
@@ -161,7 +170,8 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
             intrinsics: p.intrinsics,
             pattern: p.marker.pattern.as_ref().map(|s| s.name.clone()),
             pattern_confidence: None,
-        });
+        };
+        return Ok((report, Vec::new()));
     }
 
     let frame = p.frame.ok_or_else(|| {
@@ -193,7 +203,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     }
     let linear = GrayF::from_image(&img, p.transfer);
     let frame_name = frame.display().to_string();
-    let found = match &p.marker.pattern {
+    let (found, phantoms) = match &p.marker.pattern {
         Some(spec) => {
             let pattern = pattern::Pattern::named(&spec.name, p.scene_dir)
                 .map_err(|m| Error::input(file, "marker.pattern", m))?;
@@ -211,7 +221,7 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
                     ),
                 ));
             }
-            found
+            (found, Vec::new())
         }
         None => detect_tags(p, &gray, &linear, &frame_name)?,
     };
@@ -221,7 +231,11 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
     let (chosen, chosen_by) = match p.marker.id {
         Some(id) => {
             let m = found.iter().filter(|m| m.id == id).max_by(|a, b| a.area_px.total_cmp(&b.area_px)).ok_or_else(
-                || Error::input(file, "marker.id", format!("{frame_name}: no marker with id {id} (found: {})", list())),
+                || {
+                    let hint = family_hint(p, &gray, &linear, &phantoms);
+                    let message = format!("{frame_name}: no marker with id {id} (found: {}){hint}", list());
+                    Error::input(file, "marker.id", message)
+                },
             )?;
             (m, "scene id".to_string())
         }
@@ -263,7 +277,13 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         .map_err(|e| Error::input(file, p.frame_field, format!("{frame_name}: marker {label}: {e}")))?;
     let (r, t, err, alt) = to_report(&pose);
     let sigma = lines.as_ref().and_then(|lines| uncertainty::from_lines(&p.k, p.distortion, size, lines));
-    Ok(PoseReport {
+    // Only where the scene named no family: a named family was searched alone, so no other
+    // family's read can share the chosen square.
+    let warnings: Vec<Warning> = match (&p.marker.family, &p.marker.pattern) {
+        (None, None) => family_ambiguity(chosen, &found, detect::DEFAULT_FAMILIES).into_iter().collect(),
+        _ => Vec::new(),
+    };
+    let report = PoseReport {
         source: PoseSource::Detected,
         r,
         t,
@@ -282,17 +302,76 @@ pub fn solve_scene_pose(p: &PoseInputs) -> Result<PoseReport> {
         intrinsics: p.intrinsics,
         pattern: p.marker.pattern.as_ref().map(|s| s.name.clone()),
         pattern_confidence: p.marker.pattern.as_ref().map(|_| f64::from(chosen.decision_margin)),
-    })
+    };
+    Ok((report, warnings))
+}
+
+/// [`code::MARKER_FAMILY_AMBIGUOUS`] when a tag of another family than `chosen`'s was read on
+/// `chosen`'s square (`searched`: the families searched, none named by the scene). Two true
+/// tags never share a square, so one of the reads is a misread of the other's cells, and which
+/// is the print cannot be told from the codes: only the scene can say which family was
+/// printed. (Reads of a family with fewer bits on the square of one with more are already
+/// dropped by the detector, `detect::detect_all`; what is left is two families of as many bits,
+/// tag36h11 and tag36h10, whose codes come within 4 bits of each other, or a worn print.)
+fn family_ambiguity(chosen: &detect::Detected, found: &[detect::Detected], searched: &[&str]) -> Option<Warning> {
+    let others: Vec<String> = found
+        .iter()
+        .filter(|m| m.family != chosen.family && detect::shares_square(&m.raw_corners, &chosen.raw_corners))
+        .map(|m| format!("{} id {}", m.family, m.id))
+        .collect();
+    if others.is_empty() {
+        return None;
+    }
+    Some(Warning::new(
+        code::MARKER_FAMILY_AMBIGUOUS,
+        format!(
+            "the pose uses {} id {}, but {} was also read on its square; the scene names no [marker] family, so {} \
+             were searched, and one read is a misread of the other's cells: set [marker] family to the family printed",
+            chosen.family,
+            chosen.id,
+            others.join(" and "),
+            searched.join(", ")
+        ),
+    ))
+}
+
+/// A sentence for the errors of a frame where the scene's family found no marker (or not its
+/// id), naming the family the frame's markers seem to be of: the tags whose squares held reads
+/// dropped as phantoms, else, where the scene named a family, the tags of the other default
+/// families in the frame (detected for this message only: a user who set the wrong family is
+/// told which one the print is). Empty where there is nothing to name.
+fn family_hint(p: &PoseInputs, gray: &image::GrayImage, linear: &GrayF, phantoms: &[detect::Phantom]) -> String {
+    let mut seen: Vec<(String, u32)> = phantoms.iter().map(|m| (m.within.0.to_string(), m.within.1)).collect();
+    if seen.is_empty() {
+        let Some(searched) = p.marker.family.as_deref().and_then(detect::family_by_name) else { return String::new() };
+        let others: Vec<&str> = detect::DEFAULT_FAMILIES.iter().copied().filter(|f| *f != searched.name).collect();
+        let found = detect::detect(gray, linear, &others).unwrap_or_default();
+        seen = found.into_iter().map(|m| (m.family, m.id)).collect();
+    }
+    seen.dedup();
+    let Some((family, _)) = seen.first() else { return String::new() };
+    let tags: Vec<String> = seen.iter().map(|(f, id)| format!("{f} id {id}")).collect();
+    let dropped = match phantoms.first() {
+        Some(m) => format!(
+            " ({} read(s) of {} on their squares were dropped as misreads of their cells)",
+            phantoms.len(),
+            m.family
+        ),
+        None => String::new(),
+    };
+    format!("; the frame shows {}{dropped}: if that is the marker, set [marker] family = \"{family}\"", tags.join(", "))
 }
 
 /// The AprilTags of the scene's family (or the default families) in the frame; an error when
 /// none is found, saying whether one is cut by the frame's edge.
+/// Also returns the reads dropped as phantoms (`detect::Detections::phantoms`), which the errors
+/// name.
 fn detect_tags(
     p: &PoseInputs,
     gray: &image::GrayImage,
     linear: &GrayF,
     frame_name: &str,
-) -> Result<Vec<detect::Detected>> {
+) -> Result<(Vec<detect::Detected>, Vec<detect::Phantom>)> {
     let file = p.scene_file;
     let family_names: Vec<&str> = match &p.marker.family {
         Some(name) => {
@@ -308,8 +387,8 @@ fn detect_tags(
         }
         None => detect::DEFAULT_FAMILIES.to_vec(),
     };
-    let (found, cut) =
-        detect::detect_with_cut(gray, linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
+    let detect::Detections { found, cut, phantoms } =
+        detect::detect_all(gray, linear, &family_names).map_err(|e| Error::input(file, p.frame_field, e))?;
     if found.is_empty() {
         // A marker cut by the frame's edge is often decoded but set apart; when it is not, a
         // copy with replicated edges may decode it, which tells the two failures apart.
@@ -331,11 +410,12 @@ fn detect_tags(
             file,
             p.frame_field,
             format!(
-                "{frame_name}: no marker found (families searched: {}); if no detector can find it, click its corners \
-                 ([marker] corners)",
-                family_names.join(", ")
+                "{frame_name}: no marker found (families searched: {}){}; if no detector can find it, click its \
+                 corners ([marker] corners)",
+                family_names.join(", "),
+                family_hint(p, gray, linear, &phantoms)
             ),
         ));
     }
-    Ok(found)
+    Ok((found, phantoms))
 }
