@@ -162,4 +162,10 @@ fn a_newcomers_mistakes_stop_with_what_to_do() {
     let (_, stderr) = text(&out);
     assert!(out.status.success(), "{stderr}");
     assert!(stderr.contains("implausible_size") && stderr.contains("marker.size"), "{stderr}");
+    // The pose file lists it too.
+    let out = umbra(&["pose", "scene.toml", "--json", "pose.json"], dir.path());
+    assert!(out.status.success(), "{:?}", text(&out));
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("pose.json")).unwrap()).unwrap();
+    let codes: Vec<&str> = v["warnings"].as_array().expect("a warnings list").iter().filter_map(|w| w["code"].as_str()).collect();
+    assert_eq!(codes, ["implausible_size"], "{v}");
 }

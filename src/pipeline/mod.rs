@@ -834,6 +834,9 @@ pub struct PoseFile {
     pub report: crate::scene::pose_report::PoseReport,
     /// Present when the scene file gives R and t too.
     pub scene_pose: Option<SceneDifference>,
+    /// What the scene and its marker raised (`implausible_size`, `marker_family_ambiguous` …),
+    /// as `umbra pose` prints them on stderr.
+    pub warnings: Vec<Warning>,
 }
 
 /// The camera pose from the scene's marker: the scene's own solved pose when its file gave no
@@ -875,6 +878,7 @@ pub fn pose_file(scene: &Scene) -> Result<PoseFile> {
         scene: scene.path.display().to_string(),
         report,
         scene_pose: difference,
+        warnings: scene.warnings.clone(),
     })
 }
 
