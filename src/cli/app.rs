@@ -21,6 +21,7 @@ pub fn run(args: AppArgs) -> Result<()> {
 }
 
 /// What to do on a machine where the window cannot open.
+#[cfg(feature = "app")]
 const HEADLESS_HINT: &str = "run it under a virtual display (`apt-get install -y xvfb mesa-vulkan-drivers`, then \
      `xvfb-run umbra`), or use the headless command: `umbra estimate assets/demo/scene.toml --json out/result.json \
      --overlay out/overlay.png`";
