@@ -101,24 +101,38 @@ impl<'a> LocalRange<'a> {
                     }
                 }
             }
-            for (tx, tile) in own[ty * tiles_x..(ty + 1) * tiles_x].iter_mut().enumerate() {
-                let cols = tx * TILE..((tx + 1) * TILE).min(w);
-                *tile =
-                    (lo[cols.clone()].iter().copied().min().unwrap_or(0), hi[cols].iter().copied().max().unwrap_or(0));
+            // Whole tiles four columns at a time (no bounds to check), then a last partial one.
+            let tiles = &mut own[ty * tiles_x..(ty + 1) * tiles_x];
+            let whole = w / TILE;
+            for (tile, (l, u)) in tiles.iter_mut().zip(lo.chunks_exact(TILE).zip(hi.chunks_exact(TILE))) {
+                *tile = (l.iter().copied().fold(u8::MAX, u8::min), u.iter().copied().fold(u8::MIN, u8::max));
+            }
+            if whole < tiles_x {
+                let cols = whole * TILE..w;
+                tiles[whole] = (
+                    lo[cols.clone()].iter().copied().fold(u8::MAX, u8::min),
+                    hi[cols].iter().copied().fold(u8::MIN, u8::max),
+                );
             }
         }
-        // Then over each tile's 3 × 3 neighbourhood.
+        // Then over each tile's 3 × 3 neighbourhood, as a row pass and a column pass (six
+        // comparisons a tile instead of nine).
+        let across: Vec<(u8, u8)> = own
+            .chunks_exact(tiles_x)
+            .flat_map(|row| {
+                (0..tiles_x).map(move |tx| {
+                    let near = &row[tx.saturating_sub(1)..(tx + 2).min(tiles_x)];
+                    near.iter().fold((u8::MAX, u8::MIN), |r, o| (r.0.min(o.0), r.1.max(o.1)))
+                })
+            })
+            .collect();
         let mut range = vec![(u8::MAX, u8::MIN); tiles_x * tiles_y];
         for ty in 0..tiles_y {
-            for tx in 0..tiles_x {
-                let mut r = (u8::MAX, u8::MIN);
-                for ny in ty.saturating_sub(1)..(ty + 2).min(tiles_y) {
-                    for nx in tx.saturating_sub(1)..(tx + 2).min(tiles_x) {
-                        let o = own[ny * tiles_x + nx];
-                        r = (r.0.min(o.0), r.1.max(o.1));
-                    }
+            let out = &mut range[ty * tiles_x..(ty + 1) * tiles_x];
+            for ny in ty.saturating_sub(1)..(ty + 2).min(tiles_y) {
+                for (r, o) in out.iter_mut().zip(&across[ny * tiles_x..(ny + 1) * tiles_x]) {
+                    *r = (r.0.min(o.0), r.1.max(o.1));
                 }
-                range[ty * tiles_x + tx] = r;
             }
         }
         LocalRange { gray, tiles_x, tiles_y, range }
@@ -777,6 +791,32 @@ mod tests {
             (0..4).all(|k| outline.fit(at[k], outline.span(at[k], at[(k + 1) % 4])).unwrap().mse < 0.5)
         });
         assert!(!straight, "a circle's arcs fitted as straight sides");
+    }
+
+    /// Each tile's range is the darkest and brightest pixel over its 3 × 3 tiles, as a direct
+    /// count gives it, on frames whose sides are not whole tiles and on one of a single tile.
+    #[test]
+    fn tile_ranges_match_a_direct_count() {
+        let mut rng = crate::base::SplitMix64::new(7);
+        for (w, h) in [(37u32, 23u32), (64, 48), (3, 2), (5, 9)] {
+            let gray = image::GrayImage::from_fn(w, h, |_, _| image::Luma([(rng.next_u64() % 256) as u8]));
+            let range = LocalRange::new(&gray);
+            let (tw, th) = (range.tiles_x, range.tiles_y);
+            for ty in 0..th {
+                for tx in 0..tw {
+                    let (mut lo, mut hi) = (u8::MAX, u8::MIN);
+                    for y in 0..h as usize {
+                        for x in 0..w as usize {
+                            if (x / TILE).abs_diff(tx) <= 1 && (y / TILE).abs_diff(ty) <= 1 {
+                                let v = gray.get_pixel(x as u32, y as u32).0[0];
+                                (lo, hi) = (lo.min(v), hi.max(v));
+                            }
+                        }
+                    }
+                    assert_eq!(range.range[ty * tw + tx], (lo, hi), "{w} × {h}, tile ({tx}, {ty})");
+                }
+            }
+        }
     }
 
     /// Classes of a `w × h` frame drawn by `dark(x, y)`, with the border [`trace_outlines`] needs.
