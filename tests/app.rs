@@ -605,11 +605,8 @@ fn set_text(h: &mut Harness<'_, UmbraApp>, label: &str, text: &str) {
     h.step();
 }
 
-#[test]
-fn a_new_scene_is_assembled_saved_and_opened() {
-    let (dir, scene) = demo_copy();
-    let demo = umbra::pipeline::load_scene(&scene).unwrap();
-    let mut h = harness(&scene);
+/// File → New scene…, the form open.
+fn open_new_scene_form(h: &mut Harness<'_, UmbraApp>) {
     h.step();
     h.get_by_label("File").click();
     for _ in 0..4 {
@@ -619,6 +616,14 @@ fn a_new_scene_is_assembled_saved_and_opened() {
     for _ in 0..3 {
         h.step();
     }
+}
+
+#[test]
+fn a_new_scene_is_assembled_saved_and_opened() {
+    let (dir, scene) = demo_copy();
+    let demo = umbra::pipeline::load_scene(&scene).unwrap();
+    let mut h = harness(&scene);
+    open_new_scene_form(&mut h);
     h.get_by_label("By hand").click();
     for _ in 0..2 {
         h.step();
@@ -669,19 +674,15 @@ fn a_new_scene_from_a_photo_detects_its_marker_and_opens() {
     let truth = umbra::pipeline::load_scene(&dir.path().join("set/scene_000/scene.toml")).unwrap();
     let fov = 2.0 * (truth.camera.k.z_axis.y / truth.camera.k.y_axis.y).atan().to_degrees();
     let mut h = harness(&scene);
-    h.step();
-    h.get_by_label("File").click();
-    for _ in 0..4 {
-        h.step();
-    }
-    h.get_by_label("New scene…").click();
-    for _ in 0..3 {
-        h.step();
-    }
+    open_new_scene_form(&mut h);
     let new_path = dir.path().join("mine.toml");
     set_text(&mut h, "Save as", &new_path.display().to_string());
     set_text(&mut h, "Photo", &dir.path().join("set/scene_000/frame.png").display().to_string());
-    set_text(&mut h, "Photo with object", &dir.path().join("set/scene_000/frame_with_object.png").display().to_string());
+    set_text(
+        &mut h,
+        "Photo with object",
+        &dir.path().join("set/scene_000/frame_with_object.png").display().to_string(),
+    );
     set_text(&mut h, "Marker side", "100cm");
     set_text(&mut h, "Field of view (°)", &format!("{fov:.6}"));
     h.get_by_label("Create").click_accesskit();

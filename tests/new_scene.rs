@@ -62,7 +62,12 @@ fn pose_of(scene: &Path, dir: &Path) -> (Vec<Vec<f64>>, Vec<f64>) {
     assert!(out.status.success(), "pose failed: {:?}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let report = &v;
-    let r = report["R"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let r = report["R"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .collect();
     let t = report["t"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     (r, t)
 }
@@ -75,8 +80,16 @@ fn a_scene_for_a_photo_is_written_with_relative_paths_and_the_true_pose() {
     std::fs::create_dir(dir.path().join("scenes")).unwrap();
     let out = umbra(
         &[
-            "new", "scenes/mine.toml", "--frame", "photos/frame.png", "--calibration", "photos/camera.json",
-            "--size", "100cm", "--object", "box:1m",
+            "new",
+            "scenes/mine.toml",
+            "--frame",
+            "photos/frame.png",
+            "--calibration",
+            "photos/camera.json",
+            "--size",
+            "100cm",
+            "--object",
+            "box:1m",
         ],
         dir.path(),
     );
@@ -166,6 +179,7 @@ fn a_newcomers_mistakes_stop_with_what_to_do() {
     let out = umbra(&["pose", "scene.toml", "--json", "pose.json"], dir.path());
     assert!(out.status.success(), "{:?}", text(&out));
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path().join("pose.json")).unwrap()).unwrap();
-    let codes: Vec<&str> = v["warnings"].as_array().expect("a warnings list").iter().filter_map(|w| w["code"].as_str()).collect();
+    let codes: Vec<&str> =
+        v["warnings"].as_array().expect("a warnings list").iter().filter_map(|w| w["code"].as_str()).collect();
     assert_eq!(codes, ["implausible_size"], "{v}");
 }

@@ -33,43 +33,14 @@ pub fn image_size_error(width: u64, height: u64) -> Option<String> {
 /// image with "rotate 90°" in its EXIF) is applied, so sizes, K, corners and masks all refer to
 /// the image as it is shown. HEIC/HEIF files are refused with the command that converts them.
 pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
-    let read_err = |source: std::io::Error| Error::input(path, field, format!("cannot read: {source}"));
-    let decode_err = |e: ImageError| match e {
-        ImageError::IoError(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => {
-            Error::input(path, field, "truncated image file (unexpected end of file)")
-        }
-        ImageError::IoError(source) => read_err(source),
-        other => Error::input(path, field, format!("cannot decode the image: {other}")),
-    };
-    let open = || -> Result<ImageReader<std::io::BufReader<std::fs::File>>> {
-        let reader = ImageReader::open(path).map_err(read_err)?.with_guessed_format().map_err(read_err)?;
-        // By content, whatever the extension says (a phone's HEIC renamed to .jpg).
-        if let Some(message) = heif_message(path) {
-            return Err(Error::input(path, field, message));
-        }
-        if reader.format().is_none() {
-            return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
-        }
-        Ok(reader)
-    };
-    // The header only: no limit applies yet (the decoder's own would refuse a huge size with a
-    // bare "Memory limit exceeded"); ours, below, says it plainly.
-    let mut header = open()?;
-    header.no_limits();
-    let format = header.format();
-    let (width, height) = header.into_dimensions().map_err(decode_err)?;
-    if width == 0 || height == 0 {
-        return Err(Error::input(path, field, format!("the image is empty ({width} × {height} pixels)")));
-    }
-    if let Some(message) = image_size_error(u64::from(width), u64::from(height)) {
-        return Err(Error::input(path, field, message));
-    }
-    let mut reader = open()?;
+    let format = checked_header(path, field)?.2;
+    let mut reader = open_reader(path, field)?;
     // The decoder's own allocation limit, raised to what the largest allowed image needs (16-bit
     // RGBA); the pixel limit above is the one users meet.
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_IMAGE_PIXELS * 8 + (64 << 20));
     reader.limits(limits);
+    let decode_err = |e| decode_error(path, field, e);
     let mut decoder = reader.into_decoder().map_err(decode_err)?;
     // An unreadable orientation tag is no reason to refuse the pixels: they are taken as stored.
     let orientation =
@@ -79,12 +50,66 @@ pub fn read_image(path: &Path, field: &str) -> Result<DynamicImage> {
     // The JPEG decoder fills a cut file's missing rows with gray instead of failing: refuse a
     // JPEG whose last scan has no end-of-image marker.
     if format == Some(image::ImageFormat::Jpeg) {
-        let bytes = std::fs::read(path).map_err(read_err)?;
+        let bytes = std::fs::read(path).map_err(|e| read_error(path, field, e))?;
         if jpeg_is_truncated(&bytes) {
             return Err(Error::input(path, field, "truncated JPEG file (no end-of-image marker after its last scan)"));
         }
     }
     Ok(image)
+}
+
+/// An image's width and height as it is shown (its EXIF orientation applied), from its header
+/// alone, with [`read_image`]'s checks and messages: for what needs the size but not the pixels.
+pub fn read_upright_size(path: &Path, field: &str) -> Result<(u32, u32)> {
+    let (width, height, _) = checked_header(path, field)?;
+    Ok(if stored_orientation(path).is_some_and(swaps_sides) { (height, width) } else { (width, height) })
+}
+
+/// The stored width, height and format from the header only, checked: not empty, within the
+/// size limit. No limit applies to reading the header (the decoder's own would refuse a huge
+/// size with a bare "Memory limit exceeded"); ours says it plainly.
+fn checked_header(path: &Path, field: &str) -> Result<(u32, u32, Option<image::ImageFormat>)> {
+    let mut header = open_reader(path, field)?;
+    header.no_limits();
+    let format = header.format();
+    let (width, height) = header.into_dimensions().map_err(|e| decode_error(path, field, e))?;
+    if width == 0 || height == 0 {
+        return Err(Error::input(path, field, format!("the image is empty ({width} × {height} pixels)")));
+    }
+    if let Some(message) = image_size_error(u64::from(width), u64::from(height)) {
+        return Err(Error::input(path, field, message));
+    }
+    Ok((width, height, format))
+}
+
+/// A reader of the image file, its format guessed from the content (whatever the extension
+/// says: a phone's HEIC renamed to .jpg), refused when it is not one umbra reads.
+fn open_reader(path: &Path, field: &str) -> Result<ImageReader<std::io::BufReader<std::fs::File>>> {
+    let reader = ImageReader::open(path)
+        .map_err(|e| read_error(path, field, e))?
+        .with_guessed_format()
+        .map_err(|e| read_error(path, field, e))?;
+    if let Some(message) = heif_message(path) {
+        return Err(Error::input(path, field, message));
+    }
+    if reader.format().is_none() {
+        return Err(Error::input(path, field, "not an image in a supported format (PNG or JPEG)"));
+    }
+    Ok(reader)
+}
+
+fn read_error(path: &Path, field: &str, source: std::io::Error) -> Error {
+    Error::input(path, field, format!("cannot read: {source}"))
+}
+
+fn decode_error(path: &Path, field: &str, e: ImageError) -> Error {
+    match e {
+        ImageError::IoError(source) if source.kind() == std::io::ErrorKind::UnexpectedEof => {
+            Error::input(path, field, "truncated image file (unexpected end of file)")
+        }
+        ImageError::IoError(source) => read_error(path, field, source),
+        other => Error::input(path, field, format!("cannot decode the image: {other}")),
+    }
 }
 
 /// The EXIF orientation of an image file, if it has one that turns or flips it.

@@ -14,7 +14,8 @@ pub fn parse_length_m(text: &str) -> Result<f64, String> {
     // The unit is the trailing letters, so that "1e-3m" keeps its exponent.
     let number = t.trim_end_matches(|c: char| c.is_ascii_alphabetic());
     let (number, unit) = (number.trim(), &t[number.len()..]);
-    let value: f64 = number.parse().map_err(|_| format!("{text:?} is not a length (e.g. \"5.3cm\", \"53mm\", \"0.053m\")"))?;
+    let value: f64 =
+        number.parse().map_err(|_| format!("{text:?} is not a length (e.g. \"5.3cm\", \"53mm\", \"0.053m\")"))?;
     if unit.is_empty() {
         return Err(format!("{text:?} has no unit: write e.g. \"5.3cm\" or \"53mm\""));
     }

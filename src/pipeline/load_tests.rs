@@ -383,14 +383,14 @@ fn object_validation() {
 /// Lengths are metres or strings with a unit, converted on load; a bad unit names its key.
 #[test]
 fn lengths_take_a_unit() {
-    let scene = load(&edit("marker", "size", "size = \"5.3cm\""))
-        .expect("a marker size with a unit");
+    let scene = load(&edit("marker", "size", "size = \"5.3cm\"")).expect("a marker size with a unit");
     assert!((scene.marker.size - 0.053).abs() < 1e-12);
     let text = edit("object", "size", "size = [\"20mm\", \"3cm\", 0.04]\nposition = [\"1cm\", \"-2mm\"]");
     let scene = load(&text).expect("object lengths with units");
     assert_eq!(scene.object.shape, Shape::Box { size: DVec3::new(0.02, 0.03, 0.04) });
     assert!((scene.object.position - glam::DVec2::new(0.01, -0.002)).length() < 1e-12);
-    let cylinder = edit("object", "kind", "kind = \"cylinder\"").replace("size = [1.0, 1.0, 1.0]", "radius = \"25 mm\"\nheight = \"0.1m\"");
+    let cylinder = edit("object", "kind", "kind = \"cylinder\"")
+        .replace("size = [1.0, 1.0, 1.0]", "radius = \"25 mm\"\nheight = \"0.1m\"");
     match load(&cylinder).expect("a cylinder with units").object.shape {
         Shape::Cylinder { radius, height } => assert!((radius - 0.025).abs() < 1e-12 && (height - 0.1).abs() < 1e-12),
         other => panic!("not a cylinder: {other:?}"),
@@ -414,18 +414,25 @@ fn implausible_sizes_warn_with_the_likely_unit() {
         scene.warnings.iter().map(|w| (w.code, w.message.clone())).collect::<Vec<_>>()
     };
     assert!(codes(EXAMPLE).is_empty(), "{:?}", codes(EXAMPLE));
-    let slip = codes(&edit("marker", "size", "size = 53").replace("size = [1.0, 1.0, 1.0]", "size = [0.05, 0.05, 0.05]"));
+    let slip =
+        codes(&edit("marker", "size", "size = 53").replace("size = [1.0, 1.0, 1.0]", "size = [0.05, 0.05, 0.05]"));
     assert_eq!(slip.len(), 1, "{slip:?}");
     assert_eq!(slip[0].0, crate::warning::code::IMPLAUSIBLE_SIZE);
     assert!(slip[0].1.contains("marker.size") && slip[0].1.contains("\"53mm\""), "{}", slip[0].1);
-    let tiny = codes(&edit("marker", "size", "size = 0.001").replace("size = [1.0, 1.0, 1.0]", "size = [0.0005, 0.0005, 0.0005]"));
+    let tiny = codes(
+        &edit("marker", "size", "size = 0.001").replace("size = [1.0, 1.0, 1.0]", "size = [0.0005, 0.0005, 0.0005]"),
+    );
     assert!(tiny.iter().any(|(_, m)| m.contains("marker.size") && m.contains("1 mm")), "{tiny:?}");
     // The marker in centimetres, the box's bare numbers meant as centimetres too: 5 m of box on a
     // 4 cm marker.
     let mixed = codes(&edit("marker", "size", "size = \"4cm\"").replace("size = [1.0, 1.0, 1.0]", "size = [5, 5, 5]"));
     assert_eq!(mixed.len(), 1, "{mixed:?}");
     assert!(mixed[0].1.contains("object.size") && mixed[0].1.contains("has a unit"), "{}", mixed[0].1);
-    assert!(codes(&edit("marker", "size", "size = \"53mm\"").replace("size = [1.0, 1.0, 1.0]", "size = [\"5cm\", \"5cm\", \"5cm\"]")).is_empty());
+    assert!(codes(
+        &edit("marker", "size", "size = \"53mm\"")
+            .replace("size = [1.0, 1.0, 1.0]", "size = [\"5cm\", \"5cm\", \"5cm\"]")
+    )
+    .is_empty());
 }
 
 /// A scene without `[inputs] mask` loads (the pose needs no mask); an estimate then takes the

@@ -406,16 +406,7 @@ fn prepare_gray(
     if let Some(w) = object_outside_image(&scene) {
         warnings.push(w);
     }
-    if scene.intrinsics == crate::scene::pose_report::IntrinsicsSource::Exif {
-        warnings.push(Warning::new(
-            crate::warning::code::INTRINSICS_FROM_EXIF,
-            format!(
-                "K comes from the frame's EXIF focal length (f = {:.1} px, principal point at the centre); \
-                 a calibration ([camera] calibration) is better: see docs/calibration.md",
-                scene.camera.k.x_axis.x
-            ),
-        ));
-    }
+    warnings.extend(intrinsics_warning(&scene));
     let b = shadow_points(&camera, &pre.mask.pixels);
     if b.is_empty() {
         return Err(Error::input(&mask_path, field, "no shadow pixel of the mask sees the marker plane"));
@@ -486,6 +477,21 @@ fn marker_image(camera: &Camera, size: f64) -> Vec<bool> {
         }
     }
     out
+}
+
+/// [`crate::warning::code::INTRINSICS_FROM_EXIF`] for a scene whose K comes from the frame's
+/// EXIF focal length.
+pub fn intrinsics_warning(scene: &Scene) -> Option<Warning> {
+    (scene.intrinsics == crate::scene::pose_report::IntrinsicsSource::Exif).then(|| {
+        Warning::new(
+            crate::warning::code::INTRINSICS_FROM_EXIF,
+            format!(
+                "K comes from the frame's EXIF focal length (f = {:.1} px, principal point at the centre); \
+                 a calibration ([camera] calibration) is better: see docs/calibration.md",
+                scene.camera.k.x_axis.x
+            ),
+        )
+    })
 }
 
 /// Part of the object outside the image (of the scene's camera, not the mask's crop): a vertex

@@ -7,7 +7,8 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::base::units::{describe_length, parse_length_m};
+use crate::base::images::read_upright_size;
+use crate::base::units::parse_length_m;
 use crate::error::{Error, Result};
 use crate::scene::edit::relative_to;
 use crate::scene::{Scene, ARTOOLKIT};
@@ -54,7 +55,9 @@ impl MarkerChoice {
         })?;
         let id = match rest {
             None | Some("") => None,
-            Some(id) => Some(id.parse::<u32>().map_err(|_| format!("{id:?} is not a tag id (write FAMILY:ID, e.g. tag36h11:8)"))?),
+            Some(id) => Some(
+                id.parse::<u32>().map_err(|_| format!("{id:?} is not a tag id (write FAMILY:ID, e.g. tag36h11:8)"))?,
+            ),
         };
         Ok(MarkerChoice { family: known.name.to_string(), id, pattern: None })
     }
@@ -65,8 +68,13 @@ impl MarkerChoice {
 pub enum NewObjectSpec {
     /// Extents along x, y, z.
     Box([String; 3]),
-    Cylinder { radius: String, height: String },
-    Sphere { radius: String },
+    Cylinder {
+        radius: String,
+        height: String,
+    },
+    Sphere {
+        radius: String,
+    },
     Gltf(PathBuf),
 }
 
@@ -152,15 +160,14 @@ const PROBE_SIZE: &str = "10cm";
 /// size, the error lists the markers found.
 pub fn draft_new_scene(request: &NewSceneRequest) -> Result<NewSceneDraft> {
     let flag = |name: &str, message: String| Error::input("command line", name, message);
-    let frame = crate::base::images::read_image(&request.frame, "--frame")?;
-    let (width, height) = (frame.width(), frame.height());
-    drop(frame);
+    // The sizes from the headers: the pixels are read when the draft loads.
+    let (width, height) = read_upright_size(&request.frame, "--frame")?;
     if let Some(with) = &request.frame_with_object {
-        let other = crate::base::images::read_image(with, "--frame-with-object")?;
-        if (other.width(), other.height()) != (width, height) {
+        let (w, h) = read_upright_size(with, "--frame-with-object")?;
+        if (w, h) != (width, height) {
             return Err(flag(
                 "--frame-with-object",
-                format!("{}: {} × {} pixels, but the frame is {width} × {height}", with.display(), other.width(), other.height()),
+                format!("{}: {w} × {h} pixels, but the frame is {width} × {height}", with.display()),
             ));
         }
     }
@@ -196,7 +203,8 @@ pub fn draft_new_scene(request: &NewSceneRequest) -> Result<NewSceneDraft> {
     // First with the marker as asked (or any), to see what the photo holds.
     let size = request.size.clone().unwrap_or_else(|| PROBE_SIZE.to_string());
     let probe = scene_text(request, (width, height), request.marker.as_ref(), &size);
-    let scene = crate::pipeline::scene_from_toml_str(&probe, &request.scene_path).map_err(|e| as_request_error(e, request))?;
+    let scene =
+        crate::pipeline::scene_from_toml_str(&probe, &request.scene_path).map_err(|e| as_request_error(e, request))?;
     let report = scene.pose.clone().ok_or_else(|| flag("--frame", "no pose was solved from the marker".into()))?;
     let chosen = MarkerChoice {
         family: report.family.clone().unwrap_or_else(|| "tag36h11".into()),
@@ -215,21 +223,19 @@ pub fn draft_new_scene(request: &NewSceneRequest) -> Result<NewSceneDraft> {
             ),
         ));
     }
-    // Then with the marker found written out, so the scene keeps choosing it.
-    let text = scene_text(request, (width, height), Some(&chosen), &size);
-    let scene = crate::pipeline::scene_from_toml_str(&text, &request.scene_path).map_err(|e| as_request_error(e, request))?;
+    // Then with the marker found written out, so the scene keeps choosing it; loaded again
+    // (the marker detected again) only when that changed the text.
+    let (text, scene) = if request.marker.as_ref() == Some(&chosen) {
+        (probe, scene)
+    } else {
+        let text = scene_text(request, (width, height), Some(&chosen), &size);
+        let scene = crate::pipeline::scene_from_toml_str(&text, &request.scene_path)
+            .map_err(|e| as_request_error(e, request))?;
+        (text, scene)
+    };
     let mut warnings = scene.warnings.clone();
     warnings.extend(super::object_outside_image(&scene));
-    if scene.intrinsics == crate::scene::pose_report::IntrinsicsSource::Exif {
-        warnings.push(Warning::new(
-            crate::warning::code::INTRINSICS_FROM_EXIF,
-            format!(
-                "K comes from the photo's EXIF focal length (f = {:.1} px, principal point at the centre); a \
-                 calibration (--calibration FILE) is better: see docs/calibration.md",
-                scene.camera.k.x_axis.x
-            ),
-        ));
-    }
+    warnings.extend(super::intrinsics_warning(&scene));
     Ok(NewSceneDraft { text, scene, warnings })
 }
 
@@ -294,24 +300,36 @@ fn quoted(s: &str) -> String {
 }
 
 /// The scene file's text: short, each key commented, paths relative to the scene's folder.
-fn scene_text(request: &NewSceneRequest, (width, height): (u32, u32), marker: Option<&MarkerChoice>, size: &str) -> String {
+fn scene_text(
+    request: &NewSceneRequest,
+    (width, height): (u32, u32),
+    marker: Option<&MarkerChoice>,
+    size: &str,
+) -> String {
     let dir = match request.scene_path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
     let rel = |p: &Path| quoted(&relative_to(p, &dir));
     let mut out = String::new();
-    let frame_name = request.frame.file_name().map_or_else(|| request.frame.display().to_string(), |n| n.to_string_lossy().into_owned());
+    let frame_name = request
+        .frame
+        .file_name()
+        .map_or_else(|| request.frame.display().to_string(), |n| n.to_string_lossy().into_owned());
     out += &format!(
         "# A scene written by `umbra new` from {frame_name}. Lengths are metres, or strings with\n\
          # their unit (\"5.3cm\", \"53mm\"); paths start from this file's folder. Every key: docs/formats.md.\n\n"
     );
     out += "[camera]\n";
-    out += &format!("image_size = [{width}, {height}]{}# the photo's width and height, upright\n", pad(&format!("image_size = [{width}, {height}]")));
+    out += &format!(
+        "image_size = [{width}, {height}]{}# the photo's width and height, upright\n",
+        pad(&format!("image_size = [{width}, {height}]"))
+    );
     match &request.intrinsics {
         NewIntrinsics::Exif => {
             out += "# K from the photo's EXIF focal length; a calibration is better (docs/calibration.md):\n";
-            out += "# calibration = \"camera.yaml\"    # OpenCV's file: its K is read with cx, cy + 0.5 (pixel centres)\n";
+            out +=
+                "# calibration = \"camera.yaml\"    # OpenCV's file: its K is read with cx, cy + 0.5 (pixel centres)\n";
         }
         NewIntrinsics::Calibration(p) => {
             let line = format!("calibration = {}", rel(p));
@@ -343,13 +361,24 @@ fn scene_text(request: &NewSceneRequest, (width, height): (u32, u32), marker: Op
     out += "\n[object]\n";
     let cube = [size.trim().to_string(), size.trim().to_string(), size.trim().to_string()];
     let (object_lines, note) = match request.object.as_ref() {
-        None => (vec!["kind = \"box\"".to_string(), format!("size = [{}]", cube.map(|s| quoted(&s)).join(", "))], " (a cube of the marker's side: give yours)"),
-        Some(NewObjectSpec::Box(s)) => (vec!["kind = \"box\"".to_string(), format!("size = [{}]", s.clone().map(|s| quoted(&s)).join(", "))], ""),
+        None => (
+            vec!["kind = \"box\"".to_string(), format!("size = [{}]", cube.map(|s| quoted(&s)).join(", "))],
+            " (a cube of the marker's side: give yours)",
+        ),
+        Some(NewObjectSpec::Box(s)) => {
+            (vec!["kind = \"box\"".to_string(), format!("size = [{}]", s.clone().map(|s| quoted(&s)).join(", "))], "")
+        }
         Some(NewObjectSpec::Cylinder { radius, height }) => (
-            vec!["kind = \"cylinder\"".to_string(), format!("radius = {}", quoted(radius)), format!("height = {}", quoted(height))],
+            vec![
+                "kind = \"cylinder\"".to_string(),
+                format!("radius = {}", quoted(radius)),
+                format!("height = {}", quoted(height)),
+            ],
             "",
         ),
-        Some(NewObjectSpec::Sphere { radius }) => (vec!["kind = \"sphere\"".to_string(), format!("radius = {}", quoted(radius))], ""),
+        Some(NewObjectSpec::Sphere { radius }) => {
+            (vec!["kind = \"sphere\"".to_string(), format!("radius = {}", quoted(radius))], "")
+        }
         Some(NewObjectSpec::Gltf(p)) => (vec!["kind = \"gltf\"".to_string(), format!("path = {}", rel(p))], ""),
     };
     for (i, line) in object_lines.iter().enumerate() {
@@ -377,7 +406,9 @@ fn scene_text(request: &NewSceneRequest, (width, height): (u32, u32), marker: Op
             let line = format!("mask = {}", rel(p));
             out += &format!("{line}{}# the shadow mask (white = shadow)\n", pad(&line));
         }
-        None => out += "# mask = \"mask.png\"               # a shadow estimator's mask (or umbra estimate --mask PATH)\n",
+        None => {
+            out += "# mask = \"mask.png\"               # a shadow estimator's mask (or umbra estimate --mask PATH)\n"
+        }
     }
     out
 }
@@ -385,11 +416,6 @@ fn scene_text(request: &NewSceneRequest, (width, height): (u32, u32), marker: Op
 /// Spaces after `line` so the comments line up in a column (at least one).
 fn pad(line: &str) -> String {
     " ".repeat(34usize.saturating_sub(line.chars().count()).max(1))
-}
-
-/// A readable line about a length: "5.3 cm".
-pub fn describe(text: &str) -> String {
-    parse_length_m(text).map(describe_length).unwrap_or_else(|_| text.to_string())
 }
 
 #[cfg(test)]
@@ -411,7 +437,10 @@ mod tests {
 
     #[test]
     fn objects_read_with_their_units() {
-        assert_eq!(NewObjectSpec::parse("box:5cm").unwrap(), NewObjectSpec::Box(["5cm".into(), "5cm".into(), "5cm".into()]));
+        assert_eq!(
+            NewObjectSpec::parse("box:5cm").unwrap(),
+            NewObjectSpec::Box(["5cm".into(), "5cm".into(), "5cm".into()])
+        );
         assert_eq!(
             NewObjectSpec::parse("cylinder:2.5cm,10cm").unwrap(),
             NewObjectSpec::Cylinder { radius: "2.5cm".into(), height: "10cm".into() }

@@ -184,12 +184,32 @@ fn photo_form(ui: &mut egui::Ui, form: &mut NewSceneForm) {
         let rows: [(&str, &mut String, &str, Option<&[&str]>); 9] = [
             ("Save as", &mut form.save_as, "scene.toml", None),
             ("Photo", &mut form.frame, "the photo with the marker", Some(&["png", "jpg", "jpeg"][..])),
-            ("Photo with object", &mut form.frame_with_object, "the same view with the real object, or:", Some(&["png", "jpg", "jpeg"][..])),
-            ("Shadow mask", &mut form.mask, "a shadow mask of the view (white = shadow)", Some(&["png", "jpg", "jpeg"][..])),
+            (
+                "Photo with object",
+                &mut form.frame_with_object,
+                "the same view with the real object, or:",
+                Some(&["png", "jpg", "jpeg"][..]),
+            ),
+            (
+                "Shadow mask",
+                &mut form.mask,
+                "a shadow mask of the view (white = shadow)",
+                Some(&["png", "jpg", "jpeg"][..]),
+            ),
             ("Marker", &mut form.marker, "tag36h11:8 (empty: the largest found)", None),
             ("Marker side", &mut form.marker_side, "as printed, with its unit: 5.3cm", None),
-            ("Object", &mut form.object_spec, "box:5cm, cylinder:2cm,8cm, sphere:3cm or a .glb", Some(&["glb", "gltf"][..])),
-            ("Calibration", &mut form.calibration, "optional: OpenCV's camera.yaml", Some(&["yaml", "yml", "json"][..])),
+            (
+                "Object",
+                &mut form.object_spec,
+                "box:5cm, cylinder:2cm,8cm, sphere:3cm or a .glb",
+                Some(&["glb", "gltf"][..]),
+            ),
+            (
+                "Calibration",
+                &mut form.calibration,
+                "optional: OpenCV's camera.yaml",
+                Some(&["yaml", "yml", "json"][..]),
+            ),
             ("Field of view (°)", &mut form.fov_text, "optional: vertical, else the photo's EXIF", None),
         ];
         for (label, value, hint, filter) in rows {

@@ -80,16 +80,18 @@ impl ObjectSpec {
 
         let shape = match kind {
             ObjectKindField::Box => {
-                let size = table.size.as_ref().ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
+                let size =
+                    table.size.as_ref().ok_or_else(|| err("size", "missing (a box object needs it)".to_string()))?;
                 let size = [length("size", &size[0])?, length("size", &size[1])?, length("size", &size[2])?];
                 if let Some(bad) = size.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
                     return Err(err("size", format!("extents must be positive finite numbers, not {bad}")));
                 }
                 Shape::Box { size: DVec3::from_array(size) }
             }
-            ObjectKindField::Cylinder => {
-                Shape::Cylinder { radius: positive("radius", table.radius.as_ref())?, height: positive("height", table.height.as_ref())? }
-            }
+            ObjectKindField::Cylinder => Shape::Cylinder {
+                radius: positive("radius", table.radius.as_ref())?,
+                height: positive("height", table.height.as_ref())?,
+            },
             ObjectKindField::Sphere => Shape::Sphere { radius: positive("radius", table.radius.as_ref())? },
             ObjectKindField::Gltf => {
                 let path =
