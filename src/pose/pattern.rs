@@ -32,6 +32,18 @@ pub const CELLS: usize = 16;
 /// 0.8–0.87 on their own printed images (they were trained from camera images).
 pub const MIN_CONFIDENCE: f64 = 0.6;
 
+/// The black border's mean, stored values, at most this fraction of the picture's white (its
+/// brightest tenth of cells). Printed markers measure 0.02–0.21 in the held-out webcam frames
+/// (sRGB-encoded ink against paper: 0.24 for ink of 5 % reflectance on 85 % paper, sharp);
+/// quads that only correlate (a letter on a sign, a blank or dark patch whose faint texture
+/// the normalization amplifies) 0.43–1.
+pub const MAX_BORDER_TO_WHITE: f64 = 1.0 / 3.0;
+
+/// The picture's standard deviation (luminance of its cells) at least this fraction of the
+/// border-to-white contrast: a printed picture is black and white in parts (0.2–0.3 of it in
+/// those frames), a blank interior only noise and shading.
+pub const MIN_PICTURE_SPREAD: f64 = 0.1;
+
 /// Cells of the outer square the edge refinement divides the side into: its window is ±0.6 of
 /// one, 10 % of the side, inside the black border (25 % of the side for ratio 0.5). Outside it
 /// needs white for 10 % of the side: hiro.png prints 4.4 % of margin, and the paper around it
@@ -165,6 +177,51 @@ pub fn sample_cells(rgb: &image::RgbImage, corners: [DVec2; 4], ratio: f64) -> O
     Some(out)
 }
 
+/// Whether the quad (corners as for [`sample_cells`]) looks printed: a black border around a
+/// picture of black and white parts. The confidence alone cannot say: it is a correlation
+/// normalized by the cells' own spread, so a uniform patch's noise or a letter's outline can
+/// reach 0.6–0.67, as much as a real, dim webcam marker. `cells` are the picture's
+/// ([`sample_cells`] at `ratio`); the border is sampled in its middle half across (clear of the
+/// blur of its two edges).
+pub fn looks_printed(rgb: &image::RgbImage, corners: [DVec2; 4], ratio: f64, cells: &[f64]) -> bool {
+    let luma: Vec<f64> = cells.chunks(3).map(|c| (c[0] + c[1] + c[2]) / 3.0).collect();
+    let mut sorted = luma.clone();
+    sorted.sort_by(f64::total_cmp);
+    let white = sorted[sorted.len() * 9 / 10];
+    let mean = luma.iter().sum::<f64>() / luma.len() as f64;
+    let spread = (luma.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / luma.len() as f64).sqrt();
+    let Some(border) = border_mean(rgb, corners, (1.0 - ratio) / 2.0) else { return false };
+    border <= MAX_BORDER_TO_WHITE * white && spread >= MIN_PICTURE_SPREAD * (white - border)
+}
+
+/// Mean luminance (stored values) of the border of width `b` (fraction of the side) in its
+/// middle half across: 16 samples along each side's middle 80 %, 3 across. `None` if a sample
+/// falls outside the frame.
+fn border_mean(rgb: &image::RgbImage, corners: [DVec2; 4], b: f64) -> Option<f64> {
+    let unit = [DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(1.0, 1.0), DVec2::new(0.0, 1.0)];
+    let h = homography(&unit, &corners)?;
+    let (mut sum, mut n) = (0.0, 0usize);
+    for side in 0..4 {
+        let (qa, qb) = (unit[side], unit[(side + 1) % 4]);
+        let inward = (DVec2::splat(0.5) - (qa + qb) * 0.5).normalize();
+        for i in 0..16 {
+            let along = qa + (qb - qa) * (0.1 + 0.8 * (i as f64 + 0.5) / 16.0);
+            for depth in [0.25, 0.5, 0.75] {
+                let q = along + inward * (b * depth);
+                let v = h * DVec3::new(q.x, q.y, 1.0);
+                let (x, y) = (v.x / v.z, v.y / v.z);
+                if !(x >= 0.0 && y >= 0.0 && x < f64::from(rgb.width()) && y < f64::from(rgb.height())) {
+                    return None;
+                }
+                let p = rgb.get_pixel(x as u32, y as u32).0;
+                sum += (f64::from(p[0]) + f64::from(p[1]) + f64::from(p[2])) / 3.0;
+                n += 1;
+            }
+        }
+    }
+    Some(sum / n as f64)
+}
+
 /// Quads of dark inside and light outside in `gray` (the threshold in the middle of each
 /// tile's range), each as four corners clockwise in the image (y down). The pattern's black
 /// square is at least 8 px wide (its 16 × 16 samples cover the central half).
@@ -187,19 +244,20 @@ pub fn detect_pattern(
     let mut out: Vec<Detected> = Vec::new();
     for quad in quad_candidates(gray)? {
         // Try each quad corner as the printed image's top-left, keeping the clockwise order.
-        let mut best: Option<(f64, [DVec2; 4])> = None;
+        let mut best: Option<(f64, [DVec2; 4], Vec<f64>)> = None;
         for shift in 0..4 {
             let corners: [DVec2; 4] = std::array::from_fn(|i| quad[(i + shift) % 4]);
             let Some(cells) = sample_cells(rgb, corners, ratio) else { continue };
             let score = confidence(&cells, &pattern.blocks[0]);
-            if best.is_none_or(|(s, _)| score > s) {
-                best = Some((score, corners));
+            if best.as_ref().is_none_or(|(s, _, _)| score > *s) {
+                best = Some((score, corners, cells));
             }
         }
-        let Some((score, [tl, tr, br, bl])) = best else { continue };
-        if score < MIN_CONFIDENCE {
+        let Some((score, corners, cells)) = best else { continue };
+        if score < MIN_CONFIDENCE || !looks_printed(rgb, corners, ratio, &cells) {
             continue;
         }
+        let [tl, tr, br, bl] = corners;
         let raw = [bl, br, tr, tl];
         let center = centre(&raw);
         // The same square found twice (a guard: two outlines of one square would give it twice).
@@ -238,6 +296,84 @@ mod tests {
         assert!(Pattern::parse("x", "1 2 3").unwrap_err().contains("3072"));
         assert!(Pattern::parse("x", &"300 ".repeat(3072)).unwrap_err().contains("0–255"));
         assert!(Pattern::named("missing.patt", Path::new("/nonexistent")).unwrap_err().contains("missing.patt"));
+    }
+
+    /// hiro.png with its square's parts repainted: `border` (None keeps the print) over the
+    /// black border, and the picture, if `faint`, reduced to ±3 levels about 200 (the
+    /// correlation is blind to contrast, so a faint copy scores as high as the print).
+    fn repainted(border: Option<u8>, faint: bool) -> (image::RgbImage, [DVec2; 4]) {
+        let mut img = image::load_from_memory(include_bytes!("../../assets/patterns/hiro.png")).unwrap().to_rgb8();
+        let (a, b) = (81.0, 1919.0);
+        let q = (b - a) / 4.0;
+        for (x, y, p) in img.enumerate_pixels_mut() {
+            let (x, y) = (f64::from(x) + 0.5, f64::from(y) + 0.5);
+            let inside = |m: f64| x > a + m && x < b - m && y > a + m && y < b - m;
+            if inside(q) {
+                if faint {
+                    let v = if p.0[0] < 128 { 197 } else { 203 };
+                    *p = image::Rgb([v; 3]);
+                }
+            } else if inside(0.0) {
+                if let Some(v) = border {
+                    *p = image::Rgb([v; 3]);
+                }
+            }
+        }
+        (img, [DVec2::new(a, a), DVec2::new(b, a), DVec2::new(b, b), DVec2::new(a, b)])
+    }
+
+    /// The acceptance beyond the confidence: the print passes; a blank white quad (white
+    /// border, faint picture), a picture without its black border (a letter's outline on a
+    /// sign) and a dark square (dark border, faint picture) are refused although their
+    /// confidence passes.
+    #[test]
+    fn only_a_black_border_around_a_black_and_white_picture_is_a_marker() {
+        let p = Pattern::named("hiro", Path::new(".")).unwrap();
+        let judge = |border: Option<u8>, faint: bool| {
+            let (img, corners) = repainted(border, faint);
+            let cells = sample_cells(&img, corners, 0.5).unwrap();
+            (confidence(&cells, &p.blocks[0]), looks_printed(&img, corners, 0.5, &cells))
+        };
+        let (score, printed) = judge(None, false);
+        assert!(score > 0.8 && printed, "the print: {score}, {printed}");
+        for (name, border, faint) in [
+            ("blank white quad", Some(200), true),
+            ("no black border", Some(200), false),
+            ("dark square", Some(40), true),
+        ] {
+            let (score, printed) = judge(border, faint);
+            assert!(score > MIN_CONFIDENCE, "{name}: confidence {score} (the case must pass the old test)");
+            assert!(!printed, "{name}: taken for a printed marker");
+        }
+    }
+
+    /// A frame of a blank white quad and of a dark square without a picture, each on white
+    /// paper with the faint texture a camera adds: no hiro found.
+    #[test]
+    fn blank_and_dark_squares_are_not_hiro() {
+        let p = Pattern::named("hiro", Path::new(".")).unwrap();
+        let mut rng = crate::base::SplitMix64::new(3);
+        for (name, fill) in [("blank", 235.0), ("dark", 30.0)] {
+            let img = image::RgbImage::from_fn(320, 240, |x, y| {
+                let (x, y) = (f64::from(x), f64::from(y));
+                let square = (100.0..220.0).contains(&x) && (60.0..180.0).contains(&y);
+                let ring = square && !((115.0..205.0).contains(&x) && (75.0..165.0).contains(&y));
+                let base = if ring {
+                    25.0
+                } else if square {
+                    fill
+                } else {
+                    240.0
+                };
+                // Shading and noise: what the confidence's normalization amplifies.
+                let v = base + 4.0 * ((x * 0.21).sin() * (y * 0.17).cos()) + rng.range(-2.0, 2.0);
+                image::Rgb([v.clamp(0.0, 255.0) as u8; 3])
+            });
+            let frame = image::DynamicImage::ImageRgb8(img.clone());
+            let linear = GrayF::from_image(&frame, crate::base::images::Transfer::Srgb);
+            let found = detect_pattern(&img, &frame.to_luma8(), &linear, &p, 0.5).unwrap();
+            assert!(found.is_empty(), "{name}: {:?}", found.iter().map(|d| d.decision_margin).collect::<Vec<_>>());
+        }
     }
 
     /// hiro.png, the printed marker, sampled as ARToolKit samples it: block 0, not turned.
