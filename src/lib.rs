@@ -7,7 +7,8 @@
 //! pose from the marker), `shadow` (the visible-shadow scorers), `render` (synthetic frames) and
 //! `annotate` (the light from clicked vertical edges and their shadows) → `search` (the method:
 //! candidates, caps, umbra's search) → `report` (result file, trace, overlay) → `pipeline` (one
-//! estimate end to end, scene loading included) → `synth`, `experiments`, `bench` and `app`
+//! estimate end to end, scene loading included) → `synth`, `experiments`, `live` (the light of
+//! a stream, frame by frame: sources, tracker, filter) → `bench` and `app`
 //! (cargo feature `app`: the desktop UI; nothing below it knows of it). The command line
 //! (feature `cli`) lives in the binary.
 
@@ -18,6 +19,7 @@ pub mod base;
 pub mod bench;
 pub mod error;
 pub mod experiments;
+pub mod live;
 pub mod mask;
 pub mod pipeline;
 pub mod pose;

@@ -27,6 +27,7 @@ fn main() {
         cli::Command::Mask(a) => cli::mask::run(a),
         cli::Command::Egt(a) => cli::egt::run(a),
         cli::Command::Prepare(a) => cli::prepare::run(a),
+        cli::Command::Live(a) => cli::live::run(a),
     };
     if let Err(err) = outcome {
         if let Some(flagged) = err.downcast_ref::<cli::Flagged>() {

@@ -22,6 +22,7 @@ const RANKS: &[(&str, u32)] = &[
     ("pipeline", 6),
     ("synth", 7),
     ("experiments", 7),
+    ("live", 7),
     ("bench", 8),
     ("app", 8),
 ];

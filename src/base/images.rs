@@ -247,6 +247,13 @@ impl LinearImage {
         LinearImage { width: rgb.width(), height: rgb.height(), pixels }
     }
 
+    /// An 8-bit RGB image (a video's frame) decoded with `transfer`.
+    pub fn from_rgb(image: &image::RgbImage, transfer: Transfer) -> LinearImage {
+        let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
+        let pixels = image.pixels().map(|p| p.0.map(|v| table[v as usize])).collect();
+        LinearImage { width: image.width(), height: image.height(), pixels }
+    }
+
     /// Reads an image file (see [`read_image`]) and decodes it with `transfer`.
     pub fn read(path: &Path, field: &str, transfer: Transfer) -> Result<LinearImage> {
         Ok(LinearImage::from_image(&read_image(path, field)?, transfer))

@@ -29,6 +29,13 @@ impl SplitMix64 {
         lo + (hi - lo) * self.unit()
     }
 
+    /// A standard normal deviate (Box–Muller, one of the pair).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.unit(); // in (0, 1]: the logarithm stays finite
+        let u2 = self.unit();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
+
     /// Uniform in 0..n (0 for n = 0).
     pub fn below(&mut self, n: u64) -> u64 {
         if n == 0 {

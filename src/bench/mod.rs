@@ -435,3 +435,74 @@ fn median_of(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     values.get(values.len() / 2).copied().unwrap_or(f64::NAN)
 }
+
+/// A stream's figures (`umbra bench --live`): per stage, the median and 95th percentile over
+/// the frames, milliseconds, and the filtered light's accuracy.
+#[derive(Debug, Clone, Serialize)]
+pub struct LiveBenchRow {
+    pub width: u32,
+    pub height: u32,
+    pub frames: usize,
+    /// Frames whose pose came from tracking, and whose light from the warm start.
+    pub tracked: usize,
+    pub warm: usize,
+    /// (stage, median ms, p95 ms): decode, pose, evidence, search, filter, latency.
+    pub stages: Vec<(&'static str, f64, f64)>,
+    /// Mean angle of the filtered light to the truth over the second half, degrees, and the
+    /// mean frame-to-frame change there.
+    pub filtered_error_deg: f64,
+    pub jitter_deg: f64,
+}
+
+/// Renders a `frames`-frame orbit under a steady sun (`synth::sequence`) into `dir` and runs
+/// the stream's estimator over it, frame by frame, as `umbra live` does.
+pub fn live_stream(dir: &Path, width: u32, height: u32, frames: usize) -> Result<LiveBenchRow> {
+    use crate::synth::sequence::{write_sequence, SequenceOptions};
+    let options = SequenceOptions { frames, width, height, ..SequenceOptions::default() };
+    let never = std::sync::atomic::AtomicBool::new(false);
+    let written = write_sequence(dir, &options, &never, &mut |_, _| {})?;
+    let scene = crate::scene::ParsedScene::load(&written.scene)?;
+    let live = crate::live::LiveOptions::default();
+    let mut estimator = crate::live::LiveEstimator::new(scene, &live)?;
+    let spec = crate::live::SourceSpec::parse(&dir.join("frames").to_string_lossy())?;
+    let mut lines = Vec::new();
+    crate::live::run_stream(&mut estimator, &spec, &live, &never, &mut |line, _| lines.push(line.clone()))?;
+    let stage = |name: &'static str, f: &dyn Fn(&crate::live::FrameLine) -> f64| {
+        let mut v: Vec<f64> = lines.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        let at = |q: f64| v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
+        (name, at(0.5), at(0.95))
+    };
+    let stages = vec![
+        stage("decode", &|l| l.stages_ms.decode),
+        stage("pose", &|l| l.stages_ms.pose),
+        stage("evidence", &|l| l.stages_ms.evidence),
+        stage("search", &|l| l.stages_ms.search),
+        stage("filter", &|l| l.stages_ms.filter),
+        stage("latency", &|l| l.latency_ms),
+    ];
+    let second_half: Vec<(glam::DVec3, glam::DVec3)> = lines
+        .iter()
+        .zip(&written.truth)
+        .skip(frames / 2)
+        .filter_map(|(l, t)| {
+            Some((glam::DVec3::from_array(l.filtered.as_ref()?.light), glam::DVec3::from_array(t.light)))
+        })
+        .collect();
+    let n = second_half.len().max(1) as f64;
+    let filtered_error_deg =
+        second_half.iter().map(|(f, t)| crate::base::angle_between(*f, *t).to_degrees()).sum::<f64>() / n;
+    let jitter_deg =
+        second_half.windows(2).map(|w| crate::base::angle_between(w[0].0, w[1].0).to_degrees()).sum::<f64>()
+            / (n - 1.0).max(1.0);
+    Ok(LiveBenchRow {
+        width,
+        height,
+        frames: lines.len(),
+        tracked: lines.iter().filter(|l| l.status == "tracked").count(),
+        warm: lines.iter().filter(|l| l.search == Some("warm")).count(),
+        stages,
+        filtered_error_deg,
+        jitter_deg,
+    })
+}

@@ -44,6 +44,13 @@ pub struct BenchArgs {
     /// With `--frame`: the marker family to look for in them.
     #[arg(long, default_value = "tag36h11")]
     pub family: String,
+    /// Measure only the stream's path (umbra live): a rendered 640 × 480 orbit under a steady
+    /// sun, per stage (decode, pose, shadow evidence, search, filter) and the whole latency.
+    #[arg(long)]
+    pub live: bool,
+    /// With `--live`: frames of the orbit.
+    #[arg(long, default_value_t = 60)]
+    pub live_frames: usize,
     /// Scorers to measure: cpu, gpu (any adapter, software ones too), or auto (the CPU, and
     /// the GPU when it is a hardware one).
     #[arg(long, default_value = "auto")]
@@ -239,6 +246,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
     };
     let marker_sizes: &[(u32, u32)] = if args.quick { &[(640, 480)] } else { &[(640, 480), (1280, 960)] };
+    if args.live {
+        return run_live(&args);
+    }
     if args.markers {
         let dir = tempfile_dir()?;
         let rows = marker_rows(marker_sizes, args.repeats.max(5), &dir);
@@ -476,4 +486,37 @@ fn frames_markdown(s: &mut String, rows: &[umbra::bench::FrameBenchRow], opencv:
         );
     }
     let _ = writeln!(s);
+}
+
+/// `--live`: the stream's stages on a rendered orbit.
+fn run_live(args: &BenchArgs) -> Result<()> {
+    if args.live_frames < 2 {
+        return Err(umbra::Error::input("command line", "--live-frames", "a stream needs 2 frames or more").into());
+    }
+    let dir = tempfile_dir()?;
+    eprintln!("bench: rendering and following a {}-frame orbit at 640 × 480 …", args.live_frames);
+    let row = umbra::bench::live_stream(&dir, 640, 480, args.live_frames);
+    let _ = std::fs::remove_dir_all(&dir);
+    let row = row?;
+    let mut md = String::new();
+    let _ = writeln!(md, "## The stream (umbra live), {} × {}, {} frames\n", row.width, row.height, row.frames);
+    let _ = writeln!(
+        md,
+        "{} frames tracked, {} warm-started; filtered light over the second half: {:.3}° from the truth, {:.4}° frame to frame.\n",
+        row.tracked, row.warm, row.filtered_error_deg, row.jitter_deg
+    );
+    let _ = writeln!(md, "| stage | median | p95 |\n|---|---:|---:|");
+    for (stage, median, p95) in &row.stages {
+        let _ = writeln!(md, "| {stage} | {median:.1} ms | {p95:.1} ms |");
+    }
+    let _ = writeln!(md, "\nmachine: {}", machine());
+    print!("{md}");
+    if let Some(path) = &args.markdown {
+        write_atomic(path, md.as_bytes())?;
+    }
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({ "machine": machine(), "live": row });
+        write_atomic(path, serde_json::to_string_pretty(&json)?.as_bytes())?;
+    }
+    Ok(())
 }

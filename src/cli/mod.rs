@@ -8,6 +8,7 @@ pub mod demo;
 pub mod egt;
 pub mod estimate;
 pub mod eval;
+pub mod live;
 pub mod marker;
 pub mod mask;
 pub mod merge;
@@ -70,6 +71,8 @@ pub enum Command {
     Egt(egt::EgtArgs),
     /// Render the shadow estimator's inputs (composite, object mask, 256 × 256 crop) and a scene for its output.
     Prepare(prepare::PrepareArgs),
+    /// Follow the light of a camera, a video or an image sequence, frame by frame (JSON lines).
+    Live(live::LiveArgs),
     /// Write the bundled demo scene (frame, mask, truth) into a folder.
     #[command(hide = true)]
     MakeDemo(demo::MakeDemoArgs),

@@ -54,6 +54,94 @@ pub struct SynthArgs {
     /// Replace the scenes and set.json of a folder that already holds a set.
     #[arg(long)]
     pub overwrite: bool,
+    /// A stream's frames instead of a set: --count frames of a camera path round a tag36h11
+    /// marker with a box beside it, with scene.toml, frames/, truth.jsonl (umbra live's input).
+    #[arg(long)]
+    pub sequence: bool,
+    /// The sequence's camera path: orbit, walk-in or static.
+    #[arg(long, default_value = "orbit")]
+    pub camera_path: String,
+    /// The sequence's light path: steady, drift (0.05° a frame) or sudden (one jump halfway).
+    #[arg(long, default_value = "steady")]
+    pub light_path: String,
+    /// The sequence without the hand's tremor.
+    #[arg(long)]
+    pub no_shake: bool,
+    /// The sequence with motion blur.
+    #[arg(long)]
+    pub blur: bool,
+    /// The sequence's frames as JPEG of this quality instead of PNG.
+    #[arg(long)]
+    pub jpeg: Option<u8>,
+    /// Also encode the sequence as video.mp4 (H.264; needs ffmpeg).
+    #[arg(long)]
+    pub video: bool,
+    /// The sequence's frame rate.
+    #[arg(long, default_value_t = 30.0)]
+    pub fps: f64,
+}
+
+/// `--sequence`: the frames of a stream (umbra::synth::sequence).
+fn run_sequence(args: &SynthArgs) -> Result<()> {
+    use umbra::synth::sequence::{write_sequence, CameraPath, LightPath, SequenceOptions};
+    let bad = |flag: &str, message: String| Error::input("command line", flag, message);
+    let (width, height) = parse_size(&args.size)?;
+    let camera = CameraPath::parse(&args.camera_path).ok_or_else(|| {
+        bad("--camera-path", format!("unknown {:?} (known: orbit, walk-in, static)", args.camera_path))
+    })?;
+    let light = LightPath::parse(&args.light_path)
+        .ok_or_else(|| bad("--light-path", format!("unknown {:?} (known: steady, drift, sudden)", args.light_path)))?;
+    if args.jpeg.is_some_and(|q| !(1..=100).contains(&q)) {
+        return Err(bad("--jpeg", "a JPEG quality is 1 to 100".into()).into());
+    }
+    if args.out.join("truth.jsonl").exists() && !args.overwrite {
+        return Err(
+            Error::input(&args.out, "OUT", "already holds a sequence (truth.jsonl); --overwrite replaces it").into()
+        );
+    }
+    let options = SequenceOptions {
+        frames: args.count,
+        width,
+        height,
+        fps: args.fps,
+        camera,
+        light,
+        shake: !args.no_shake,
+        blur: args.blur,
+        jpeg_quality: args.jpeg,
+        video: args.video,
+        seed: args.seed,
+    };
+    let started = Instant::now();
+    let bar = ProgressBar::new(options.frames as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{bar:30}] {pos}/{len} frames, {per_sec}, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let outcome =
+        write_sequence(&args.out, &options, super::cancel_flag(), &mut |done, _| bar.set_position(done as u64));
+    bar.finish_and_clear();
+    let written = outcome?;
+    println!(
+        "wrote {} frames{} to {} (seed {}) in {:.2} s; follow them with: umbra live {} --source {} --no-window",
+        written.frames.len(),
+        if written.video.is_some() { " and video.mp4" } else { "" },
+        args.out.display(),
+        args.seed,
+        started.elapsed().as_secs_f64(),
+        written.scene.display(),
+        args.out.join("frames").display()
+    );
+    Ok(())
+}
+
+fn parse_size(size: &str) -> Result<(u32, u32), Error> {
+    size.split_once(['x', 'X', '×'])
+        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
+        .ok_or_else(|| {
+            Error::input("command line", "--size", format!("expected WIDTHxHEIGHT, like 640x480, not {size:?}"))
+        })
 }
 
 fn list<T>(text: &str, flag: &str, known: &str, parse: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, Error> {
@@ -67,11 +155,7 @@ fn list<T>(text: &str, flag: &str, known: &str, parse: impl Fn(&str) -> Option<T
 /// The options the flags describe.
 pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
     let bad = |flag: &str, message: String| Error::input("command line", flag, message);
-    let (w, h) = args
-        .size
-        .split_once(['x', 'X', '×'])
-        .and_then(|(w, h)| Some((w.trim().parse::<u32>().ok()?, h.trim().parse::<u32>().ok()?)))
-        .ok_or_else(|| bad("--size", format!("expected WIDTHxHEIGHT, like 640x480, not {:?}", args.size)))?;
+    let (w, h) = parse_size(&args.size)?;
     let severities = list(&args.severity, "--severity", "numbers in [0, 1]", |s| s.parse::<f64>().ok())?;
     let models = list(
         &args.models,
@@ -121,6 +205,9 @@ pub fn options(args: &SynthArgs) -> Result<SynthOptions, Error> {
 
 pub fn run(args: SynthArgs) -> Result<()> {
     super::check_output_dir(&args.out, "OUT")?;
+    if args.sequence {
+        return run_sequence(&args);
+    }
     let started = Instant::now();
     let cancel = super::cancel_flag();
     let options = options(&args)?;

@@ -528,6 +528,32 @@ pub fn extract_single(
     marker: &[bool],
     geometry: &dyn ShadowGeometry,
 ) -> Result<(PhotoMask, DVec3), String> {
+    extract_single_from(photo, object, margin, marker, geometry, None).map(|(mask, found)| (mask, found.light))
+}
+
+/// How the single route's light was found, and how clearly the photo shows its shadow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContrastLight {
+    /// The light the outline contrast pointed to (toward the light, marker frame).
+    pub light: DVec3,
+    /// The median contrast (log luminance, outside − inside) along its outline.
+    pub typical_contrast: f32,
+    /// Whether the whole sky was searched: always without a seed, and with one whose
+    /// neighbourhood shows no shadow (the light moved far, or the seed was wrong).
+    pub global: bool,
+}
+
+/// [`extract_single`], climbing from `seed` when one is given (a video's previous light): the
+/// pattern search alone, a few hundred outline evaluations instead of the sky's grid. When the
+/// outline reached from the seed is not a shadow's, the whole sky is searched after all.
+pub fn extract_single_from(
+    photo: &LinearImage,
+    object: &[bool],
+    margin: &[bool],
+    marker: &[bool],
+    geometry: &dyn ShadowGeometry,
+    seed: Option<DVec3>,
+) -> Result<(PhotoMask, ContrastLight), String> {
     let (w, h) = (photo.width as usize, photo.height as usize);
     if w < 16 || h < 16 || object.len() != w * h || margin.len() != w * h {
         return Err(format!("the photo is too small ({w} × {h}) to find a shadow in"));
@@ -556,14 +582,27 @@ pub fn extract_single(
     let log: Vec<f32> = lum.par_iter().map(|&v| v.max(1e-5).ln()).collect();
     let evidence = Evidence::new(w, h, log, valid, class);
 
-    let Some((light, _)) = find_light(&evidence, geometry) else {
-        return Err("no shadow found: no light makes the object's shadow darker than the ground around it".into());
-    };
     // The best outline must be a shadow's: darker inside along most of it, not a chance
     // alignment with the ground's pattern (a photo without the object's shadow still has a best).
-    let mut samples = Vec::new();
-    evidence.outline_samples(geometry, light, 3.0, 1.0, |c| samples.push(c));
-    let typical = median(&mut samples).unwrap_or(0.0);
+    let typical_of = |light: DVec3| {
+        let mut samples = Vec::new();
+        evidence.outline_samples(geometry, light, 3.0, 1.0, |c| samples.push(c));
+        median(&mut samples).unwrap_or(0.0)
+    };
+    let from_seed =
+        seed.and_then(|s| climb_from(&evidence, geometry, s)).filter(|&l| typical_of(l) >= MIN_TYPICAL_CONTRAST);
+    let (light, global) = match from_seed {
+        Some(light) => (light, false),
+        None => match find_light(&evidence, geometry) {
+            Some((light, _)) => (light, true),
+            None => {
+                return Err(
+                    "no shadow found: no light makes the object's shadow darker than the ground around it".into()
+                )
+            }
+        },
+    };
+    let typical = typical_of(light);
     if typical < MIN_TYPICAL_CONTRAST {
         return Err(format!(
             "no shadow found: along the best outline of the object's shadow the photo is only {:.0} % darker inside \
@@ -714,7 +753,22 @@ pub fn extract_single(
         unmeasured_px,
         contrast_light: Some(light.to_array()),
     };
-    Ok((PhotoMask { binary, soft, ratio, report }, light))
+    let found = ContrastLight { light, typical_contrast: typical, global };
+    Ok((PhotoMask { binary, soft, ratio, report }, found))
+}
+
+/// The pattern search's stages from `seed` alone (no grid): the light a video's next frame
+/// shows when the last frame's light is near it.
+fn climb_from(evidence: &Evidence, geometry: &dyn ShadowGeometry, seed: DVec3) -> Option<DVec3> {
+    if !(seed.is_finite() && seed.z > 0.0) {
+        return None;
+    }
+    let seed = seed.normalize();
+    let start = (seed.y.atan2(seed.x).to_degrees(), seed.z.clamp(-1.0, 1.0).asin().to_degrees().max(MIN_ELEVATION_DEG));
+    STAGES
+        .iter()
+        .try_fold((start, f64::NEG_INFINITY), |(at, _), &stage| climb(evidence, geometry, at, stage))
+        .map(|(at, _)| direction(at.0, at.1))
 }
 
 /// The marker's black cells: inside its square (grown by 2 px for the pose's error), pixels

@@ -459,7 +459,13 @@ fn inputs_validation() {
         &edit("inputs", "mask", "mask = \"m.png\"\nmask_region = [0, nan, 5, 10]"),
         "inputs.mask_region",
     );
-    assert_input_error(&EXAMPLE.replace("[inputs]\nmask = \"mask.png\"", ""), "inputs");
+    // Without [inputs] (a stream's scene: umbra live brings the frames) the scene loads, and
+    // what needs a mask says where one goes.
+    let streamed = EXAMPLE.replace("[inputs]\nmask = \"mask.png\"", "");
+    assert_ne!(streamed, EXAMPLE, "the example has the section");
+    let scene = load(&streamed).expect("a scene without [inputs]");
+    let e = scene.mask_path(None).expect_err("no mask").to_string();
+    assert!(e.contains("--mask PATH") && e.contains("[inputs] mask"), "{e}");
 }
 
 #[test]

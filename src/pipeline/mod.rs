@@ -6,7 +6,7 @@ pub mod new_scene;
 
 pub use load::{edit_scene_file, load_scene, resolve, save_new_scene, scene_from_toml_str};
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
@@ -169,21 +169,14 @@ pub fn prepare(scene: Scene, mask_choice: Option<&str>) -> Result<Prepared> {
 }
 
 /// `prepare` with options from the command line or the app.
-pub fn prepare_with(mut scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
+pub fn prepare_with(scene: Scene, mask_choice: Option<&str>, options: &PrepareOptions) -> Result<Prepared> {
     let started = Instant::now();
     let (mask_name, mask_path) = scene.mask_path(mask_choice)?;
     if is_photo_mask(&mask_name) {
         // The mask from the photos is in the frame's pixels, white where shadow.
         let input = photo_input(&scene, &mask_name)?;
         let photo = photo_mask_from(&scene, &input)?;
-        scene.inputs.mask_region = None;
-        let options = PrepareOptions { polarity: PolarityChoice::White };
-        let field = input.photo_field;
-        let image = MaskImage { gray: photo.binary, fraction: Some(photo.soft) };
-        let mut prepared = prepare_gray(scene, mask_name, mask_path, field, image, &options, started)?;
-        prepared.selection_thesis.photo = Some(photo.report.clone());
-        prepared.selection_umbra.photo = Some(photo.report);
-        return Ok(prepared);
+        return prepare_photo_mask(scene, mask_name, mask_path, input.photo_field, photo, started);
     }
     let field = match scene.inputs.masks.iter().find(|(n, _)| *n == mask_name) {
         Some((n, _)) if mask_choice.is_some() => format!("inputs.masks.{n}"),
@@ -271,10 +264,28 @@ pub fn photo_mask_from(scene: &Scene, input: &PhotoInput) -> Result<mask::photo:
         || input.reference.as_ref().map(|path| LinearImage::read(path, &input.reference_field, input.transfer)),
     );
     let photo = photo?;
+    let reference = reference.transpose()?;
+    let reference = reference.as_ref().zip(input.reference.as_deref());
+    photo_mask_of_images(scene, &photo, photo_path, field, reference, None).map(|(mask, _)| mask)
+}
+
+/// The shadow mask of photos already decoded (a video's frame): `photo`, named `photo_path`
+/// and `field` in messages, against the reference photo and its name (the pair route), else
+/// alone (the single route), climbing from `seed` when one is given
+/// (`mask::photo_single::extract_single_from`). With the single route, the light its contrast
+/// pointed to comes back too.
+pub fn photo_mask_of_images(
+    scene: &Scene,
+    photo: &LinearImage,
+    photo_path: &Path,
+    field: &str,
+    reference: Option<(&LinearImage, &Path)>,
+    seed: Option<DVec3>,
+) -> Result<(mask::photo::PhotoMask, Option<mask::photo_single::ContrastLight>)> {
     let camera = &scene.camera;
     if (photo.width, photo.height) != (camera.width, camera.height) {
         return Err(Error::input(
-            photo_path,
+            &photo_path,
             field,
             format!(
                 "the photo is {} × {} pixels but camera.image_size is {} × {}",
@@ -287,15 +298,34 @@ pub fn photo_mask_from(scene: &Scene, input: &PhotoInput) -> Result<mask::photo:
     let object = probe.object_image().to_vec();
     let widened = mask::dilate(&object, camera.width as usize, camera.height as usize, PHOTO_OBJECT_MARGIN_PX as usize);
     let margin: Vec<bool> = widened.iter().zip(&object).map(|(&w, &o)| w && !o).collect();
-    let (Some(reference_path), Some(reference)) = (&input.reference, reference) else {
+    let Some((reference, reference_path)) = reference else {
         let marker = marker_image(camera, scene.marker.size);
-        return mask::photo_single::extract_single(&photo, &object, &margin, &marker, &probe)
-            .map(|(mask, _)| mask)
+        return mask::photo_single::extract_single_from(photo, &object, &margin, &marker, &probe, seed)
+            .map(|(mask, found)| (mask, Some(found)))
             .map_err(|message| Error::input(photo_path, field, format!("{message} (the single-photo route)")));
     };
-    let reference = reference?;
-    mask::photo::extract_pair(&photo, &reference, &object, &margin)
+    mask::photo::extract_pair(photo, reference, &object, &margin)
+        .map(|mask| (mask, None))
         .map_err(|message| Error::input(photo_path, field, format!("{message} (against {})", reference_path.display())))
+}
+
+/// `prepare_with` on a mask extracted from photos (`photo_mask_of_images`), in the frame's
+/// pixels, white where shadow; `mask_path` and `field` name it in messages and the result.
+pub fn prepare_photo_mask(
+    mut scene: Scene,
+    mask_name: String,
+    mask_path: PathBuf,
+    field: String,
+    photo: mask::photo::PhotoMask,
+    started: Instant,
+) -> Result<Prepared> {
+    scene.inputs.mask_region = None;
+    let options = PrepareOptions { polarity: PolarityChoice::White };
+    let image = MaskImage { gray: photo.binary, fraction: Some(photo.soft) };
+    let mut prepared = prepare_gray(scene, mask_name, mask_path, field, image, &options, started)?;
+    prepared.selection_thesis.photo = Some(photo.report.clone());
+    prepared.selection_umbra.photo = Some(photo.report);
+    Ok(prepared)
 }
 
 /// `prepare_with` on a mask already in memory (a program's or a notebook's array): `mask_path`
@@ -622,6 +652,36 @@ pub fn run_with(
         }
     };
     with_bound(prepared, method, umbra, estimate, cancel)
+}
+
+/// umbra's method warm-started at `seed` (`search::umbra::estimate_umbra_from`, first step
+/// `step` radians) with its calibrated bound: a video's next frame, whose light is near the
+/// last one's.
+pub fn run_warm(
+    prepared: &Prepared,
+    umbra: &UmbraOptions,
+    seed: DVec3,
+    step: f64,
+    cancel: &AtomicBool,
+) -> Result<Estimate> {
+    let view = UmbraView { scorer: prepared.search_scorer(), soft: &prepared.soft, a: &prepared.a, b: &prepared.b };
+    let mut estimate = crate::search::umbra::estimate_umbra_from(&[view], umbra, seed, step, cancel)?;
+    // The bound's features sweep rays round the answer; their region is the frame's region
+    // (one sweep, not two as `with_bound` does for a still frame).
+    let light = estimate.result.light;
+    let (mut features, evaluations, region) = bound::features_with_region(
+        &prepared.scorer,
+        &prepared.soft,
+        &prepared.mask.pixels,
+        light,
+        estimate.initial.light,
+    );
+    features.answer_offset_deg = 0.0;
+    let model = bound::BoundModel::bundled().for_method(Method::Umbra);
+    let mut b = bound::bound(model, features, light, &declared_for_bound(&prepared.scene));
+    b.report.evaluations = evaluations;
+    estimate.uncertainty = Some(region.with_bound(b));
+    Ok(estimate)
 }
 
 /// What the scene declares that the calibrated bound adds: the object's size tolerance and a

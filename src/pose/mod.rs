@@ -247,6 +247,35 @@ pub fn solve_scene_pose_with_warnings(p: &PoseInputs) -> Result<(PoseReport, Vec
             (m, if found.len() == 1 { "only marker".to_string() } else { format!("largest of {}", found.len()) })
         }
     };
+    let report = detected_pose(p, chosen, chosen_by, markers_found, &frame_name)?;
+    // Only where the scene named no family: a named family was searched alone, so no other
+    // family's read can share the chosen square.
+    let warnings: Vec<Warning> = match (&p.marker.family, &p.marker.pattern) {
+        (None, None) => family_ambiguity(chosen, &found, detect::DEFAULT_FAMILIES).into_iter().collect(),
+        _ => Vec::new(),
+    };
+    Ok((report, warnings))
+}
+
+/// The pose report of the marker `chosen` among those found in the frame `frame_name` (how it
+/// was chosen, and the markers found, reported as given): its corners in the scene's marker
+/// orientation, the pose solved from them and its uncertainty from the refined edges. A video's
+/// tracker calls this for every frame.
+pub fn detected_pose(
+    p: &PoseInputs,
+    chosen: &detect::Detected,
+    chosen_by: String,
+    markers_found: Vec<FoundMarker>,
+    frame_name: &str,
+) -> Result<PoseReport> {
+    let file = p.scene_file;
+    let size = p.marker.size;
+    let in_frame = |c: &DVec2| {
+        c.x >= EDGE_MARGIN_PX
+            && c.y >= EDGE_MARGIN_PX
+            && c.x <= f64::from(p.width) - EDGE_MARGIN_PX
+            && c.y <= f64::from(p.height) - EDGE_MARGIN_PX
+    };
     let corners = chosen.corners();
     let label = match &p.marker.pattern {
         Some(spec) => format!("{} pattern {}", chosen.family, spec.name),
@@ -275,14 +304,9 @@ pub fn solve_scene_pose_with_warnings(p: &PoseInputs) -> Result<(PoseReport, Vec
     let lines = chosen.lines.map(|l| -> [refine::EdgeLine; 4] { std::array::from_fn(|i| l[(i + turn) % 4]) });
     let pose = pose_from_corners(&p.k, p.distortion, size, &corners)
         .map_err(|e| Error::input(file, p.frame_field, format!("{frame_name}: marker {label}: {e}")))?;
-    let (r, t, err, alt) = to_report(&pose);
+    let (r, t, err, alt) =
+        (crate::base::mat3_rows(pose.r), pose.t.to_array(), pose.reprojection_error_px, pose.alternative_error_px);
     let sigma = lines.as_ref().and_then(|lines| uncertainty::from_lines(&p.k, p.distortion, size, lines));
-    // Only where the scene named no family: a named family was searched alone, so no other
-    // family's read can share the chosen square.
-    let warnings: Vec<Warning> = match (&p.marker.family, &p.marker.pattern) {
-        (None, None) => family_ambiguity(chosen, &found, detect::DEFAULT_FAMILIES).into_iter().collect(),
-        _ => Vec::new(),
-    };
     let report = PoseReport {
         source: PoseSource::Detected,
         r,
@@ -303,7 +327,7 @@ pub fn solve_scene_pose_with_warnings(p: &PoseInputs) -> Result<(PoseReport, Vec
         pattern: p.marker.pattern.as_ref().map(|s| s.name.clone()),
         pattern_confidence: p.marker.pattern.as_ref().map(|_| f64::from(chosen.decision_margin)),
     };
-    Ok((report, warnings))
+    Ok(report)
 }
 
 /// [`code::MARKER_FAMILY_AMBIGUOUS`] when a tag of another family than `chosen`'s was read on

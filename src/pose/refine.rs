@@ -50,7 +50,11 @@ impl GrayF {
     /// The frame's luminance in linear light, scaled to 0–255: each channel decoded with
     /// `transfer`, then weighted as Rec. 709 / sRGB luminance.
     pub fn from_image(img: &image::DynamicImage, transfer: Transfer) -> GrayF {
-        let linear = LinearImage::from_image(img, transfer);
+        GrayF::from_linear(&LinearImage::from_image(img, transfer))
+    }
+
+    /// The luminance of a frame already in linear light, scaled to 0–255 (as [`GrayF::from_image`]).
+    pub fn from_linear(linear: &LinearImage) -> GrayF {
         let data = linear.pixels.iter().map(|p| 255.0 * (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2])).collect();
         GrayF { width: linear.width as usize, height: linear.height as usize, data }
     }

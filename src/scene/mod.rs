@@ -245,7 +245,10 @@ impl ParsedScene {
         )?;
         let marker = validate_marker(table.marker.as_ref().ok_or_else(|| missing("marker"))?, path)?;
         let object = ObjectSpec::from_table(table.object.as_ref().ok_or_else(|| missing("object"))?, path, &dir)?;
-        let inputs = validate_inputs(table.inputs.as_ref().ok_or_else(|| missing("inputs"))?, path, &dir)?;
+        // Every key of [inputs] is optional, and so is the section: a stream's scene (umbra live)
+        // has no frame or mask of its own.
+        let no_inputs = file::InputsTable::default();
+        let inputs = validate_inputs(table.inputs.as_ref().unwrap_or(&no_inputs), path, &dir)?;
         if let Some((r, t)) = spec.pose {
             check_pose(&camera::Camera { k: spec.k, width: spec.width, height: spec.height, r, t }, path, "camera.t")?;
         }

@@ -253,6 +253,20 @@ pub fn features(
     light: DVec3,
     initial: DVec3,
 ) -> (BoundFeatures, u64) {
+    let (features, evaluations, _) = features_with_region(scorer, soft, mask, light, initial);
+    (features, evaluations)
+}
+
+/// [`features`], and the region of directions within `SLOPE_TOLERANCE` of the score at
+/// `light` that the slope features are measured on (a stream's frame reports it as its region,
+/// instead of sweeping the rays a second time for the near-best region).
+pub fn features_with_region(
+    scorer: &CpuScorer,
+    soft: &SoftScorer,
+    mask: &[bool],
+    light: DVec3,
+    initial: DVec3,
+) -> (BoundFeatures, u64, Uncertainty) {
     let f = continuous_score(soft);
     let score = f(light);
     let slope: Uncertainty = near_best_region(&f, light, score, SLOPE_TOLERANCE);
@@ -282,6 +296,7 @@ pub fn features(
             answer_offset_deg: 0.0,
         },
         slope.evaluations + 1,
+        slope,
     )
 }
 

@@ -403,3 +403,75 @@ pub fn estimate_umbra(
         uncertainty: Some(region),
     })
 }
+
+/// umbra's method warm-started at `seed` (a video's predicted light): no candidates and no
+/// global stage, the local optimizer from the seed with a first step of `step` radians, then
+/// the plateau centre as in [`estimate_umbra`]; no near-best region (`uncertainty` is None). The initial estimate
+/// is the seed itself, so the answer is never worse than the prediction on the method's score.
+/// For frames whose light is known to be near the seed; a caller that doubts it runs
+/// [`estimate_umbra`].
+pub fn estimate_umbra_from(
+    views: &[UmbraView],
+    options: &UmbraOptions,
+    seed: DVec3,
+    step: f64,
+    cancel: &AtomicBool,
+) -> Result<Estimate> {
+    let started = Instant::now();
+    let Some(first) = views.first() else {
+        return Err(Error::input("command line", "views", "no view to estimate from"));
+    };
+    if !(seed.is_finite() && seed.z > 1e-9) {
+        return Err(Error::input("command line", "seed", "the warm start lies below the horizon"));
+    }
+    let seed = seed.normalize();
+    let combine = options.combine;
+    let f = |v: DVec3| combined(views, combine, v);
+    let initial = ScoredLight { light: seed, counts: first.scorer.score_batch(&[seed])?[0] };
+    // The simplex stops at a hundred-thousandth of a degree's size (2e-7 rad), a fraction of
+    // what a frame's pixels can tell, with one restart on its answer.
+    let (mut light, mut score, mut evaluations, _) = nelder_mead(&f, seed, step, 2e-7, WARM_MAX_EVALS);
+    let (again, again_score, more, _) = nelder_mead(&f, light, (step * 0.05).max(2e-5), 2e-7, WARM_MAX_EVALS / 2);
+    evaluations += more + 1;
+    if again_score > score {
+        (light, score) = (again, again_score);
+    }
+    if options.plateau {
+        let mut alpha = 0.2f64.to_radians();
+        for _ in 0..2 {
+            if cancel.load(Ordering::Relaxed) {
+                return Err(Error::Cancelled);
+            }
+            let (m, n) = options.plateau_samples;
+            let (center, radius, evals) = plateau_center(views, combine, light, alpha, m.max(1), n.max(1))?;
+            evaluations += evals;
+            light = center;
+            alpha = (3.0 * radius).max(alpha / 20.0);
+        }
+        score = f(light);
+    }
+    // Never worse than the prediction on the method's own score.
+    if f(seed) > score {
+        light = seed;
+    }
+    evaluations += 2;
+    if cancel.load(Ordering::Relaxed) {
+        return Err(Error::Cancelled);
+    }
+    let counts = first.scorer.score_batch(&[light])?[0];
+    evaluations += 1;
+    // No near-best region: a stream's frame takes its bound's own (`pipeline::run_warm`).
+    Ok(Estimate {
+        result: ScoredLight { light, counts },
+        initial,
+        caps: Vec::new(),
+        candidates: 0,
+        evaluations,
+        seconds_candidates: 0.0,
+        seconds_refine: started.elapsed().as_secs_f64(),
+        uncertainty: None,
+    })
+}
+
+/// The warm start's simplex stops after this many evaluations (its restart after half as many).
+const WARM_MAX_EVALS: usize = 200;

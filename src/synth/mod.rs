@@ -40,7 +40,9 @@
 //! - `errors`, `ground`, `marker`: the error models of the estimated masks, the grounds, the
 //!   tag36h11 marker;
 //! - `photos`: the photo variants of `--photos` (exposure, noise, JPEG, a nudged tripod, another
-//!   shadow, a sun disk, …), each a documented model applied to the rendered frames.
+//!   shadow, a sun disk, …), each a documented model applied to the rendered frames;
+//! - `sequence`: a stream's frames instead of a set (`--sequence`): a camera path round the
+//!   marker, a light path, the truth per frame.
 //!
 //! Everything public is re-exported here: users name `synth::X`.
 
@@ -48,6 +50,7 @@ pub mod errors;
 pub mod ground;
 pub mod marker;
 pub mod photos;
+pub mod sequence;
 
 mod checks;
 mod draw;

@@ -1,0 +1,475 @@
+//! The light's track over a stream: a Kalman filter on the sphere that weighs each frame's
+//! estimate by its calibrated bound.
+//!
+//! The state is a direction and its angular velocity, kept in the tangent plane of the current
+//! direction (a constant-velocity model, so a slow drift — the sun over minutes, a lamp carried
+//! slowly — is followed without lag, and a steady light has zero velocity). The covariance is
+//! isotropic: one 2 × 2 matrix over (angle, angular rate) serves both tangent axes, because a
+//! frame's bound is a radius, not an ellipse.
+//!
+//! A frame's estimate with 90 % radius r is a measurement of standard deviation r / 2.146 per
+//! axis (for an isotropic 2D Gaussian, P(|e| < r) = 1 − exp(−r² / 2σ²) = 0.9 at r = 2.146 σ).
+//! An estimate too far from the prediction for both bounds (the χ² test with 2 degrees of
+//! freedom) is held back, not used: one bad frame (a hand over the shadow, a blur) moves
+//! nothing. When [`CHANGE_FRAMES`] estimates in a row are held back and agree with each other,
+//! the light has changed (a cloud, a lamp switched on): the track restarts from them, and that
+//! frame says `changed`.
+//!
+//! The filtered bound is not the filter's covariance alone. Frames of one view share their
+//! errors (the same mask bias, the same pose bias frame after frame), which averaging does not
+//! remove; the bound adds [`SHARED_ERROR_FRACTION`] of the recent frames' own variance, so it
+//! never claims more than the frames can give.
+
+use glam::DVec3;
+
+/// σ = r90 / this, for an isotropic 2D Gaussian.
+pub const R90_PER_SIGMA: f64 = 2.145966026289347;
+
+/// χ² with 2 degrees of freedom at 99.9 %: an estimate this many squared standard deviations
+/// from the prediction is held back.
+pub const GATE_CHI2: f64 = 13.8155;
+
+/// Held-back estimates in a row that agree with each other mean the light changed.
+pub const CHANGE_FRAMES: usize = 3;
+
+/// The fraction of the frames' own variance that frames of one view share (see the module's
+/// comment); measured on `umbra synth --sequence` orbits (docs/measurements.md).
+pub const SHARED_ERROR_FRACTION: f64 = 0.25;
+
+/// Recent frames whose variance the shared part and the scale are taken from.
+const RECENT: usize = 30;
+
+/// The scale's prior, in frames at 1 (the reported bounds taken as they are until the frames
+/// say otherwise), and its limits: the frames may show the reports 30 times too wide (a scale
+/// of 1/900 on the variance), or twice too narrow.
+const PRIOR_FRAMES: f64 = 3.0;
+const MIN_SCALE: f64 = 1.0 / 900.0;
+const MAX_SCALE: f64 = 4.0;
+
+/// The filter's tuning.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FilterOptions {
+    /// Random acceleration of the light, radians per frame² (its spectral density): small, so a
+    /// steady light's track does not jitter with each frame's noise.
+    pub acceleration_rad: f64,
+    /// Growth of the light's standard deviation over one frame without an estimate (the marker
+    /// out of view), radians: after n frames unseen the bound has grown by about √n times this.
+    pub lost_growth_rad: f64,
+}
+
+impl Default for FilterOptions {
+    fn default() -> Self {
+        FilterOptions { acceleration_rad: 0.0005f64.to_radians(), lost_growth_rad: 0.25f64.to_radians() }
+    }
+}
+
+/// What the filter says after a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Filtered {
+    /// Toward the light, unit, marker frame.
+    pub light: DVec3,
+    /// 90 % bound on its error, degrees.
+    pub radius90_deg: f64,
+    /// The light changed at this frame (the track restarted).
+    pub changed: bool,
+    /// This frame's estimate was held back as an outlier (or, during a change, as not yet
+    /// confirmed).
+    pub rejected: bool,
+}
+
+/// A frame's estimate as the filter takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    pub light: DVec3,
+    pub radius90_deg: f64,
+}
+
+/// The track.
+#[derive(Debug, Clone)]
+pub struct LightFilter {
+    options: FilterOptions,
+    state: Option<State>,
+    /// Estimates held back in a row, newest last.
+    held: Vec<Measurement>,
+    /// Variances (rad²) of the recent frames' estimates that were used, as reported.
+    recent: Vec<f64>,
+    /// The recent frames' innovations over their reported variance (see [`LightFilter::scale`]).
+    spread: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct State {
+    light: DVec3,
+    /// Angular velocity, in the tangent plane of `light`, radians per frame.
+    velocity: DVec3,
+    /// Covariance over (angle, rate) per tangent axis: [[pp, pv], [pv, vv]].
+    p: [[f64; 2]; 2],
+}
+
+impl LightFilter {
+    pub fn new(options: FilterOptions) -> LightFilter {
+        LightFilter { options, state: None, held: Vec::new(), recent: Vec::new(), spread: Vec::new() }
+    }
+
+    /// The track so far (None before the first estimate).
+    pub fn current(&self) -> Option<Filtered> {
+        self.state.map(|s| self.report(&s, false, false))
+    }
+
+    /// Forgets the track: the next estimate starts it anew.
+    pub fn reset(&mut self) {
+        self.state = None;
+        self.held.clear();
+        self.recent.clear();
+        self.spread.clear();
+    }
+
+    /// How much the frames' reported variances overstate (below 1) or understate (above 1)
+    /// what they scatter by: the mean, over the recent accepted frames, of the innovation's
+    /// variance per axis beyond the prediction's own, divided by the frame's reported variance
+    /// (covariance matching, Mehra 1972), with a prior of [`PRIOR_FRAMES`] frames at 1 that fades over the first `RECENT` frames. A
+    /// calibrated bound holds its 90 % on average over many scenes; one stream's frames, all
+    /// of one scene, can be much better (or worse) than that average, and their scatter says
+    /// by how much.
+    pub fn scale(&self) -> f64 {
+        // The prior fades as the frames come: gone once `RECENT` frames have been seen.
+        let n = self.spread.len() as f64;
+        let prior = PRIOR_FRAMES * (1.0 - n / RECENT as f64).max(0.0);
+        if n + prior <= 0.0 {
+            return 1.0;
+        }
+        ((self.spread.iter().sum::<f64>() + prior) / (n + prior)).clamp(MIN_SCALE, MAX_SCALE)
+    }
+
+    /// A frame's variance per axis as the filter uses it, radians².
+    fn variance(&self, m: Measurement) -> f64 {
+        sigma(m).powi(2) * self.scale()
+    }
+
+    /// The predicted light for the next frame, `frames` after the last one (a warm start).
+    pub fn predict_light(&self, frames: f64) -> Option<DVec3> {
+        self.state.map(|s| advance(s.light, s.velocity * frames))
+    }
+
+    /// Moves the track on by `frames` frames (more than one when frames were dropped) and
+    /// takes this frame's estimate, if there is one. Returns the track after it, None while
+    /// there is none.
+    pub fn step(&mut self, frames: f64, measured: Option<Measurement>) -> Option<Filtered> {
+        let frames = if frames.is_finite() && frames > 0.0 { frames } else { 1.0 };
+        let Some(mut s) = self.state else {
+            let m = measured.filter(|m| valid(m))?;
+            let state = start(m, self.variance(m));
+            self.state = Some(state);
+            self.remember(m);
+            return Some(self.report(&state, false, false));
+        };
+        self.predict(&mut s, frames, measured.is_none());
+        let Some(m) = measured.filter(|m| valid(m)) else {
+            self.state = Some(s);
+            return Some(self.report(&s, false, false));
+        };
+        let r = self.variance(m);
+        let innovation = tangent(s.light, m.light);
+        let spread = s.p[0][0] + r;
+        if innovation.length_squared() / spread > GATE_CHI2 {
+            self.held.push(m);
+            let scale = self.scale();
+            if self.held.len() >= CHANGE_FRAMES && agree(&self.held[self.held.len() - CHANGE_FRAMES..], scale) {
+                let newest = self.held[self.held.len() - CHANGE_FRAMES..].to_vec();
+                let last = *newest.last().expect("CHANGE_FRAMES ≥ 1");
+                let mut state = start(last, self.variance(last));
+                // The held estimates agree: their mean is the new light, known as well as they
+                // are together.
+                let mean = newest.iter().map(|m| m.light / self.variance(*m)).sum::<DVec3>();
+                state.light = mean.normalize();
+                state.p[0][0] = 1.0 / newest.iter().map(|m| 1.0 / self.variance(*m)).sum::<f64>();
+                self.held.clear();
+                self.recent.clear();
+                newest.iter().for_each(|m| self.remember(*m));
+                self.state = Some(state);
+                return Some(self.report(&state, true, false));
+            }
+            self.state = Some(s);
+            return Some(self.report(&s, false, true));
+        }
+        self.held.clear();
+        // What this frame's scatter says of the reported variances (per axis: half the squared
+        // innovation, less the prediction's own share).
+        let excess = (innovation.length_squared() / 2.0 - s.p[0][0]).max(0.0) / sigma(m).powi(2);
+        self.spread.push(excess.min(MAX_SCALE * 4.0));
+        if self.spread.len() > RECENT {
+            self.spread.remove(0);
+        }
+        let (k_angle, k_rate) = (s.p[0][0] / spread, s.p[1][0] / spread);
+        s.light = advance(s.light, innovation * k_angle);
+        s.velocity = along(s.light, s.velocity + innovation * k_rate);
+        let p = s.p;
+        s.p = [
+            [(1.0 - k_angle) * p[0][0], (1.0 - k_angle) * p[0][1]],
+            [p[1][0] - k_rate * p[0][0], p[1][1] - k_rate * p[0][1]],
+        ];
+        self.remember(m);
+        self.state = Some(s);
+        Some(self.report(&s, false, false))
+    }
+
+    fn predict(&self, s: &mut State, frames: f64, lost: bool) {
+        let dt = frames;
+        // Nothing seen: the light is held where it was last seen (a rate measured over a few
+        // frames is no ground to move it blind); its bound grows instead.
+        if !lost {
+            s.light = advance(s.light, s.velocity * dt);
+            s.velocity = along(s.light, s.velocity);
+        }
+        let [[pp, pv], [_, vv]] = s.p;
+        let q = self.options.acceleration_rad.powi(2);
+        let mut p = [
+            [pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(3) / 3.0, pv + dt * vv + q * dt * dt / 2.0],
+            [0.0, vv + q * dt],
+        ];
+        p[1][0] = p[0][1];
+        if lost {
+            // Nothing seen: the light may have moved in any way; the bound grows steadily.
+            // A random walk: the variance grows with the frames unseen, the bound as their root.
+            p[0][0] += self.options.lost_growth_rad.powi(2) * dt;
+        }
+        s.p = p;
+    }
+
+    fn remember(&mut self, m: Measurement) {
+        self.recent.push(sigma(m).powi(2));
+        if self.recent.len() > RECENT {
+            self.recent.remove(0);
+        }
+    }
+
+    fn report(&self, s: &State, changed: bool, rejected: bool) -> Filtered {
+        let shared = if self.recent.is_empty() {
+            0.0
+        } else {
+            SHARED_ERROR_FRACTION * self.scale() * self.recent.iter().sum::<f64>() / self.recent.len() as f64
+        };
+        let sigma = (s.p[0][0] + shared).max(0.0).sqrt();
+        Filtered { light: s.light, radius90_deg: (sigma * R90_PER_SIGMA).to_degrees(), changed, rejected }
+    }
+}
+
+fn valid(m: &Measurement) -> bool {
+    m.light.is_finite() && m.light.length() > 0.5 && m.radius90_deg.is_finite() && m.radius90_deg > 0.0
+}
+
+/// Per-axis standard deviation of an estimate, radians (a floor of 0.01° keeps a bound of zero
+/// from fixing the track for ever).
+fn sigma(m: Measurement) -> f64 {
+    (m.radius90_deg.max(0.01) / R90_PER_SIGMA).to_radians()
+}
+
+fn start(m: Measurement, r: f64) -> State {
+    // The rate is unknown at the start: as much as a bound's worth per frame.
+    State { light: m.light.normalize(), velocity: DVec3::ZERO, p: [[r, 0.0], [0.0, r]] }
+}
+
+/// Whether estimates agree with each other: every one within the gate of their mean (their
+/// variances times `scale`).
+fn agree(ms: &[Measurement], scale: f64) -> bool {
+    let mean = ms.iter().map(|m| m.light.normalize()).sum::<DVec3>().normalize();
+    ms.iter().all(|m| tangent(mean, m.light).length_squared() / (2.0 * scale * sigma(*m).powi(2)) <= GATE_CHI2)
+}
+
+/// The tangent vector at `from` pointing to `to`, of length the angle between them (the
+/// sphere's logarithm map).
+fn tangent(from: DVec3, to: DVec3) -> DVec3 {
+    let to = to.normalize();
+    let along = to - from * from.dot(to);
+    let angle = from.dot(to).clamp(-1.0, 1.0).acos();
+    let length = along.length();
+    if length < 1e-15 {
+        DVec3::ZERO
+    } else {
+        along * (angle / length)
+    }
+}
+
+/// `from` moved along the tangent vector `by` (the sphere's exponential map).
+fn advance(from: DVec3, by: DVec3) -> DVec3 {
+    let angle = by.length();
+    if angle < 1e-15 {
+        return from;
+    }
+    (from * angle.cos() + by / angle * angle.sin()).normalize()
+}
+
+/// `v` carried into the tangent plane at `at`, keeping its length (a small step's transport).
+fn along(at: DVec3, v: DVec3) -> DVec3 {
+    let projected = v - at * at.dot(v);
+    let length = projected.length();
+    if length < 1e-15 {
+        DVec3::ZERO
+    } else {
+        projected * (v.length() / length)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::base::SplitMix64;
+
+    fn from_deg(az: f64, el: f64) -> DVec3 {
+        let (a, e) = (az.to_radians(), el.to_radians());
+        DVec3::new(e.cos() * a.cos(), e.cos() * a.sin(), e.sin())
+    }
+
+    /// An estimate of `truth` with a Gaussian error of 90 % radius `r90` degrees.
+    fn noisy(truth: DVec3, r90: f64, rng: &mut SplitMix64) -> Measurement {
+        let (u, v) = truth.any_orthonormal_pair();
+        let s = (r90 / R90_PER_SIGMA).to_radians();
+        let e = u * rng.normal() * s + v * rng.normal() * s;
+        Measurement { light: advance(truth, e), radius90_deg: r90 }
+    }
+
+    fn deg(a: DVec3, b: DVec3) -> f64 {
+        a.angle_between(b).to_degrees()
+    }
+
+    #[test]
+    fn a_steady_light_converges_without_jitter_and_its_bound_holds() {
+        let truth = from_deg(35.0, 42.0);
+        let mut rng = SplitMix64::new(7);
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut outputs = Vec::new();
+        for _ in 0..200 {
+            outputs.push(filter.step(1.0, Some(noisy(truth, 0.6, &mut rng))).unwrap());
+        }
+        let settled = &outputs[100..];
+        let error = settled.iter().map(|f| deg(f.light, truth)).sum::<f64>() / settled.len() as f64;
+        let jitter = settled.windows(2).map(|w| deg(w[0].light, w[1].light)).sum::<f64>() / (settled.len() - 1) as f64;
+        assert!(error < 0.15, "mean error {error}° over the settled frames");
+        assert!(jitter < 0.04, "frame-to-frame jitter {jitter}°");
+        let held = settled.iter().filter(|f| deg(f.light, truth) <= f.radius90_deg).count();
+        assert!(held as f64 / settled.len() as f64 >= 0.9, "the bound held the truth in {held} of {}", settled.len());
+        // The bound is narrower than one frame's: the filter did average.
+        assert!(settled[50].radius90_deg < 0.6 * 0.7, "{}", settled[50].radius90_deg);
+        assert!(settled.iter().all(|f| !f.changed));
+    }
+
+    #[test]
+    fn one_wild_frame_moves_nothing() {
+        let truth = from_deg(120.0, 30.0);
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut rng = SplitMix64::new(3);
+        for _ in 0..30 {
+            filter.step(1.0, Some(noisy(truth, 0.5, &mut rng)));
+        }
+        let before = filter.current().unwrap().light;
+        let wild = Measurement { light: from_deg(160.0, 55.0), radius90_deg: 0.5 };
+        let after = filter.step(1.0, Some(wild)).unwrap();
+        assert!(after.rejected && !after.changed);
+        assert!(deg(after.light, before) < 0.01, "moved {}°", deg(after.light, before));
+        // Two wild frames that disagree with each other are no change either.
+        let other = Measurement { light: from_deg(60.0, 20.0), radius90_deg: 0.5 };
+        let after = filter.step(1.0, Some(other)).unwrap();
+        assert!(after.rejected && !after.changed);
+        let back = filter.step(1.0, Some(noisy(truth, 0.5, &mut rng))).unwrap();
+        assert!(!back.rejected && deg(back.light, truth) < 0.3);
+    }
+
+    #[test]
+    fn a_sudden_change_is_followed_within_five_frames() {
+        let (old, new) = (from_deg(35.0, 42.0), from_deg(80.0, 60.0));
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut rng = SplitMix64::new(11);
+        for _ in 0..40 {
+            filter.step(1.0, Some(noisy(old, 0.5, &mut rng)));
+        }
+        let mut followed_at = None;
+        for k in 0..10 {
+            let f = filter.step(1.0, Some(noisy(new, 0.5, &mut rng))).unwrap();
+            if followed_at.is_none() && deg(f.light, new) < 1.0 {
+                assert!(f.changed, "the frame that restarts the track says so");
+                followed_at = Some(k + 1);
+            }
+        }
+        let frames = followed_at.expect("the change was never followed");
+        assert!(frames <= 5, "followed after {frames} frames");
+        assert!(deg(filter.current().unwrap().light, new) < 0.3);
+    }
+
+    #[test]
+    fn a_slow_drift_is_followed_without_lag() {
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut rng = SplitMix64::new(5);
+        let truth = |k: usize| from_deg(30.0 + 0.05 * k as f64, 40.0);
+        let mut errors = Vec::new();
+        for k in 0..400 {
+            let f = filter.step(1.0, Some(noisy(truth(k), 0.5, &mut rng))).unwrap();
+            assert!(!f.changed, "a drift of 0.05° a frame is not a change (frame {k})");
+            if k >= 200 {
+                errors.push(deg(f.light, truth(k)));
+            }
+        }
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        assert!(mean < 0.2, "mean error {mean}° while drifting 0.05° a frame");
+    }
+
+    #[test]
+    fn without_estimates_the_light_is_held_and_its_bound_grows() {
+        let truth = from_deg(200.0, 50.0);
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut rng = SplitMix64::new(9);
+        assert!(filter.step(1.0, None).is_none(), "no track before the first estimate");
+        for _ in 0..30 {
+            filter.step(1.0, Some(noisy(truth, 0.5, &mut rng)));
+        }
+        let seen = filter.current().unwrap();
+        let mut last = seen.radius90_deg;
+        for _ in 0..10 {
+            let f = filter.step(1.0, None).unwrap();
+            assert!(f.radius90_deg > last, "the bound grows while nothing is seen");
+            assert!(deg(f.light, seen.light) < 0.05, "the light is held");
+            last = f.radius90_deg;
+        }
+        // Dropped frames count: five frames at once grow it as five.
+        let mut a = filter.clone();
+        let mut b = filter.clone();
+        let once = a.step(5.0, None).unwrap().radius90_deg;
+        let mut stepwise = 0.0;
+        for _ in 0..5 {
+            stepwise = b.step(1.0, None).unwrap().radius90_deg;
+        }
+        assert!((once - stepwise).abs() < 0.05 * stepwise, "{once} against {stepwise}");
+    }
+
+    #[test]
+    fn bounds_reported_too_wide_are_scaled_to_the_frames_scatter() {
+        let truth = from_deg(300.0, 35.0);
+        let mut rng = SplitMix64::new(21);
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut outputs = Vec::new();
+        for _ in 0..150 {
+            // Frames good to 0.4° (90 %) that report 8°.
+            let m = Measurement { radius90_deg: 8.0, ..noisy(truth, 0.4, &mut rng) };
+            outputs.push(filter.step(1.0, Some(m)).unwrap());
+        }
+        let settled = &outputs[60..];
+        assert!(filter.scale() < 0.05, "scale {}", filter.scale());
+        let widest = settled.iter().map(|f| f.radius90_deg).fold(0.0, f64::max);
+        assert!(widest < 1.0, "the filtered bound stays at {widest}° for frames good to 0.4°");
+        let held = settled.iter().filter(|f| deg(f.light, truth) <= f.radius90_deg).count();
+        assert!(held as f64 >= 0.9 * settled.len() as f64, "held {held} of {}", settled.len());
+        // A wild frame is now far outside the frames' own scatter, and held back.
+        let wild = Measurement { light: from_deg(303.0, 36.0), radius90_deg: 8.0 };
+        assert!(filter.step(1.0, Some(wild)).unwrap().rejected);
+    }
+
+    #[test]
+    fn invalid_estimates_are_ignored() {
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let nan = Measurement { light: DVec3::new(f64::NAN, 0.0, 1.0), radius90_deg: 1.0 };
+        assert!(filter.step(1.0, Some(nan)).is_none());
+        let zero_bound = Measurement { light: DVec3::Z, radius90_deg: 0.0 };
+        assert!(filter.step(1.0, Some(zero_bound)).is_none());
+        let ok = filter.step(f64::NAN, Some(Measurement { light: DVec3::Z, radius90_deg: 1.0 })).unwrap();
+        assert!(ok.light.is_finite());
+    }
+}
