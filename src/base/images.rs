@@ -237,17 +237,15 @@ impl LinearImage {
     pub fn from_image(image: &DynamicImage, transfer: Transfer) -> LinearImage {
         // 8-bit images take a table: 256 values instead of a power per pixel and channel.
         if image.color().bytes_per_pixel() / image.color().channel_count() == 1 {
-            let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
-            let rgb = image.to_rgb8();
-            let pixels = rgb.pixels().map(|p| p.0.map(|v| table[v as usize])).collect();
-            return LinearImage { width: rgb.width(), height: rgb.height(), pixels };
+            return LinearImage::from_rgb(&image.to_rgb8(), transfer);
         }
         let rgb = image.to_rgb32f();
         let pixels = rgb.pixels().map(|p| p.0.map(|v| transfer.to_linear(v))).collect();
         LinearImage { width: rgb.width(), height: rgb.height(), pixels }
     }
 
-    /// An 8-bit RGB image (a video's frame) decoded with `transfer`.
+    /// An 8-bit RGB image (a video's frame) decoded with `transfer`, through a table of the 256
+    /// values.
     pub fn from_rgb(image: &image::RgbImage, transfer: Transfer) -> LinearImage {
         let table: Vec<f32> = (0..256).map(|i| transfer.to_linear(i as f32 / 255.0)).collect();
         let pixels = image.pixels().map(|p| p.0.map(|v| table[v as usize])).collect();

@@ -320,12 +320,12 @@ impl LiveEstimator {
     ) -> Result<(Estimate, &'static str)> {
         if let Some(seed) = seed {
             let evidence_started = Instant::now();
-            let (prepared, global) = self.evidence(scene.clone(), frame, linear, frame_name, Some(seed))?;
+            let (prepared, left_seed) = self.evidence(scene.clone(), frame, linear, frame_name, Some(seed))?;
             times.evidence += ms(evidence_started);
-            let search_started = Instant::now();
-            // The evidence's own search already left the seed (the shadow was not near it): the
-            // whole sky for this frame.
-            if !global {
+            // The single route found no shadow near the seed: the whole frame and sky below
+            // (the seeded evidence is cut to the seed's neighbourhood).
+            if !left_seed {
+                let search_started = Instant::now();
                 let estimate = pipeline::run_warm(&prepared, &self.umbra, seed, WARM_STEP_DEG.to_radians(), cancel)?;
                 times.search += ms(search_started);
                 // The local optimum stayed near the prediction: the frame agrees with it. (The
@@ -335,10 +335,6 @@ impl LiveEstimator {
                 if moved <= DISAGREEMENT_DEG {
                     return Ok((estimate, "warm"));
                 }
-            } else {
-                let estimate = self.global(&prepared, cancel)?;
-                times.search += ms(search_started);
-                return Ok((estimate, "global"));
             }
         }
         let evidence_started = Instant::now();

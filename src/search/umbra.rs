@@ -253,6 +253,30 @@ fn plateau_center(
     Ok((mid, radius, (samples.len() * views.len()) as u64))
 }
 
+/// `light` moved to the centre of its plateau of highest integer IoU: two zooming caps of
+/// `options.plateau_samples`, the first 0.2° wide, the second three times the first plateau's
+/// radius. Returns the centre and the evaluations spent.
+fn plateau_refined(
+    views: &[UmbraView],
+    options: &UmbraOptions,
+    mut light: DVec3,
+    cancel: &AtomicBool,
+) -> Result<(DVec3, u64)> {
+    let (m, n) = options.plateau_samples;
+    let mut alpha = 0.2f64.to_radians();
+    let mut evaluations = 0;
+    for _ in 0..2 {
+        if cancel.load(Ordering::Relaxed) {
+            return Err(Error::Cancelled);
+        }
+        let (center, radius, evals) = plateau_center(views, options.combine, light, alpha, m.max(1), n.max(1))?;
+        evaluations += evals;
+        light = center;
+        alpha = (3.0 * radius).max(alpha / 20.0);
+    }
+    Ok((light, evaluations))
+}
+
 /// Runs umbra's method on one or more views (the first is the reference for the candidates,
 /// the initial estimate and the result's integer counts).
 pub fn estimate_umbra(
@@ -360,17 +384,9 @@ pub fn estimate_umbra(
     }
     let (mut light, mut score) = (runs[best].0, runs[best].1);
     if options.plateau {
-        let mut alpha = 0.2f64.to_radians();
-        for _ in 0..2 {
-            if cancel.load(Ordering::Relaxed) {
-                return Err(Error::Cancelled);
-            }
-            let (m, n) = options.plateau_samples;
-            let (center, radius, evals) = plateau_center(views, options.combine, light, alpha, m.max(1), n.max(1))?;
-            evaluations += evals;
-            light = center;
-            alpha = (3.0 * radius).max(alpha / 20.0);
-        }
+        let (center, evals) = plateau_refined(views, options, light, cancel)?;
+        evaluations += evals;
+        light = center;
         score = f(light);
     }
 
@@ -437,17 +453,9 @@ pub fn estimate_umbra_from(
         (light, score) = (again, again_score);
     }
     if options.plateau {
-        let mut alpha = 0.2f64.to_radians();
-        for _ in 0..2 {
-            if cancel.load(Ordering::Relaxed) {
-                return Err(Error::Cancelled);
-            }
-            let (m, n) = options.plateau_samples;
-            let (center, radius, evals) = plateau_center(views, combine, light, alpha, m.max(1), n.max(1))?;
-            evaluations += evals;
-            light = center;
-            alpha = (3.0 * radius).max(alpha / 20.0);
-        }
+        let (center, evals) = plateau_refined(views, options, light, cancel)?;
+        evaluations += evals;
+        light = center;
         score = f(light);
     }
     // Never worse than the prediction on the method's own score.
