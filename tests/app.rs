@@ -738,3 +738,69 @@ fn the_shadow_from_the_photos_can_be_chosen_as_the_mask() {
     let m = doc.prepared.mask.count() as f64;
     assert!((m - 11_219.0).abs() < 300.0, "{m} pixels");
 }
+
+/// A rendered sequence (static camera, steady sun) for the live view, with its truth.
+fn live_sequence(dir: &Path) -> (PathBuf, PathBuf, DVec3) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_umbra"))
+        .args(["synth", "seq", "--sequence", "--count", "10", "--camera-path", "static", "--seed", "3"])
+        .current_dir(dir)
+        .output()
+        .expect("runs umbra synth");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let seq = dir.join("seq");
+    let truth = std::fs::read_to_string(seq.join("truth.jsonl")).unwrap();
+    let first: serde_json::Value = serde_json::from_str(truth.lines().next().unwrap()).unwrap();
+    let l = &first["light"];
+    let light = DVec3::new(l[0].as_f64().unwrap(), l[1].as_f64().unwrap(), l[2].as_f64().unwrap());
+    (seq.join("scene.toml"), seq.join("frames"), light)
+}
+
+#[test]
+fn the_live_view_plays_a_stream_with_its_track_pauses_steps_and_records() {
+    let dir = tempfile::tempdir().unwrap();
+    let (scene, frames, truth) = live_sequence(dir.path());
+    let source = frames.display().to_string();
+    let mut h = Harness::builder()
+        .with_size(egui::Vec2::new(1440.0, 920.0))
+        .wgpu()
+        .build_eframe(move |cc| UmbraApp::new_live(cc, scene, &source, Recent::in_memory()));
+    // Paused at once: the frames come only one step at a time.
+    let notices: Vec<String> = h.state().notices.iter().map(|n| n.text.clone()).collect();
+    h.state().stream.as_ref().unwrap_or_else(|| panic!("the stream did not open: {notices:?}")).set_paused(true);
+    step_until(&mut h, "the first frames", |app| app.stream.as_ref().unwrap().processed >= 1);
+    let before = h.state().stream.as_ref().unwrap().processed;
+    for _ in 0..20 {
+        h.step();
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let paused = h.state().stream.as_ref().unwrap().processed;
+    assert!(paused <= before + 2, "paused, yet {before} → {paused} frames");
+    h.get_by_label("Step").click();
+    step_until(&mut h, "the stepped frame", |app| app.stream.as_ref().unwrap().processed > paused);
+    assert_eq!(h.state().stream.as_ref().unwrap().processed, paused + 1, "one step, one frame");
+
+    // Recording from here on, then playing to the end.
+    let rec = dir.path().join("rec");
+    h.state_mut().stream.as_mut().unwrap().start_recording(rec.clone());
+    h.get_by_label("Play").click();
+    step_until(&mut h, "the end of the stream", |app| !app.stream.as_ref().unwrap().is_running());
+    let view = h.state().stream.as_ref().unwrap();
+    assert!(view.ended.as_ref().unwrap().1.is_none(), "ended cleanly: {:?}", view.ended);
+    assert!(view.processed >= 3, "{} frames processed", view.processed);
+    let last = view.track.back().expect("a track");
+    let off = angle_between(last.filtered, truth).to_degrees();
+    assert!(off < 3.0, "the filtered light is {off}° from the truth");
+    assert!(last.radius90_deg > 0.0 && last.radius90_deg < 10.0, "bound {}", last.radius90_deg);
+    assert!(view.camera().is_some(), "the last frame's pose");
+    let (_, texture) = view.frame.as_ref().expect("the composite shown");
+    assert_eq!((texture.width, texture.height), view.size);
+    assert!(has_label_containing(&h, "latency"), "the latency is shown");
+    assert!(has_label_containing(&h, "filtered"), "the filtered light is shown");
+    // The recording is finished when the stream ends: one image per frame recorded.
+    step_until(&mut h, "the recording's end", |app| app.stream.as_ref().unwrap().recording.is_none());
+    let recorded = std::fs::read_dir(&rec).map(|d| d.count()).unwrap_or(0);
+    assert!(recorded >= 2, "{recorded} frames recorded");
+    h.state_mut().close_stream();
+    h.step();
+    assert!(h.state().stream.is_none());
+}

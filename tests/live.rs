@@ -197,3 +197,74 @@ fn a_video_cut_short_ends_with_a_message_and_the_track_so_far() {
     assert!(said.contains("cut.mp4"), "{said}");
     assert!(out_path.exists(), "the track so far is written");
 }
+
+/// `--record`: the composite of every frame (the box drawn with the filtered light, its
+/// shadow as dark as the frame's measured umbra ratio), as numbered images and as a video.
+#[test]
+fn the_composite_is_recorded_as_images_and_as_a_video() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = sequence(dir.path(), "record", "8", &["--camera-path", "static"]);
+    let rec = dir.path().join("rec");
+    let (out, got) = live(dir.path(), &seq, &["--record", rec.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert_eq!(got.len(), 8);
+    let mut names: Vec<String> =
+        std::fs::read_dir(&rec).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    names.sort();
+    assert_eq!(names, (0..8).map(|i| format!("{i:06}.png")).collect::<Vec<_>>(), "one image a frame");
+    // The synthetic shadow is 0.45 of the lit ground; the single route measures it.
+    for line in &got {
+        let r = line["umbra_ratio"].as_f64().expect("the frame's umbra ratio");
+        assert!((r - 0.45).abs() < 0.1, "frame {}: umbra ratio {r}", line["frame"]);
+    }
+    let last = got.last().unwrap();
+    assert!(last["filtered"]["light"].is_array(), "a light by the last frame");
+    let frame = image::open(seq.join("frames/000007.png")).unwrap().to_rgb8();
+    let drawn = image::open(rec.join("000007.png")).unwrap().to_rgb8();
+    assert_eq!(frame.dimensions(), drawn.dimensions());
+    // The box and its shadow are drawn over their real counterparts: some pixels change, most
+    // of the frame does not, and the changed ones are darker or the object's orange.
+    let changed: Vec<(u32, u32)> = frame
+        .enumerate_pixels()
+        .filter(|(x, y, p)| drawn.get_pixel(*x, *y) != *p)
+        .map(|(x, y, _)| (x, y))
+        .collect();
+    let n = (frame.width() * frame.height()) as usize;
+    assert!(changed.len() > 300 && changed.len() < n / 5, "{} of {n} pixels changed", changed.len());
+    assert_eq!(drawn.get_pixel(0, 0), frame.get_pixel(0, 0));
+
+    let have_ffmpeg = Command::new("ffmpeg").arg("-version").output().is_ok_and(|o| o.status.success());
+    if !have_ffmpeg {
+        assert!(std::env::var("CI").as_deref() != Ok("true"), "CI must install ffmpeg (.ci/run)");
+        println!("skipped: the video half, ffmpeg not found");
+        return;
+    }
+    let video = dir.path().join("out/rec.mp4");
+    let (out, _) = live(dir.path(), &seq, &["--record", video.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", text(&out));
+    assert!(video.exists() && !dir.path().join("out/rec.mp4.partial").exists(), "renamed when done");
+    // The video read back as a stream: its 8 frames, at the scene's size.
+    let back = dir.path().join("back.jsonl");
+    let out = umbra(
+        &[
+            "live",
+            seq.join("scene.toml").to_str().unwrap(),
+            "--source",
+            video.to_str().unwrap(),
+            "--no-window",
+            "--json-lines",
+            back.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success(), "{}", text(&out));
+    let back = lines(&back);
+    assert_eq!(back.len(), 8, "every recorded frame");
+    assert!(back.iter().all(|l| l["status"] != "refused"), "frames of the scene's size");
+    // A recording where a folder is needed but a file stands is refused before anything runs.
+    let taken = dir.path().join("taken");
+    std::fs::write(&taken, b"x").unwrap();
+    let (out, _) = live(dir.path(), &seq, &["--record", taken.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out));
+    assert!(text(&out).contains("--record"), "{}", text(&out));
+}

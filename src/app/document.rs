@@ -236,6 +236,12 @@ impl Document {
         Ok(())
     }
 
+    /// How long until the autosave is due, when one is pending.
+    pub fn autosave_due_in(&self) -> Option<Duration> {
+        let last = self.last_edit?;
+        (!self.autosaved && self.is_dirty()).then(|| AUTOSAVE_AFTER.saturating_sub(last.elapsed()))
+    }
+
     /// Writes the autosave beside the scene file once the user has paused editing.
     /// Returns the path written, if any.
     pub fn autosave_if_due(&mut self) -> Option<Result<PathBuf>> {

@@ -5,7 +5,8 @@
 //!
 //! One file per part: `document` (the open scene, undo, autosave), `worker` (the search on
 //! its own thread), `live` (what the search has reported), `viewport` (the wgpu view),
-//! `capview` and `skyplot` (the caps and the candidates), `panels` (the side panels).
+//! `capview` and `skyplot` (the caps and the candidates), `stream` (the live view of a camera
+//! or a video), `panels` (the side panels).
 
 pub mod capview;
 pub mod document;
@@ -14,6 +15,7 @@ pub mod panels;
 pub mod recent;
 pub mod samples;
 pub mod skyplot;
+pub mod stream;
 pub mod viewport;
 pub mod worker;
 
@@ -170,6 +172,15 @@ pub struct UmbraApp {
     pub viewport_rect: Option<egui::Rect>,
     /// The frame pixel under the pointer.
     pub hover_pixel: Option<glam::DVec2>,
+    /// The live view's stream, while one is open (it replaces the still frame's views).
+    pub stream: Option<stream::StreamView>,
+    /// The scene a stream is opened for when no scene document is open (`umbra live SCENE`
+    /// with a window: a stream's scene needs no frame or mask, which a document does).
+    pub stream_scene: Option<PathBuf>,
+    /// The "Open stream" dialog's source text, while it is shown.
+    pub stream_dialog: Option<String>,
+    /// The live view's zoom and pan (its frames may differ in size from the scene's).
+    pub stream_view: View,
     ctx: egui::Context,
 }
 
@@ -211,6 +222,10 @@ impl UmbraApp {
             screenshot: None,
             viewport_rect: None,
             hover_pixel: None,
+            stream: None,
+            stream_scene: None,
+            stream_dialog: None,
+            stream_view: View::default(),
             ctx: cc.egui_ctx.clone(),
         };
         if !gpu {
@@ -221,6 +236,60 @@ impl UmbraApp {
             Err(e) => app.error(format!("cannot find the demo scene: {e}")),
         }
         app
+    }
+
+    /// The app playing `source` for `scene` in its live view (`umbra live SCENE --source SRC`).
+    /// The scene opens as a document too when it has a frame and a mask; a stream's scene
+    /// needs neither.
+    pub fn new_live(cc: &eframe::CreationContext<'_>, scene: PathBuf, source: &str, recent: Recent) -> UmbraApp {
+        let mut app = UmbraApp::new(cc, None, recent);
+        app.doc = None;
+        app.notices.clear();
+        if let Ok(doc) = Document::open(&scene) {
+            app.doc = Some(doc);
+        }
+        app.stream_scene = Some(scene);
+        app.open_stream(source);
+        app
+    }
+
+    /// Opens a stream (`camera:N`, a video file, a folder or glob of images) for the open
+    /// scene, replacing any stream open.
+    pub fn open_stream(&mut self, source: &str) {
+        let (text, path) = match (&self.doc, &self.stream_scene) {
+            (Some(doc), _) => (doc.text.clone(), doc.path().to_path_buf()),
+            (None, Some(path)) => match std::fs::read_to_string(path) {
+                Ok(text) => (text, path.clone()),
+                Err(e) => return self.error(format!("{}: {e}", path.display())),
+            },
+            (None, None) => return self.error("open a scene first: the stream needs its camera, marker and object"),
+        };
+        self.close_stream();
+        let ctx = self.ctx.clone();
+        match stream::StreamView::open(&text, &path, source, move || ctx.request_repaint()) {
+            Ok(view) => {
+                self.info(format!("playing {}", view.described));
+                self.stream_view.refit();
+                self.stream = Some(view);
+            }
+            Err(e) => self.error(e.to_string()),
+        }
+    }
+
+    /// Closes the stream (a recording in progress is finished) and returns to the scene.
+    pub fn close_stream(&mut self) {
+        if let Some(view) = self.stream.take() {
+            for (error, text) in view.close() {
+                self.notices.push(Notice { text, error, at: Instant::now() });
+            }
+        }
+    }
+
+    fn drain_stream(&mut self) {
+        let Some(view) = &mut self.stream else { return };
+        for (error, text) in view.drain() {
+            self.notices.push(Notice { text, error, at: Instant::now() });
+        }
     }
 
     pub fn error(&mut self, text: impl Into<String>) {
@@ -350,6 +419,7 @@ impl UmbraApp {
         let ctx = ui.ctx().clone();
         self.ctx = ctx.clone();
         self.drain_worker();
+        self.drain_stream();
         self.handle_dropped_files(&ctx);
         self.handle_shortcuts(&ctx);
         self.handle_close(&ctx);
@@ -362,11 +432,22 @@ impl UmbraApp {
                 }
             }
         }
-        // Autosave and notices expire on their own, so wake up now and then.
-        ctx.request_repaint_after(Duration::from_millis(500));
+        // Autosave and notices expire on their own: wake up when the next one is due, and only
+        // then (an idle app draws nothing).
+        if let Some(wait) = self.next_timed_change() {
+            ctx.request_repaint_after(wait);
+        }
 
         egui::Panel::top("menu").show(ui, |ui| panels::menu_bar(self, ui));
         egui::Panel::bottom("status").show(ui, |ui| panels::status_bar(self, ui));
+        if self.stream.is_some() {
+            egui::Panel::right("stream").resizable(true).default_size(340.0).show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| panels::stream_panel(self, ui));
+            });
+            egui::CentralPanel::default().show(ui, |ui| panels::stream_viewport(self, ui));
+            panels::dialogs(self, &ctx);
+            return;
+        }
         egui::Panel::left("search").resizable(true).default_size(270.0).show(ui, |ui| {
             egui::ScrollArea::vertical().show(ui, |ui| panels::search_panel(self, ui));
         });
@@ -382,6 +463,20 @@ impl UmbraApp {
         egui::Panel::bottom("caps").resizable(true).default_size(300.0).show(ui, |ui| panels::cap_panel(self, ui));
         egui::CentralPanel::default().show(ui, |ui| panels::viewport_panel(self, ui));
         panels::dialogs(self, &ctx);
+    }
+
+    /// How long until something changes with no input: an autosave falls due, or an
+    /// information notice expires (errors stay until dismissed).
+    fn next_timed_change(&self) -> Option<Duration> {
+        let autosave = self.doc.as_ref().and_then(|d| d.autosave_due_in());
+        let notice = self
+            .notices
+            .iter()
+            .filter(|n| !n.error)
+            .map(|n| panels::NOTICE_LIFETIME.saturating_sub(n.at.elapsed()))
+            .min();
+        // A little after the moment, so the check that acts on it sees it passed.
+        [autosave, notice].into_iter().flatten().min().map(|d| d + Duration::from_millis(30))
     }
 
     fn handle_dropped_files(&mut self, ctx: &egui::Context) {
@@ -413,7 +508,7 @@ impl UmbraApp {
     /// Points the open scene's `table.key` at `path` (kept in the app until saved).
     pub fn replace_input(&mut self, path: &Path, table: &str, key: &str) {
         let Some(doc) = &mut self.doc else {
-            self.error("open or create a scene first: drop a scene.toml, or use File → New scene");
+            self.error("open or create a scene first: drop a scene.toml, or use File > New scene");
             return;
         };
         let result = crate::scene::edit::with_path(&doc.text, doc.path(), table, key, path)
@@ -548,6 +643,17 @@ fn crop_png(image: &egui::ColorImage, rect: egui::Rect, ppp: f32) -> Result<Vec<
 
 /// Opens the app window on `scene` (the bundled demo when `None`) and runs until it closes.
 pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
+    run_native(Box::new(move |cc| UmbraApp::new(cc, scene, Recent::load_default())))
+}
+
+/// Opens the app window playing `source` for `scene` in the live view.
+pub fn run_live(scene: PathBuf, source: String) -> anyhow::Result<()> {
+    run_native(Box::new(move |cc| UmbraApp::new_live(cc, scene, &source, Recent::load_default())))
+}
+
+type MakeApp = Box<dyn FnOnce(&eframe::CreationContext<'_>) -> UmbraApp>;
+
+fn run_native(make: MakeApp) -> anyhow::Result<()> {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("umbra")
@@ -559,7 +665,7 @@ pub fn run(scene: Option<PathBuf>) -> anyhow::Result<()> {
     eframe::run_native(
         "umbra",
         options,
-        Box::new(move |cc| Ok(Box::new(UmbraApp::new(cc, scene, Recent::load_default())))),
+        Box::new(move |cc| Ok(Box::new(make(cc)))),
     )
     .map_err(|e| {
         anyhow::anyhow!(

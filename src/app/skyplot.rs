@@ -160,3 +160,85 @@ pub fn show_sky(
     }
     draw_marks(&painter, rect, marks);
 }
+
+/// The color of a stream's filtered track, and of its frames' own estimates.
+pub const TRACK_COLOR: Color32 = Color32::from_rgb(255, 210, 40);
+pub const FRAME_COLOR: Color32 = Color32::from_rgb(150, 150, 170);
+
+/// A stream's light on the whole sky: the filtered track as a line, each frame's own estimate
+/// as a dot, and the current light with its 90 % bound (center, radius in radians).
+pub fn show_track(ui: &mut egui::Ui, filtered: &[DVec3], measured: &[DVec3], current: Option<(DVec3, f64)>, size: f32) {
+    let (rect, _) = ui.allocate_exact_size(Vec2::splat(size), Sense::hover());
+    let painter = ui.painter_at(rect.expand(1.0));
+    painter.circle_filled(rect.center(), size / 2.0, Color32::from_gray(20));
+    grid(&painter, rect);
+    for v in measured {
+        painter.circle_filled(screen(rect, to_disk(*v)), 1.5, FRAME_COLOR);
+    }
+    let line: Vec<Pos2> = filtered.iter().map(|v| screen(rect, to_disk(*v))).collect();
+    painter.add(Shape::line(line, Stroke::new(1.5, TRACK_COLOR)));
+    if let Some((center, radius)) = current {
+        let ring: Vec<Pos2> =
+            bound_ring(center, radius, 96).into_iter().filter(|v| v.z > 0.0).map(|v| screen(rect, to_disk(v))).collect();
+        painter.add(Shape::line(ring, Stroke::new(1.5, BOUND_COLOR)));
+        painter.circle_filled(screen(rect, to_disk(center)), 4.0, TRACK_COLOR);
+    }
+}
+
+/// Degrees east (azimuth growing, scaled by the cosine of the elevation) and north (elevation
+/// growing) of `center`: the sky near a light, flattened.
+pub fn offset_deg(center: DVec3, v: DVec3) -> DVec2 {
+    let (az0, el0) = crate::base::azimuth_elevation_deg(center);
+    let (az, el) = crate::base::azimuth_elevation_deg(v);
+    let daz = (az - az0 + 540.0).rem_euclid(360.0) - 180.0;
+    DVec2::new(daz * el0.to_radians().cos(), el - el0)
+}
+
+/// The track near the current light `center`: a square `extent_deg` on a side, the frames'
+/// estimates, the filtered track, and the 90 % bound (radians) as a circle, with a scale bar.
+pub fn show_track_zoomed(
+    ui: &mut egui::Ui,
+    center: DVec3,
+    extent_deg: f64,
+    filtered: &[DVec3],
+    measured: &[DVec3],
+    radius90_rad: f64,
+    size: f32,
+) {
+    let (rect, _) = ui.allocate_exact_size(Vec2::splat(size), Sense::hover());
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 4.0, Color32::from_gray(20));
+    let scale = size as f64 / extent_deg;
+    let at = |v: DVec3| {
+        let d = offset_deg(center, v) * scale;
+        rect.center() + Vec2::new(d.x as f32, -d.y as f32)
+    };
+    let faint = Stroke::new(1.0, Color32::from_gray(60));
+    painter.line_segment([rect.center_top(), rect.center_bottom()], faint);
+    painter.line_segment([rect.left_center(), rect.right_center()], faint);
+    for v in measured {
+        let p = at(*v);
+        if rect.contains(p) {
+            painter.circle_filled(p, 2.0, FRAME_COLOR);
+        }
+    }
+    let line: Vec<Pos2> = filtered.iter().map(|v| at(*v)).collect();
+    painter.add(Shape::line(line, Stroke::new(1.5, TRACK_COLOR)));
+    painter.circle_stroke(rect.center(), (radius90_rad.to_degrees() * scale) as f32, Stroke::new(1.5, BOUND_COLOR));
+    painter.circle_filled(rect.center(), 3.5, TRACK_COLOR);
+    // A scale bar of a round number of degrees, about a quarter of the side.
+    let bar = nice_step(extent_deg / 4.0);
+    let y = rect.bottom() - 10.0;
+    let x0 = rect.left() + 10.0;
+    let x1 = x0 + (bar * scale) as f32;
+    painter.line_segment([Pos2::new(x0, y), Pos2::new(x1, y)], Stroke::new(2.0, Color32::GRAY));
+    let font = egui::FontId::proportional(11.0);
+    painter.text(Pos2::new(x1 + 4.0, y), egui::Align2::LEFT_CENTER, format!("{bar}°"), font.clone(), Color32::GRAY);
+    painter.text(rect.right_top() + Vec2::new(-4.0, 4.0), egui::Align2::RIGHT_TOP, "up: elevation, right: azimuth", font, Color32::GRAY);
+}
+
+/// 1, 2 or 5 times a power of ten, at most `x`.
+fn nice_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.max(1e-6).log10().floor());
+    [5.0, 2.0, 1.0].into_iter().map(|m| m * p).find(|s| *s <= x).unwrap_or(p)
+}

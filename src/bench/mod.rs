@@ -466,7 +466,7 @@ pub fn live_stream(dir: &Path, width: u32, height: u32, frames: usize) -> Result
     let mut estimator = crate::live::LiveEstimator::new(scene, &live)?;
     let spec = crate::live::SourceSpec::parse(&dir.join("frames").to_string_lossy())?;
     let mut lines = Vec::new();
-    crate::live::run_stream(&mut estimator, &spec, &live, &never, &mut |line, _| lines.push(line.clone()))?;
+    crate::live::run_stream(&mut estimator, &spec, &live, &never, &mut |line, _, _| lines.push(line.clone()))?;
     let stage = |name: &'static str, f: &dyn Fn(&crate::live::FrameLine) -> f64| {
         let mut v: Vec<f64> = lines.iter().map(f).collect();
         v.sort_by(f64::total_cmp);

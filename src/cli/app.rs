@@ -52,3 +52,16 @@ fn run_app(_scene: Option<PathBuf>) -> Result<()> {
     )
     .into())
 }
+
+/// Whether a window can open here (a display is set, or the platform needs none).
+#[cfg(feature = "app")]
+pub fn has_display() -> bool {
+    !cfg!(target_os = "linux")
+        || ["DISPLAY", "WAYLAND_DISPLAY"].iter().any(|v| std::env::var_os(v).is_some_and(|d| !d.is_empty()))
+}
+
+/// `umbra live SCENE --source SRC` with a window: the app's live view.
+#[cfg(feature = "app")]
+pub fn run_live(scene: PathBuf, source: String) -> Result<()> {
+    umbra::app::run_live(scene, source).map_err(|e| e.context(format!("the app could not start; {HEADLESS_HINT}")))
+}

@@ -10,6 +10,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 
+use umbra::live::record::{RecordTarget, Recorder};
 use umbra::live::{run_stream, FrameLine, LiveEstimator, LiveOptions, SourceSpec};
 use umbra::scene::ParsedScene;
 use umbra::Error;
@@ -26,7 +27,13 @@ pub struct LiveArgs {
     /// Write one JSON object per frame and line (docs/formats.md); "-" for standard output.
     #[arg(long)]
     pub json_lines: Option<PathBuf>,
-    /// No window: the stream is processed headless (the only mode of this build's command).
+    /// Write the composite (the object drawn with the filtered light and its shadow) of every
+    /// frame processed: a video for a name ending in .mp4, .mkv, .mov, .avi or .webm (needs
+    /// ffmpeg; at --fps frames a second), else a folder of NNNNNN.png.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// No window: the stream is processed headless. Without it, a build with the app shows the
+    /// stream in the app's live view.
     #[arg(long)]
     pub no_window: bool,
     /// Keep up with the source's clock, dropping frames that arrive while one is processed
@@ -56,10 +63,20 @@ pub fn run(args: LiveArgs) -> Result<()> {
     if args.max_frames == Some(0) {
         return Err(Error::input("command line", "--max-frames", "0 frames: nothing to do").into());
     }
-    if !args.no_window {
-        eprintln!("umbra live: no window in this build of the command; running headless (--no-window)");
+    if let Some(p) = &args.record {
+        if let RecordTarget::Video(_) = RecordTarget::of(p) {
+            super::check_output_path(p, "--record", None)?;
+        }
     }
     let scene = ParsedScene::load(&args.scene)?;
+    if !args.no_window {
+        // The window plays the stream itself; --json-lines and --record are headless outputs.
+        #[cfg(feature = "app")]
+        if super::app::has_display() && args.json_lines.is_none() && args.record.is_none() {
+            return super::app::run_live(args.scene.clone(), args.source.clone());
+        }
+        eprintln!("umbra live: running headless (no display, no app in this build, or --json-lines/--record given)");
+    }
     for warning in &scene.warnings {
         eprintln!("warning: {warning}");
     }
@@ -71,16 +88,25 @@ pub fn run(args: LiveArgs) -> Result<()> {
         fps: args.fps,
         ..LiveOptions::default()
     };
+    let (width, height) = (scene.width, scene.height);
     let mut estimator = LiveEstimator::new(scene, &options)?;
+    let mut recorder = match &args.record {
+        Some(p) => Some(Recorder::start(RecordTarget::of(p), width, height, args.fps)?),
+        None => None,
+    };
     let mut out = LinesOut::open(args.json_lines.as_deref(), to_stdout)?;
     let cancel = super::cancel_flag();
     eprintln!("umbra live: {} — Ctrl-C stops and keeps what was done", spec.describe());
 
     let mut status = Status::default();
     let mut write_error = None;
-    let outcome = run_stream(&mut estimator, &spec, &options, cancel, &mut |line, _frame| {
+    let outcome = run_stream(&mut estimator, &spec, &options, cancel, &mut |line, frame, estimator| {
         if write_error.is_none() {
-            if let Err(e) = out.write(line) {
+            let recorded = match &mut recorder {
+                Some(r) if line.status != "refused" => r.write(frame.index, &estimator.composite(frame)),
+                _ => Ok(()),
+            };
+            if let Err(e) = out.write(line).and(recorded) {
                 write_error = Some(e);
                 cancel.store(true, std::sync::atomic::Ordering::Relaxed);
             }
@@ -88,12 +114,16 @@ pub fn run(args: LiveArgs) -> Result<()> {
         status.update(line);
     });
     status.finish();
-    // The lines written so far are kept whatever ended the stream.
+    // The lines and the recording so far are kept whatever ended the stream.
     let kept = out.finish();
+    let recorded = recorder.map(Recorder::finish).transpose();
     if let Some(e) = write_error {
         return Err(e.into());
     }
     kept?;
+    if let Some((path, frames)) = recorded? {
+        eprintln!("umbra live: recorded {frames} frames to {}", path.display());
+    }
     let summary = outcome?;
     eprintln!(
         "umbra live: {} frames read, {} processed, {} dropped; {}",

@@ -15,6 +15,7 @@
 //! feeds the estimator, dropping frames to keep up when asked (`--realtime`).
 
 pub mod filter;
+pub mod record;
 pub mod source;
 pub mod tracker;
 
@@ -59,11 +60,45 @@ pub struct LiveOptions {
     /// An image sequence's frame rate, for its timestamps.
     pub fps: f64,
     pub filter: FilterOptions,
+    /// Pause and single steps (the app's live view): None reads the source straight through.
+    pub playback: Option<Playback>,
 }
 
 impl Default for LiveOptions {
     fn default() -> Self {
-        LiveOptions { masks: None, realtime: false, max_frames: None, fps: 30.0, filter: FilterOptions::default() }
+        LiveOptions {
+            masks: None,
+            realtime: false,
+            max_frames: None,
+            fps: 30.0,
+            filter: FilterOptions::default(),
+            playback: None,
+        }
+    }
+}
+
+/// Pausing a stream from another thread. While `paused` is set the source is not read (a video
+/// stops where it is, and its clock with it); each unit of `steps` lets one frame through.
+#[derive(Debug, Clone, Default)]
+pub struct Playback {
+    pub paused: Arc<AtomicBool>,
+    pub steps: Arc<std::sync::atomic::AtomicU64>,
+}
+
+impl Playback {
+    /// Waits while paused and no step is granted; true when a step let this frame through,
+    /// false when playing (or stopped).
+    fn wait(&self, stop: &AtomicBool) -> bool {
+        loop {
+            if stop.load(Ordering::Relaxed) || !self.paused.load(Ordering::Relaxed) {
+                return false;
+            }
+            let granted = self.steps.fetch_update(Ordering::AcqRel, Ordering::Acquire, |n| n.checked_sub(1)).is_ok();
+            if granted {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(15));
+        }
     }
 }
 
@@ -92,6 +127,9 @@ pub struct FrameLine {
     pub dropped: u64,
     /// Why this frame has no estimate (the marker not found, no shadow seen, …).
     pub error: Option<String>,
+    /// The frame's shadow relative to the lit ground around it, linear light, as the single
+    /// route measured it (None with `--masks`): how dark the composite draws its shadow.
+    pub umbra_ratio: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -148,7 +186,15 @@ pub struct LiveEstimator {
     last_frame: Option<u64>,
     /// The next frame searches the whole sky (the start, after a loss).
     need_global: bool,
+    /// The last frame's posed camera (None when its marker was lost), for the composite.
+    camera: Option<crate::scene::camera::Camera>,
+    /// The umbra ratio over the recent frames (a running mean), for the composite.
+    shadow_ratio: Option<f64>,
 }
+
+/// Weight of a new frame in the composite's running umbra ratio: about ten frames' memory, so
+/// the drawn shadow's darkness does not flicker with each frame's measurement.
+const RATIO_WEIGHT: f64 = 0.1;
 
 impl LiveEstimator {
     /// An estimator for the scene's camera, marker and object; its frame and mask, if any, are
@@ -178,12 +224,36 @@ impl LiveEstimator {
             umbra: UmbraOptions { plateau: false, ..UmbraOptions::default() },
             last_frame: None,
             need_global: true,
+            camera: None,
+            shadow_ratio: None,
         })
     }
 
     /// The track so far.
     pub fn filtered(&self) -> Option<Filtered> {
         self.filter.current()
+    }
+
+    /// The scene's object drawn into the last frame processed (`frame`) with the filtered
+    /// light, its shadow as dark as the frame's measured umbra ratio (`render::composite`). The
+    /// frame as it is while there is no light yet or its marker was not found.
+    pub fn composite(&self, frame: &Frame) -> image::RgbImage {
+        match (&self.camera, self.filter.current()) {
+            (Some(camera), Some(track)) => crate::render::composite::composite_lit(
+                camera,
+                &self.scene.mesh,
+                track.light,
+                self.shadow_ratio.unwrap_or(crate::render::composite::DEFAULT_SHADOW_RATIO),
+                self.scene.transfer,
+                &frame.image,
+            ),
+            _ => frame.image.clone(),
+        }
+    }
+
+    /// The scene the estimator was made for.
+    pub fn scene(&self) -> &ParsedScene {
+        &self.scene
     }
 
     /// One frame: its pose, its light and the track after it. Never fails: what went wrong
@@ -206,6 +276,7 @@ impl LiveEstimator {
             stages_ms: times,
             dropped,
             error: None,
+            umbra_ratio: None,
         };
         let (w, h) = frame.image.dimensions();
         if (w, h) != (self.scene.width, self.scene.height) {
@@ -226,6 +297,7 @@ impl LiveEstimator {
         let pose_started = Instant::now();
         let located = self.pose(frame, &linear, &frame_name);
         times.pose = ms(pose_started);
+        self.camera = located.as_ref().ok().map(|(scene, _)| scene.camera);
         let scene = match located {
             Ok((scene, status)) => {
                 line.status = status.name();
@@ -256,7 +328,11 @@ impl LiveEstimator {
         if let Some(scene) = scene {
             let seed = if self.need_global { None } else { self.filter.predict_light(frames) };
             match self.estimate(scene, frame, &linear, &frame_name, seed, cancel, &mut times) {
-                Ok((estimate, search)) => {
+                Ok((estimate, search, ratio)) => {
+                    line.umbra_ratio = ratio;
+                    if let Some(r) = ratio.filter(|r| r.is_finite() && *r > 0.0) {
+                        self.shadow_ratio = Some(self.shadow_ratio.map_or(r, |m| m + RATIO_WEIGHT * (r - m)));
+                    }
                     let light = estimate.result.light;
                     let iou = estimate.result.counts.iou();
                     let r90 = estimate.uncertainty.as_ref().and_then(|u| u.radius90_deg);
@@ -317,7 +393,7 @@ impl LiveEstimator {
         seed: Option<DVec3>,
         cancel: &AtomicBool,
         times: &mut StageTimes,
-    ) -> Result<(Estimate, &'static str)> {
+    ) -> Result<(Estimate, &'static str, Option<f64>)> {
         if let Some(seed) = seed {
             let evidence_started = Instant::now();
             let (prepared, left_seed) = self.evidence(scene.clone(), frame, linear, frame_name, Some(seed))?;
@@ -333,7 +409,7 @@ impl LiveEstimator {
                 // around its own outline, can score as well as the true one's.)
                 let moved = crate::base::angle_between(estimate.result.light, seed).to_degrees();
                 if moved <= DISAGREEMENT_DEG {
-                    return Ok((estimate, "warm"));
+                    return Ok((estimate, "warm", umbra_ratio(&prepared)));
                 }
             }
         }
@@ -343,7 +419,7 @@ impl LiveEstimator {
         let search_started = Instant::now();
         let estimate = self.global(&prepared, cancel)?;
         times.search += ms(search_started);
-        Ok((estimate, "global"))
+        Ok((estimate, "global", umbra_ratio(&prepared)))
     }
 
     fn global(&self, prepared: &Prepared, cancel: &AtomicBool) -> Result<Estimate> {
@@ -462,6 +538,11 @@ fn crop_linear(image: &LinearImage, [x0, y0, x1, y1]: [u32; 4]) -> LinearImage {
     LinearImage { width: x1 - x0, height: y1 - y0, pixels }
 }
 
+/// The umbra ratio the single route measured for a frame's mask (None for a mask file).
+fn umbra_ratio(prepared: &Prepared) -> Option<f64> {
+    prepared.selection_thesis.photo.as_ref().map(|r| r.umbra_ratio)
+}
+
 fn ms(since: Instant) -> f64 {
     since.elapsed().as_secs_f64() * 1000.0
 }
@@ -501,7 +582,7 @@ struct Queue {
 }
 
 /// Reads `spec` on a thread of its own and gives each frame to `estimator`, then `each` with
-/// the line and the frame, until the source ends, `max_frames` are read, or `cancel` is set.
+/// the line, the frame and the estimator after it (for its composite), until the source ends, `max_frames` are read, or `cancel` is set.
 /// Without `realtime` every frame is processed (the reader waits); with it, a frame that
 /// arrives while the last one is still waiting replaces it and counts as dropped.
 pub fn run_stream(
@@ -509,7 +590,7 @@ pub fn run_stream(
     spec: &SourceSpec,
     options: &LiveOptions,
     cancel: &AtomicBool,
-    each: &mut dyn FnMut(&FrameLine, &Frame),
+    each: &mut dyn FnMut(&FrameLine, &Frame, &LiveEstimator),
 ) -> Result<StreamSummary> {
     let mut source = source::open(spec, options.fps)?;
     let shared = Arc::new((
@@ -519,12 +600,23 @@ pub fn run_stream(
     let stop = Arc::new(AtomicBool::new(false));
     let (realtime, paced) = (options.realtime, options.realtime && !spec.is_live());
     let max_frames = options.max_frames;
+    let playback = options.playback.clone();
     let reader = {
         let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
         std::thread::spawn(move || {
             let (lock, ready) = &*shared;
             let clock = Instant::now();
+            // Time spent paused, which a paced file's frames come due that much later by.
+            let mut paused_for = Duration::ZERO;
             loop {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                let (wait_started, mut stepped) = (Instant::now(), false);
+                if let Some(p) = &playback {
+                    stepped = p.wait(&stop);
+                    paused_for += wait_started.elapsed();
+                }
                 if stop.load(Ordering::Relaxed) {
                     break;
                 }
@@ -534,10 +626,13 @@ pub fn run_stream(
                 let mut q = lock.lock().unwrap_or_else(|p| p.into_inner());
                 match next {
                     Ok(Some(frame)) => {
-                        // A file played at its own speed: the frame is due at its timestamp.
-                        if paced {
+                        let due = Duration::from_secs_f64(frame.time_s.max(0.0)) + paused_for;
+                        if stepped {
+                            // A stepped frame is due now, and the clock goes on from it.
+                            paused_for += clock.elapsed().saturating_sub(due);
+                        } else if paced {
+                            // A file played at its own speed: the frame is due at its timestamp.
                             drop(q);
-                            let due = Duration::from_secs_f64(frame.time_s.max(0.0));
                             if let Some(wait) = due.checked_sub(clock.elapsed()) {
                                 std::thread::sleep(wait);
                             }
@@ -605,7 +700,7 @@ pub fn run_stream(
         let Some(((frame, decode_ms), dropped)) = next else { break };
         let line = estimator.process(&frame, decode_ms, dropped, cancel);
         summary.processed += 1;
-        each(&line, &frame);
+        each(&line, &frame, estimator);
     }
     stop.store(true, Ordering::Relaxed);
     ready.notify_all();

@@ -333,7 +333,8 @@ fn window_means(values: &[f32], keep: &[bool], w: usize, h: usize, r: usize) -> 
         for x in 0..w {
             let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
             let s = sum[y1 * stride + x1] - sum[y0 * stride + x1] - sum[y1 * stride + x0] + sum[y0 * stride + x0];
-            let c = cnt[y1 * stride + x1] - cnt[y0 * stride + x1] - cnt[y1 * stride + x0] + cnt[y0 * stride + x0];
+            // The two positive corners first: A − B − C + D ≥ 0, but A − B − C alone may not be.
+            let c = cnt[y1 * stride + x1] + cnt[y0 * stride + x0] - cnt[y0 * stride + x1] - cnt[y1 * stride + x0];
             counts[y * w + x] = c;
             means[y * w + x] = if c > 0 { (s / f64::from(c)) as f32 } else { 0.0 };
         }

@@ -10,6 +10,7 @@
 //! bounding sphere, so meshes of hundreds of triangles (spheres, cylinders) stay fast; neither
 //! changes a pixel.
 
+pub mod composite;
 pub mod estimator_inputs;
 
 use glam::{DVec2, DVec3};

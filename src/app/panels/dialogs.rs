@@ -1,4 +1,4 @@
-//! The dialogs: errors, "Open path…" and "New scene".
+//! The dialogs: errors, "Open path…", "Open stream" and "New scene".
 
 use std::path::PathBuf;
 
@@ -23,6 +23,7 @@ pub fn dialogs(app: &mut UmbraApp, ctx: &egui::Context) {
             app.show_open_path = false;
         }
     }
+    stream_dialog(app, ctx);
     new_scene_dialog(app, ctx);
     if app.confirm_close {
         let modal = egui::Modal::new(egui::Id::unique("confirm close")).show(ctx, |ui| {
@@ -309,4 +310,21 @@ fn build_new_scene(form: &NewSceneForm) -> Result<PathBuf, String> {
     };
     crate::pipeline::save_new_scene(&new, &scene_path).map_err(|e| e.to_string())?;
     Ok(scene_path)
+}
+
+/// "Open stream": a camera (`camera:0`), a video file, a folder or a pattern of images, typed
+/// (the file dialogs need a desktop portal that a bare X server lacks).
+fn stream_dialog(app: &mut UmbraApp, ctx: &egui::Context) {
+    let Some(mut source) = app.stream_dialog.take() else { return };
+    let (mut open, mut go) = (true, false);
+    egui::Window::new("Open stream").open(&mut open).collapsible(false).show(ctx, |ui| {
+        ui.label("camera:N (/dev/videoN), a video file, a folder of images or a pattern like frames/*.png:");
+        let r = ui.add(egui::TextEdit::singleline(&mut source).desired_width(420.0)).accessible_name("source");
+        go = ui.button("Play").clicked() || (r.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter)));
+    });
+    if go {
+        app.open_stream(source.trim());
+    } else if open {
+        app.stream_dialog = Some(source);
+    }
 }

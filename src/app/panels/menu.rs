@@ -46,6 +46,33 @@ pub fn menu_bar(app: &mut UmbraApp, ui: &mut Ui) {
                 ui.close();
                 app.new_scene = Some(NewSceneForm::default());
             }
+            ui.separator();
+            // A stream needs the scene's camera, marker and object: the open scene's.
+            let can_stream = app.doc.is_some() || app.stream_scene.is_some();
+            ui.add_enabled_ui(can_stream, |ui| {
+                if ui.button("Open camera…").clicked() {
+                    ui.close();
+                    app.stream_dialog = Some("camera:0".into());
+                }
+                if ui.button("Open video…").clicked() {
+                    ui.close();
+                    match pick("video", &["mp4", "mkv", "webm", "avi", "mov"]) {
+                        Some(p) => app.open_stream(&p.display().to_string()),
+                        None => app.stream_dialog = Some(String::new()),
+                    }
+                }
+                if ui.button("Open image sequence…").clicked() {
+                    ui.close();
+                    match rfd::FileDialog::new().pick_folder() {
+                        Some(p) => app.open_stream(&p.display().to_string()),
+                        None => app.stream_dialog = Some(String::new()),
+                    }
+                }
+            });
+            if ui.add_enabled(app.stream.is_some(), egui::Button::new("Close stream")).clicked() {
+                ui.close();
+                app.close_stream();
+            }
             ui.menu_button("Recent", |ui| {
                 let recent = app.recent.scenes.clone();
                 if recent.is_empty() {
@@ -139,7 +166,7 @@ fn layer_toggles(app: &mut UmbraApp, ui: &mut Ui) {
 
 pub fn status_bar(app: &mut UmbraApp, ui: &mut Ui) {
     // Notices fade after 8 s; errors stay until dismissed.
-    app.notices.retain(|n| n.error || n.at.elapsed().as_secs() < 8);
+    app.notices.retain(|n| n.error || n.at.elapsed() < NOTICE_LIFETIME);
     ui.horizontal_wrapped(|ui| {
         // The last answer's warnings stay while it is shown: they say it may not be trusted.
         // Before any search, the input's own warnings (mask and object checks).

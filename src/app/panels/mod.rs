@@ -10,6 +10,7 @@ mod menu;
 mod pose;
 mod result;
 mod search;
+mod stream;
 mod viewport;
 
 use std::path::PathBuf;
@@ -24,7 +25,11 @@ pub use menu::{menu_bar, status_bar};
 pub use pose::pose_panel;
 pub use result::{export_all, export_light, export_result, result_panel};
 pub use search::search_panel;
+pub use stream::{stream_panel, stream_viewport};
 pub use viewport::viewport_panel;
+
+/// How long an information notice stays in the status strip (errors stay until dismissed).
+pub const NOTICE_LIFETIME: std::time::Duration = std::time::Duration::from_secs(8);
 
 pub(super) const TRUTH_COLOR: Color32 = Color32::from_rgb(255, 80, 200);
 pub(super) const RESULT_COLOR: Color32 = Color32::from_rgb(120, 230, 255);

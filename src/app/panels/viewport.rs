@@ -33,7 +33,7 @@ pub fn viewport_panel(app: &mut UmbraApp, ui: &mut Ui) {
         }
     });
     let Some(doc) = &mut app.doc else {
-        ui.centered_and_justified(|ui| ui.label("Open a scene (File → Open, or drop a scene.toml here)."));
+        ui.centered_and_justified(|ui| ui.label("Open a scene (File > Open scene, or drop a scene.toml here)."));
         return;
     };
     let overlay = doc.overlay(&app.layers);
