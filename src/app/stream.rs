@@ -108,9 +108,15 @@ impl StreamView {
         let scene = ParsedScene::from_toml_str(scene_text, scene_path)?;
         let spec = SourceSpec::parse(source)?;
         let playback = Playback::default();
-        // A file plays at its own speed and a camera at its own; frames that arrive while one is
-        // processed are dropped and counted, as a live view must.
-        let options = LiveOptions { realtime: true, playback: Some(playback.clone()), ..LiveOptions::default() };
+        // A file plays at its own speed, or slower where a frame takes longer: every frame is
+        // shown and searched. A camera runs on its own clock: frames that arrive while one is
+        // processed are dropped and counted, as a live view of the present must.
+        let options = LiveOptions {
+            realtime: spec.is_live(),
+            paced: true,
+            playback: Some(playback.clone()),
+            ..LiveOptions::default()
+        };
         let (k, size, mesh, marker_size) = (scene.k, (scene.width, scene.height), scene.mesh.clone(), scene.marker.size);
         let estimator = LiveEstimator::new(scene, &options)?;
         let controls = Arc::new(Controls {

@@ -55,6 +55,9 @@ pub struct LiveOptions {
     pub masks: Option<PathBuf>,
     /// Drop frames to keep up with the source's clock (a camera always runs on its own).
     pub realtime: bool,
+    /// Play a file no faster than its timestamps, without dropping (the app's live view); a
+    /// file is paced with `realtime` too.
+    pub paced: bool,
     /// Stop after this many frames read.
     pub max_frames: Option<u64>,
     /// An image sequence's frame rate, for its timestamps.
@@ -69,6 +72,7 @@ impl Default for LiveOptions {
         LiveOptions {
             masks: None,
             realtime: false,
+            paced: false,
             max_frames: None,
             fps: 30.0,
             filter: FilterOptions::default(),
@@ -598,7 +602,7 @@ pub fn run_stream(
         Condvar::new(),
     ));
     let stop = Arc::new(AtomicBool::new(false));
-    let (realtime, paced) = (options.realtime, options.realtime && !spec.is_live());
+    let (realtime, paced) = (options.realtime, (options.realtime || options.paced) && !spec.is_live());
     let max_frames = options.max_frames;
     let playback = options.playback.clone();
     let reader = {
