@@ -1,5 +1,5 @@
-//! The light's track over a stream: a Kalman filter on the sphere that weighs each frame's
-//! estimate by its calibrated bound.
+//! The light's track over a stream: a Kalman filter on the sphere whose frames are weighed by
+//! what the stream's own scatter shows them to be worth.
 //!
 //! The state is a direction and its angular velocity, kept in the tangent plane of the current
 //! direction (a constant-velocity model, so a slow drift — the sun over minutes, a lamp carried
@@ -7,18 +7,24 @@
 //! isotropic: one 2 × 2 matrix over (angle, angular rate) serves both tangent axes, because a
 //! frame's bound is a radius, not an ellipse.
 //!
-//! A frame's estimate with 90 % radius r is a measurement of standard deviation r / 2.146 per
-//! axis (for an isotropic 2D Gaussian, P(|e| < r) = 1 − exp(−r² / 2σ²) = 0.9 at r = 2.146 σ).
-//! An estimate too far from the prediction for both bounds (the χ² test with 2 degrees of
-//! freedom) is held back, not used: one bad frame (a hand over the shadow, a blur) moves
-//! nothing. When [`CHANGE_FRAMES`] estimates in a row are held back and agree with each other,
-//! the light has changed (a cloud, a lamp switched on): the track restarts from them, and that
-//! frame says `changed`.
+//! A frame's noise is the stream's, not its calibrated bound's. The calibrated bound holds its
+//! 90 % over many scenes, so for one good stream it is far too wide (5–12° for errors of 0.1°),
+//! and it can be narrow on one frame and wide on the next for the same real error; trusting
+//! the narrow ones made the track follow single frames and a change look like noise. So a
+//! typical frame's variance is taken from the angles between consecutive estimates (see
+//! `LightFilter::noise`), never below [`MIN_FRAME_SIGMA_DEG`], and a frame's reported bound only
+//! counts against it, when wider than the stream's typical one.
 //!
-//! The filtered bound is not the filter's covariance alone. Frames of one view share their
-//! errors (the same mask bias, the same pose bias frame after frame), which averaging does not
-//! remove; the bound adds [`SHARED_ERROR_FRACTION`] of the recent frames' own variance, so it
-//! never claims more than the frames can give.
+//! An estimate too far from the prediction (the χ² test with 2 degrees of freedom) is held
+//! back, not used: one bad frame (a hand over the shadow, a blur) moves nothing. When
+//! [`CHANGE_FRAMES`] estimates in a row are held back and agree with each other, the light has
+//! changed (a cloud, a lamp switched on): the track restarts from them, and that frame says
+//! `changed`.
+//!
+//! The filtered bound is not the filter's covariance alone. Frames of one view share part of
+//! their error (the same mask bias, the same pose bias frame after frame), which averaging
+//! does not remove: the bound adds [`SHARED_ERROR_FRACTION`] times a frame's variance and the
+//! pose's rotation variance, so it never claims more than the frames can give.
 
 use glam::DVec3;
 
@@ -32,19 +38,33 @@ pub const GATE_CHI2: f64 = 13.8155;
 /// Held-back estimates in a row that agree with each other mean the light changed.
 pub const CHANGE_FRAMES: usize = 3;
 
-/// The fraction of the frames' own variance that frames of one view share (see the module's
-/// comment); measured on `umbra synth --sequence` orbits (docs/measurements.md).
-pub const SHARED_ERROR_FRACTION: f64 = 0.25;
+/// The filtered bound's share of error that the frames of one view have in common, as a
+/// multiple of a frame's own variance (see the module's comment). Measured on sequences of
+/// another renderer (Cycles: a hand-held camera round a box, JPEG and H.264): their frames'
+/// errors held a common part about 1.5 times the variance of their scatter; on
+/// `umbra synth --sequence` it is smaller, and the bound errs wide there.
+pub const SHARED_ERROR_FRACTION: f64 = 1.5;
 
-/// Recent frames whose variance the shared part and the scale are taken from.
+/// The least standard deviation per axis a frame's estimate is taken to have, degrees: the
+/// shadow's outline is found to a fraction of a pixel, not better, and a stream whose frames
+/// happen to agree more closely for a while must not make the track brittle.
+pub const MIN_FRAME_SIGMA_DEG: f64 = 0.04;
+
+/// Held-back estimates agree when within the gate for this standard deviation at least,
+/// degrees (a changed light's first frames scatter a little more than a settled track's).
+const MIN_AGREEMENT_SIGMA_DEG: f64 = 0.05;
+
+/// Recent frames the noise, the reported bounds and the pose's σ are taken over.
 const RECENT: usize = 30;
 
-/// The scale's prior, in frames at 1 (the reported bounds taken as they are until the frames
-/// say otherwise), and its limits: the frames may show the reports 30 times too wide (a scale
-/// of 1/900 on the variance), or twice too narrow.
+/// The noise's prior, in frames (the frames' reported bounds, taken as they are), and the frames
+/// over which it fades out.
 const PRIOR_FRAMES: f64 = 3.0;
-const MIN_SCALE: f64 = 1.0 / 900.0;
-const MAX_SCALE: f64 = 4.0;
+const PRIOR_FADE_FRAMES: f64 = 10.0;
+
+/// A frame reporting a wider bound than the stream's typical one counts for less, down to
+/// 1/this; one reporting a narrower bound counts no more than a typical one.
+const MAX_WEIGHT: f64 = 25.0;
 
 /// The filter's tuning.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -82,6 +102,9 @@ pub struct Filtered {
 pub struct Measurement {
     pub light: DVec3,
     pub radius90_deg: f64,
+    /// The frame's pose rotation σ, degrees (0 when unknown): an error the frames of one view
+    /// share, which no averaging removes.
+    pub pose_sigma_deg: f64,
 }
 
 /// The track.
@@ -91,10 +114,15 @@ pub struct LightFilter {
     state: Option<State>,
     /// Estimates held back in a row, newest last.
     held: Vec<Measurement>,
-    /// Variances (rad²) of the recent frames' estimates that were used, as reported.
-    recent: Vec<f64>,
-    /// The recent frames' innovations over their reported variance (see [`LightFilter::scale`]).
-    spread: Vec<f64>,
+    /// The recent frames' reported variances per axis (rad²).
+    reported: Vec<f64>,
+    /// The recent frames' pose rotation variances (rad²).
+    pose: Vec<f64>,
+    /// Squared angles (rad²) between consecutive frames' estimates, each over its frame's
+    /// weight: what the frames scatter by, whatever the track's own error.
+    steps: Vec<f64>,
+    /// The last frame's estimate.
+    last: Option<DVec3>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -108,7 +136,15 @@ struct State {
 
 impl LightFilter {
     pub fn new(options: FilterOptions) -> LightFilter {
-        LightFilter { options, state: None, held: Vec::new(), recent: Vec::new(), spread: Vec::new() }
+        LightFilter {
+            options,
+            state: None,
+            held: Vec::new(),
+            reported: Vec::new(),
+            pose: Vec::new(),
+            steps: Vec::new(),
+            last: None,
+        }
     }
 
     /// The track so far (None before the first estimate).
@@ -118,32 +154,44 @@ impl LightFilter {
 
     /// Forgets the track: the next estimate starts it anew.
     pub fn reset(&mut self) {
-        self.state = None;
-        self.held.clear();
-        self.recent.clear();
-        self.spread.clear();
+        *self = LightFilter::new(self.options);
     }
 
-    /// How much the frames' reported variances overstate (below 1) or understate (above 1)
-    /// what they scatter by: the mean, over the recent accepted frames, of the innovation's
-    /// variance per axis beyond the prediction's own, divided by the frame's reported variance
-    /// (covariance matching, Mehra 1972), with a prior of [`PRIOR_FRAMES`] frames at 1 that fades over the first `RECENT` frames. A
-    /// calibrated bound holds its 90 % on average over many scenes; one stream's frames, all
-    /// of one scene, can be much better (or worse) than that average, and their scatter says
-    /// by how much.
-    pub fn scale(&self) -> f64 {
-        // The prior fades as the frames come: gone once `RECENT` frames have been seen.
-        let n = self.spread.len() as f64;
-        let prior = PRIOR_FRAMES * (1.0 - n / RECENT as f64).max(0.0);
-        if n + prior <= 0.0 {
-            return 1.0;
+    /// A typical frame's variance per axis (rad²), as the stream shows it: from the squared
+    /// angles between consecutive estimates (their median is 4 ln 2 times the variance for a
+    /// Gaussian error of each frame; the view changes slowly, and an error the frames share
+    /// cancels), robust to a wild frame, blended while there are few with the frames' reported
+    /// bounds. A calibrated bound holds its 90 % over many scenes, but one stream's frames can
+    /// be much better than that, and a frame's reported bound can be narrow or wide for the
+    /// same real error; the scatter says what this stream's frames are worth.
+    fn noise(&self, fallback: Option<Measurement>) -> f64 {
+        let floor = MIN_FRAME_SIGMA_DEG.to_radians().powi(2);
+        let prior = median(&self.reported).or(fallback.map(|m| sigma(m).powi(2))).unwrap_or(floor);
+        let n = self.steps.len() as f64;
+        let copies = (PRIOR_FRAMES * (1.0 - n / PRIOR_FADE_FRAMES).max(0.0)).round() as usize;
+        let per_step = 4.0 * std::f64::consts::LN_2;
+        let mut values: Vec<f64> = self.steps.iter().map(|s| s / per_step).collect();
+        values.extend(std::iter::repeat_n(prior, copies));
+        median(&values).unwrap_or(prior).max(floor)
+    }
+
+    /// A typical frame's standard deviation per axis as the filter now takes it, degrees.
+    pub fn frame_sigma_deg(&self) -> f64 {
+        self.noise(None).sqrt().to_degrees()
+    }
+
+    /// How much less than a typical frame this one counts (≥ 1): by how much wider its
+    /// reported bound is than the stream's typical one.
+    fn weight(&self, m: Measurement) -> f64 {
+        match median(&self.reported) {
+            Some(typical) if typical > 0.0 => (sigma(m).powi(2) / typical).clamp(1.0, MAX_WEIGHT),
+            _ => 1.0,
         }
-        ((self.spread.iter().sum::<f64>() + prior) / (n + prior)).clamp(MIN_SCALE, MAX_SCALE)
     }
 
     /// A frame's variance per axis as the filter uses it, radians².
     fn variance(&self, m: Measurement) -> f64 {
-        sigma(m).powi(2) * self.scale()
+        self.noise(Some(m)) * self.weight(m)
     }
 
     /// The predicted light for the next frame, `frames` after the last one (a warm start).
@@ -155,16 +203,29 @@ impl LightFilter {
     /// takes this frame's estimate, if there is one. Returns the track after it, None while
     /// there is none.
     pub fn step(&mut self, frames: f64, measured: Option<Measurement>) -> Option<Filtered> {
+        let measured = measured.filter(valid);
+        let out = self.update(frames, measured);
+        if let Some(m) = measured {
+            if let Some(last) = self.last {
+                let step = tangent(last, m.light).length_squared() / self.weight(m);
+                push_recent(&mut self.steps, step);
+            }
+            self.last = Some(m.light.normalize());
+        }
+        out
+    }
+
+    fn update(&mut self, frames: f64, measured: Option<Measurement>) -> Option<Filtered> {
         let frames = if frames.is_finite() && frames > 0.0 { frames } else { 1.0 };
         let Some(mut s) = self.state else {
-            let m = measured.filter(|m| valid(m))?;
+            let m = measured?;
             let state = start(m, self.variance(m));
             self.state = Some(state);
             self.remember(m);
             return Some(self.report(&state, false, false));
         };
         self.predict(&mut s, frames, measured.is_none());
-        let Some(m) = measured.filter(|m| valid(m)) else {
+        let Some(m) = measured else {
             self.state = Some(s);
             return Some(self.report(&s, false, false));
         };
@@ -173,9 +234,9 @@ impl LightFilter {
         let spread = s.p[0][0] + r;
         if innovation.length_squared() / spread > GATE_CHI2 {
             self.held.push(m);
-            let scale = self.scale();
-            if self.held.len() >= CHANGE_FRAMES && agree(&self.held[self.held.len() - CHANGE_FRAMES..], scale) {
-                let newest = self.held[self.held.len() - CHANGE_FRAMES..].to_vec();
+            let newest = &self.held[self.held.len().saturating_sub(CHANGE_FRAMES)..];
+            if newest.len() == CHANGE_FRAMES && self.agree(newest) {
+                let newest = newest.to_vec();
                 let last = *newest.last().expect("CHANGE_FRAMES ≥ 1");
                 let mut state = start(last, self.variance(last));
                 // The held estimates agree: their mean is the new light, known as well as they
@@ -184,7 +245,6 @@ impl LightFilter {
                 state.light = mean.normalize();
                 state.p[0][0] = 1.0 / newest.iter().map(|m| 1.0 / self.variance(*m)).sum::<f64>();
                 self.held.clear();
-                self.recent.clear();
                 newest.iter().for_each(|m| self.remember(*m));
                 self.state = Some(state);
                 return Some(self.report(&state, true, false));
@@ -193,13 +253,6 @@ impl LightFilter {
             return Some(self.report(&s, false, true));
         }
         self.held.clear();
-        // What this frame's scatter says of the reported variances (per axis: half the squared
-        // innovation, less the prediction's own share).
-        let excess = (innovation.length_squared() / 2.0 - s.p[0][0]).max(0.0) / sigma(m).powi(2);
-        self.spread.push(excess.min(MAX_SCALE * 4.0));
-        if self.spread.len() > RECENT {
-            self.spread.remove(0);
-        }
         let (k_angle, k_rate) = (s.p[0][0] / spread, s.p[1][0] / spread);
         s.light = advance(s.light, innovation * k_angle);
         s.velocity = along(s.light, s.velocity + innovation * k_rate);
@@ -236,22 +289,46 @@ impl LightFilter {
         s.p = p;
     }
 
+    /// Whether held-back estimates agree with each other: every one within the gate of their
+    /// mean.
+    fn agree(&self, ms: &[Measurement]) -> bool {
+        let mean = ms.iter().map(|m| m.light.normalize()).sum::<DVec3>().normalize();
+        let least = MIN_AGREEMENT_SIGMA_DEG.to_radians().powi(2);
+        ms.iter().all(|m| tangent(mean, m.light).length_squared() / (2.0 * self.variance(*m).max(least)) <= GATE_CHI2)
+    }
+
     fn remember(&mut self, m: Measurement) {
-        self.recent.push(sigma(m).powi(2));
-        if self.recent.len() > RECENT {
-            self.recent.remove(0);
+        push_recent(&mut self.reported, sigma(m).powi(2));
+        if m.pose_sigma_deg.is_finite() && m.pose_sigma_deg > 0.0 {
+            push_recent(&mut self.pose, m.pose_sigma_deg.to_radians().powi(2));
         }
     }
 
     fn report(&self, s: &State, changed: bool, rejected: bool) -> Filtered {
-        let shared = if self.recent.is_empty() {
-            0.0
-        } else {
-            SHARED_ERROR_FRACTION * self.scale() * self.recent.iter().sum::<f64>() / self.recent.len() as f64
-        };
-        let sigma = (s.p[0][0] + shared).max(0.0).sqrt();
+        // What averaging cannot remove: the part of the frames' error they share, and the
+        // pose's rotation error, which moves every frame's light alike.
+        let shared = if self.reported.is_empty() { 0.0 } else { SHARED_ERROR_FRACTION * self.noise(None) };
+        let pose = median(&self.pose).unwrap_or(0.0);
+        let sigma = (s.p[0][0] + shared + pose).max(0.0).sqrt();
         Filtered { light: s.light, radius90_deg: (sigma * R90_PER_SIGMA).to_degrees(), changed, rejected }
     }
+}
+
+fn push_recent(v: &mut Vec<f64>, x: f64) {
+    v.push(x);
+    if v.len() > RECENT {
+        v.remove(0);
+    }
+}
+
+fn median(v: &[f64]) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut sorted = v.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let mid = sorted.len() / 2;
+    Some(if sorted.len() % 2 == 1 { sorted[mid] } else { 0.5 * (sorted[mid - 1] + sorted[mid]) })
 }
 
 fn valid(m: &Measurement) -> bool {
@@ -267,13 +344,6 @@ fn sigma(m: Measurement) -> f64 {
 fn start(m: Measurement, r: f64) -> State {
     // The rate is unknown at the start: as much as a bound's worth per frame.
     State { light: m.light.normalize(), velocity: DVec3::ZERO, p: [[r, 0.0], [0.0, r]] }
-}
-
-/// Whether estimates agree with each other: every one within the gate of their mean (their
-/// variances times `scale`).
-fn agree(ms: &[Measurement], scale: f64) -> bool {
-    let mean = ms.iter().map(|m| m.light.normalize()).sum::<DVec3>().normalize();
-    ms.iter().all(|m| tangent(mean, m.light).length_squared() / (2.0 * scale * sigma(*m).powi(2)) <= GATE_CHI2)
 }
 
 /// The tangent vector at `from` pointing to `to`, of length the angle between them (the
@@ -325,7 +395,7 @@ mod tests {
         let (u, v) = truth.any_orthonormal_pair();
         let s = (r90 / R90_PER_SIGMA).to_radians();
         let e = u * rng.normal() * s + v * rng.normal() * s;
-        Measurement { light: advance(truth, e), radius90_deg: r90 }
+        Measurement { light: advance(truth, e), radius90_deg: r90, pose_sigma_deg: 0.0 }
     }
 
     fn deg(a: DVec3, b: DVec3) -> f64 {
@@ -348,8 +418,10 @@ mod tests {
         assert!(jitter < 0.04, "frame-to-frame jitter {jitter}°");
         let held = settled.iter().filter(|f| deg(f.light, truth) <= f.radius90_deg).count();
         assert!(held as f64 / settled.len() as f64 >= 0.9, "the bound held the truth in {held} of {}", settled.len());
-        // The bound is narrower than one frame's: the filter did average.
-        assert!(settled[50].radius90_deg < 0.6 * 0.7, "{}", settled[50].radius90_deg);
+        // The bound is the frames' shared part (1.5 times a frame's variance) and what is left
+        // of the averaged noise: about √1.5 times one frame's, no more.
+        let expected = 0.6 * SHARED_ERROR_FRACTION.sqrt();
+        assert!((settled[50].radius90_deg - expected).abs() < 0.25 * expected, "{}", settled[50].radius90_deg);
         assert!(settled.iter().all(|f| !f.changed));
     }
 
@@ -362,12 +434,12 @@ mod tests {
             filter.step(1.0, Some(noisy(truth, 0.5, &mut rng)));
         }
         let before = filter.current().unwrap().light;
-        let wild = Measurement { light: from_deg(160.0, 55.0), radius90_deg: 0.5 };
+        let wild = Measurement { light: from_deg(160.0, 55.0), radius90_deg: 0.5, pose_sigma_deg: 0.0 };
         let after = filter.step(1.0, Some(wild)).unwrap();
         assert!(after.rejected && !after.changed);
         assert!(deg(after.light, before) < 0.01, "moved {}°", deg(after.light, before));
         // Two wild frames that disagree with each other are no change either.
-        let other = Measurement { light: from_deg(60.0, 20.0), radius90_deg: 0.5 };
+        let other = Measurement { light: from_deg(60.0, 20.0), radius90_deg: 0.5, pose_sigma_deg: 0.0 };
         let after = filter.step(1.0, Some(other)).unwrap();
         assert!(after.rejected && !after.changed);
         let back = filter.step(1.0, Some(noisy(truth, 0.5, &mut rng))).unwrap();
@@ -452,24 +524,24 @@ mod tests {
             outputs.push(filter.step(1.0, Some(m)).unwrap());
         }
         let settled = &outputs[60..];
-        assert!(filter.scale() < 0.05, "scale {}", filter.scale());
+        assert!(filter.frame_sigma_deg() < 0.4, "a frame taken as good to {}°", filter.frame_sigma_deg());
         let widest = settled.iter().map(|f| f.radius90_deg).fold(0.0, f64::max);
         assert!(widest < 1.0, "the filtered bound stays at {widest}° for frames good to 0.4°");
         let held = settled.iter().filter(|f| deg(f.light, truth) <= f.radius90_deg).count();
         assert!(held as f64 >= 0.9 * settled.len() as f64, "held {held} of {}", settled.len());
         // A wild frame is now far outside the frames' own scatter, and held back.
-        let wild = Measurement { light: from_deg(303.0, 36.0), radius90_deg: 8.0 };
+        let wild = Measurement { light: from_deg(303.0, 36.0), radius90_deg: 8.0, pose_sigma_deg: 0.0 };
         assert!(filter.step(1.0, Some(wild)).unwrap().rejected);
     }
 
     #[test]
     fn invalid_estimates_are_ignored() {
         let mut filter = LightFilter::new(FilterOptions::default());
-        let nan = Measurement { light: DVec3::new(f64::NAN, 0.0, 1.0), radius90_deg: 1.0 };
+        let nan = Measurement { light: DVec3::new(f64::NAN, 0.0, 1.0), radius90_deg: 1.0, pose_sigma_deg: 0.0 };
         assert!(filter.step(1.0, Some(nan)).is_none());
-        let zero_bound = Measurement { light: DVec3::Z, radius90_deg: 0.0 };
+        let zero_bound = Measurement { light: DVec3::Z, radius90_deg: 0.0, pose_sigma_deg: 0.0 };
         assert!(filter.step(1.0, Some(zero_bound)).is_none());
-        let ok = filter.step(f64::NAN, Some(Measurement { light: DVec3::Z, radius90_deg: 1.0 })).unwrap();
+        let ok = filter.step(f64::NAN, Some(Measurement { light: DVec3::Z, radius90_deg: 1.0, pose_sigma_deg: 0.0 })).unwrap();
         assert!(ok.light.is_finite());
     }
 }

@@ -144,6 +144,9 @@ pub struct PoseLine {
     /// "tracked" or "detected".
     pub source: &'static str,
     pub reprojection_error_px: f64,
+    /// The rotation's standard deviation from the corners' edge fit, degrees (None when the
+    /// pose was given or no σ could be had).
+    pub rotation_sigma_deg: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -310,6 +313,7 @@ impl LiveEstimator {
                     t: p.t,
                     source: status.name(),
                     reprojection_error_px: p.reprojection_error_px,
+                    rotation_sigma_deg: p.rotation_sigma_deg,
                 });
                 if line.pose.is_none() {
                     line.pose = Some(PoseLine {
@@ -317,6 +321,7 @@ impl LiveEstimator {
                         t: scene.camera.t.to_array(),
                         source: "scene",
                         reprojection_error_px: 0.0,
+                        rotation_sigma_deg: None,
                     });
                 }
                 Some(scene)
@@ -345,7 +350,8 @@ impl LiveEstimator {
                     line.iou = Some(iou);
                     line.search = Some(search);
                     self.need_global = false;
-                    measured = r90.map(|r| Measurement { light, radius90_deg: r });
+                    let pose_sigma_deg = line.pose.as_ref().and_then(|p| p.rotation_sigma_deg).unwrap_or(0.0);
+                    measured = r90.map(|r| Measurement { light, radius90_deg: r, pose_sigma_deg });
                 }
                 Err(e) => {
                     line.error = Some(message_of(e));
