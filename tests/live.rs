@@ -117,6 +117,11 @@ fn a_sudden_change_of_the_sun_is_followed_within_five_frames() {
         "the change at frame {jump} was flagged at {changed:?}"
     );
     assert!(changed.iter().all(|&f| f >= jump), "a change flagged before the jump: {changed:?}");
+    // The frame of the jump searches the whole sky; the next ones start from its estimate
+    // (held back by the filter until the change is confirmed), not from the sky again.
+    let global: Vec<u64> =
+        got[jump..].iter().filter(|l| l["search"] == "global").map(|l| l["frame"].as_u64().unwrap()).collect();
+    assert!(global.len() <= 2, "after the jump at {jump}, whole-sky searches at {global:?}");
     let new_light = vec3(&truth[jump]["light"]).unwrap();
     let followed = vec3(&got[jump + 5]["filtered"]["light"]).unwrap();
     assert!(deg(followed, new_light) < 1.0, "5 frames after the jump the track is {}° off", deg(followed, new_light));

@@ -534,6 +534,35 @@ mod tests {
         assert!(filter.step(1.0, Some(wild)).unwrap().rejected);
     }
 
+    /// Frames whose reported bounds are narrow on some and wide on others for the same real
+    /// error (as the calibrated bound does on a real stream): the narrow ones do not steer the
+    /// track, a change is still followed at once, and the bound holds the truth.
+    #[test]
+    fn frames_reporting_narrow_bounds_for_the_same_error_do_not_steer_the_track() {
+        let (old, new) = (from_deg(20.0, 40.0), from_deg(45.0, 50.0));
+        let mut rng = SplitMix64::new(17);
+        let mut filter = LightFilter::new(FilterOptions::default());
+        let mut outputs = Vec::new();
+        for k in 0..90 {
+            let truth = if k < 45 { old } else { new };
+            // Good to 0.15° (90 %); one frame in eight reports 0.2°, the others 7°.
+            let reported = if k % 8 == 3 { 0.2 } else { 7.0 };
+            let m = Measurement { radius90_deg: reported, ..noisy(truth, 0.15, &mut rng) };
+            outputs.push((truth, filter.step(1.0, Some(m)).unwrap()));
+        }
+        let changed: Vec<usize> = outputs.iter().enumerate().filter(|(_, (_, f))| f.changed).map(|(k, _)| k).collect();
+        assert_eq!(changed.len(), 1, "one change, at {changed:?}");
+        assert!((45..=47).contains(&changed[0]), "the change followed at frame {}", changed[0]);
+        let steady: Vec<&(DVec3, Filtered)> =
+            outputs.iter().enumerate().filter(|(k, _)| (10..45).contains(k) || *k >= 50).map(|(_, o)| o).collect();
+        let error = steady.iter().map(|(t, f)| deg(f.light, *t)).sum::<f64>() / steady.len() as f64;
+        assert!(error < 0.06, "mean error {error}°");
+        let held = steady.iter().filter(|(t, f)| deg(f.light, *t) <= f.radius90_deg).count();
+        assert!(held as f64 >= 0.9 * steady.len() as f64, "held {held} of {}", steady.len());
+        // Nor is the bound as wide as the reports: it follows the frames' scatter.
+        assert!(steady.iter().all(|(_, f)| f.radius90_deg < 0.5), "a bound wider than 0.5°");
+    }
+
     #[test]
     fn invalid_estimates_are_ignored() {
         let mut filter = LightFilter::new(FilterOptions::default());

@@ -193,6 +193,9 @@ pub struct LiveEstimator {
     last_frame: Option<u64>,
     /// The next frame searches the whole sky (the start, after a loss).
     need_global: bool,
+    /// The last frame's own estimate when the filter held it back: after a change the frames
+    /// agree with it, not with the track, until the change is confirmed.
+    last_held: Option<DVec3>,
     /// The last frame's posed camera (None when its marker was lost), for the composite.
     camera: Option<crate::scene::camera::Camera>,
     /// The umbra ratio over the recent frames (a running mean), for the composite.
@@ -231,6 +234,7 @@ impl LiveEstimator {
             umbra: UmbraOptions { plateau: false, ..UmbraOptions::default() },
             last_frame: None,
             need_global: true,
+            last_held: None,
             camera: None,
             shadow_ratio: None,
         })
@@ -335,8 +339,12 @@ impl LiveEstimator {
         // The light, from the predicted one when there is a track to predict from.
         let mut measured = None;
         if let Some(scene) = scene {
-            let seed = if self.need_global { None } else { self.filter.predict_light(frames) };
-            match self.estimate(scene, frame, &linear, &frame_name, seed, cancel, &mut times) {
+            let seeds: Vec<DVec3> = if self.need_global {
+                Vec::new()
+            } else {
+                self.filter.predict_light(frames).into_iter().chain(self.last_held).collect()
+            };
+            match self.estimate(scene, frame, &linear, &frame_name, &seeds, cancel, &mut times) {
                 Ok((estimate, search, ratio)) => {
                     line.umbra_ratio = ratio;
                     if let Some(r) = ratio.filter(|r| r.is_finite() && *r > 0.0) {
@@ -364,6 +372,10 @@ impl LiveEstimator {
 
         let filter_started = Instant::now();
         line.filtered = self.filter.step(frames, measured).map(Into::into);
+        self.last_held = match (&line.filtered, measured) {
+            (Some(f), Some(m)) if f.rejected => Some(m.light),
+            _ => None,
+        };
         times.filter = ms(filter_started);
         line.stages_ms = times;
         line.latency_ms = ms(started);
@@ -392,35 +404,38 @@ impl LiveEstimator {
         Ok((scene, located.status))
     }
 
-    /// This frame's light: warm from `seed`, and from scratch when there is no seed or the
-    /// warm answer disagrees with the recent frames.
+    /// This frame's light: warm from the first of `seeds` that the frame agrees with (the
+    /// predicted light, then the last frame's held-back estimate), and from scratch when there
+    /// is no seed or the frame agrees with none.
+    #[allow(clippy::too_many_arguments)]
     fn estimate(
         &mut self,
         scene: Scene,
         frame: &Frame,
         linear: &LinearImage,
         frame_name: &str,
-        seed: Option<DVec3>,
+        seeds: &[DVec3],
         cancel: &AtomicBool,
         times: &mut StageTimes,
     ) -> Result<(Estimate, &'static str, Option<f64>)> {
-        if let Some(seed) = seed {
+        for &seed in seeds {
             let evidence_started = Instant::now();
             let (prepared, left_seed) = self.evidence(scene.clone(), frame, linear, frame_name, Some(seed))?;
             times.evidence += ms(evidence_started);
-            // The single route found no shadow near the seed: the whole frame and sky below
-            // (the seeded evidence is cut to the seed's neighbourhood).
-            if !left_seed {
-                let search_started = Instant::now();
-                let estimate = pipeline::run_warm(&prepared, &self.umbra, seed, WARM_STEP_DEG.to_radians(), cancel)?;
-                times.search += ms(search_started);
-                // The local optimum stayed near the prediction: the frame agrees with it. (The
-                // IoU itself is no test: it changes with the view, and a wrong light's mask, cut
-                // around its own outline, can score as well as the true one's.)
-                let moved = crate::base::angle_between(estimate.result.light, seed).to_degrees();
-                if moved <= DISAGREEMENT_DEG {
-                    return Ok((estimate, "warm", umbra_ratio(&prepared)));
-                }
+            // The single route found no shadow near the seed: the next seed, or the whole
+            // frame and sky (the seeded evidence is cut to the seed's neighbourhood).
+            if left_seed {
+                continue;
+            }
+            let search_started = Instant::now();
+            let estimate = pipeline::run_warm(&prepared, &self.umbra, seed, WARM_STEP_DEG.to_radians(), cancel)?;
+            times.search += ms(search_started);
+            // The local optimum stayed near the seed: the frame agrees with it. (The IoU itself
+            // is no test: it changes with the view, and a wrong light's mask, cut around its
+            // own outline, can score as well as the true one's.)
+            let moved = crate::base::angle_between(estimate.result.light, seed).to_degrees();
+            if moved <= DISAGREEMENT_DEG {
+                return Ok((estimate, "warm", umbra_ratio(&prepared)));
             }
         }
         let evidence_started = Instant::now();
