@@ -232,7 +232,9 @@ impl LightFilter {
         let r = self.variance(m);
         let innovation = tangent(s.light, m.light);
         let spread = s.p[0][0] + r;
-        if innovation.length_squared() / spread > GATE_CHI2 {
+        // The gate also allows for the error the frames share, which moves as the view does:
+        // the track cannot know it, and a frame that differs from the track by it is no outlier.
+        if innovation.length_squared() / (spread + self.shared_variance()) > GATE_CHI2 {
             self.held.push(m);
             let newest = &self.held[self.held.len().saturating_sub(CHANGE_FRAMES)..];
             if newest.len() == CHANGE_FRAMES && self.agree(newest) {
@@ -304,12 +306,17 @@ impl LightFilter {
         }
     }
 
+    /// The variance per axis (rad²) of the error the frames share: their common part and the
+    /// pose's rotation error.
+    fn shared_variance(&self) -> f64 {
+        let shared = if self.reported.is_empty() { 0.0 } else { SHARED_ERROR_FRACTION * self.noise(None) };
+        shared + median(&self.pose).unwrap_or(0.0)
+    }
+
     fn report(&self, s: &State, changed: bool, rejected: bool) -> Filtered {
         // What averaging cannot remove: the part of the frames' error they share, and the
         // pose's rotation error, which moves every frame's light alike.
-        let shared = if self.reported.is_empty() { 0.0 } else { SHARED_ERROR_FRACTION * self.noise(None) };
-        let pose = median(&self.pose).unwrap_or(0.0);
-        let sigma = (s.p[0][0] + shared + pose).max(0.0).sqrt();
+        let sigma = (s.p[0][0] + self.shared_variance()).max(0.0).sqrt();
         Filtered { light: s.light, radius90_deg: (sigma * R90_PER_SIGMA).to_degrees(), changed, rejected }
     }
 }
@@ -341,9 +348,15 @@ fn sigma(m: Measurement) -> f64 {
     (m.radius90_deg.max(0.01) / R90_PER_SIGMA).to_radians()
 }
 
+/// The angular rate a track starts with as its standard deviation, degrees per frame: a light
+/// that moves at all moves slowly (the sun 0.004° a second, a lamp carried), and a rate as
+/// uncertain as a frame's error would be learned from the first frames' noise and carry the
+/// track away from the frames.
+const START_RATE_SIGMA_DEG: f64 = 0.02;
+
 fn start(m: Measurement, r: f64) -> State {
-    // The rate is unknown at the start: as much as a bound's worth per frame.
-    State { light: m.light.normalize(), velocity: DVec3::ZERO, p: [[r, 0.0], [0.0, r]] }
+    let rate = START_RATE_SIGMA_DEG.to_radians().powi(2).min(r);
+    State { light: m.light.normalize(), velocity: DVec3::ZERO, p: [[r, 0.0], [0.0, rate]] }
 }
 
 /// The tangent vector at `from` pointing to `to`, of length the angle between them (the
