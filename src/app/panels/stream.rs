@@ -177,9 +177,15 @@ fn stream_sky(view: &crate::app::stream::StreamView, ui: &mut Ui) {
     ui.label("the light's track (yellow), each frame's estimate (gray), the 90 % bound (blue)");
     let width = ui.available_width().clamp(160.0, 320.0);
     skyplot::show_track(ui, &filtered, &measured, Some((now.filtered, r90)), width * 0.7);
-    // Near the light: wide enough for the bound and the recent frames' scatter.
-    let recent = view.track.iter().rev().take(60);
-    let spread = recent.filter_map(|p| p.measured).map(|m| crate::base::angle_between(m, now.filtered).to_degrees());
+    // Near the light: wide enough for the bound and the scatter of the recent frames since the
+    // last change (the frames before it are of another light).
+    let since_change = view.track.iter().rev().take(60).scan(false, |ended, p| {
+        let keep = !*ended;
+        *ended |= p.changed;
+        keep.then_some(p)
+    });
+    let spread =
+        since_change.filter_map(|p| p.measured).map(|m| crate::base::angle_between(m, now.filtered).to_degrees());
     let extent = (spread.fold(0.0, f64::max) * 2.4).max(now.radius90_deg * 2.6).clamp(0.5, 40.0);
     ui.label(format!("near the light, {extent:.1}° across"));
     skyplot::show_track_zoomed(ui, now.filtered, extent, &filtered, &measured, r90, width);
