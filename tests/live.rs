@@ -229,11 +229,8 @@ fn the_composite_is_recorded_as_images_and_as_a_video() {
     assert_eq!(frame.dimensions(), drawn.dimensions());
     // The box and its shadow are drawn over their real counterparts: some pixels change, most
     // of the frame does not, and the changed ones are darker or the object's orange.
-    let changed: Vec<(u32, u32)> = frame
-        .enumerate_pixels()
-        .filter(|(x, y, p)| drawn.get_pixel(*x, *y) != *p)
-        .map(|(x, y, _)| (x, y))
-        .collect();
+    let changed: Vec<(u32, u32)> =
+        frame.enumerate_pixels().filter(|(x, y, p)| drawn.get_pixel(*x, *y) != *p).map(|(x, y, _)| (x, y)).collect();
     let n = (frame.width() * frame.height()) as usize;
     assert!(changed.len() > 300 && changed.len() < n / 5, "{} of {n} pixels changed", changed.len());
     assert_eq!(drawn.get_pixel(0, 0), frame.get_pixel(0, 0));

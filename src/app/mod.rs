@@ -187,6 +187,16 @@ pub struct UmbraApp {
 impl UmbraApp {
     /// The app as eframe creates it; `scene` is opened at once (the demo when `None`).
     pub fn new(cc: &eframe::CreationContext<'_>, scene: Option<PathBuf>, recent: Recent) -> UmbraApp {
+        let mut app = UmbraApp::empty(cc, recent);
+        match scene.map(Ok).unwrap_or_else(samples::demo_scene) {
+            Ok(path) => app.open_scene(&path),
+            Err(e) => app.error(format!("cannot find the demo scene: {e}")),
+        }
+        app
+    }
+
+    /// The app with nothing open yet.
+    fn empty(cc: &eframe::CreationContext<'_>, recent: Recent) -> UmbraApp {
         let gpu = match &cc.wgpu_render_state {
             Some(state) => {
                 viewport::ViewportRenderer::install(state);
@@ -231,10 +241,6 @@ impl UmbraApp {
         if !gpu {
             app.error("no wgpu adapter: the viewport cannot draw; the search and the other views still work");
         }
-        match scene.map(Ok).unwrap_or_else(samples::demo_scene) {
-            Ok(path) => app.open_scene(&path),
-            Err(e) => app.error(format!("cannot find the demo scene: {e}")),
-        }
         app
     }
 
@@ -242,9 +248,7 @@ impl UmbraApp {
     /// The scene opens as a document too when it has a frame and a mask; a stream's scene
     /// needs neither.
     pub fn new_live(cc: &eframe::CreationContext<'_>, scene: PathBuf, source: &str, recent: Recent) -> UmbraApp {
-        let mut app = UmbraApp::new(cc, None, recent);
-        app.doc = None;
-        app.notices.clear();
+        let mut app = UmbraApp::empty(cc, recent);
         if let Ok(doc) = Document::open(&scene) {
             app.doc = Some(doc);
         }
@@ -662,12 +666,7 @@ fn run_native(make: MakeApp) -> anyhow::Result<()> {
         renderer: eframe::Renderer::Wgpu,
         ..Default::default()
     };
-    eframe::run_native(
-        "umbra",
-        options,
-        Box::new(move |cc| Ok(Box::new(make(cc)))),
-    )
-    .map_err(|e| {
+    eframe::run_native("umbra", options, Box::new(move |cc| Ok(Box::new(make(cc))))).map_err(|e| {
         anyhow::anyhow!(
             "cannot open the app window: {e}. Without a display, run the same search headless: \
              umbra estimate assets/demo/scene.toml"

@@ -125,6 +125,13 @@ pub fn bound_ring(center: DVec3, radius_rad: f64, count: usize) -> Vec<DVec3> {
     (0..=count).map(|k| cap_direction(center, radius_rad, k as f64 / count as f64 * std::f64::consts::TAU)).collect()
 }
 
+/// A 90 % bound (center, radius in radians) as its ring on the sky, the part above the horizon.
+fn draw_bound(painter: &egui::Painter, rect: Rect, center: DVec3, radius: f64, width: f32) {
+    let ring: Vec<Pos2> =
+        bound_ring(center, radius, 96).into_iter().filter(|v| v.z > 0.0).map(|v| screen(rect, to_disk(v))).collect();
+    painter.add(Shape::line(ring, Stroke::new(width, BOUND_COLOR)));
+}
+
 /// The candidates on the sky with the caps' outlines, the answer's 90 % bound (center and
 /// radius in radians) and marks.
 pub fn show_sky(
@@ -151,12 +158,7 @@ pub fn show_sky(
         painter.add(Shape::line(outline, Stroke::new(1.5, Color32::from_rgb(255, 120, 120))));
     }
     if let Some((center, radius)) = bound {
-        let ring: Vec<Pos2> = bound_ring(center, radius, 96)
-            .into_iter()
-            .filter(|v| v.z > 0.0)
-            .map(|v| screen(rect, to_disk(v)))
-            .collect();
-        painter.add(Shape::line(ring, Stroke::new(2.0, BOUND_COLOR)));
+        draw_bound(&painter, rect, center, radius, 2.0);
     }
     draw_marks(&painter, rect, marks);
 }
@@ -178,9 +180,7 @@ pub fn show_track(ui: &mut egui::Ui, filtered: &[DVec3], measured: &[DVec3], cur
     let line: Vec<Pos2> = filtered.iter().map(|v| screen(rect, to_disk(*v))).collect();
     painter.add(Shape::line(line, Stroke::new(1.5, TRACK_COLOR)));
     if let Some((center, radius)) = current {
-        let ring: Vec<Pos2> =
-            bound_ring(center, radius, 96).into_iter().filter(|v| v.z > 0.0).map(|v| screen(rect, to_disk(v))).collect();
-        painter.add(Shape::line(ring, Stroke::new(1.5, BOUND_COLOR)));
+        draw_bound(&painter, rect, center, radius, 1.5);
         painter.circle_filled(screen(rect, to_disk(center)), 4.0, TRACK_COLOR);
     }
 }
@@ -234,7 +234,13 @@ pub fn show_track_zoomed(
     painter.line_segment([Pos2::new(x0, y), Pos2::new(x1, y)], Stroke::new(2.0, Color32::GRAY));
     let font = egui::FontId::proportional(11.0);
     painter.text(Pos2::new(x1 + 4.0, y), egui::Align2::LEFT_CENTER, format!("{bar}°"), font.clone(), Color32::GRAY);
-    painter.text(rect.right_top() + Vec2::new(-4.0, 4.0), egui::Align2::RIGHT_TOP, "up: elevation, right: azimuth", font, Color32::GRAY);
+    painter.text(
+        rect.right_top() + Vec2::new(-4.0, 4.0),
+        egui::Align2::RIGHT_TOP,
+        "up: elevation, right: azimuth",
+        font,
+        Color32::GRAY,
+    );
 }
 
 /// 1, 2 or 5 times a power of ten, at most `x`.

@@ -117,7 +117,8 @@ impl StreamView {
             playback: Some(playback.clone()),
             ..LiveOptions::default()
         };
-        let (k, size, mesh, marker_size) = (scene.k, (scene.width, scene.height), scene.mesh.clone(), scene.marker.size);
+        let (k, size, mesh, marker_size) =
+            (scene.k, (scene.width, scene.height), scene.mesh.clone(), scene.marker.size);
         let estimator = LiveEstimator::new(scene, &options)?;
         let controls = Arc::new(Controls {
             playback,
@@ -263,10 +264,15 @@ impl StreamView {
         (self.arrivals.len() > 1 && span > 0.0).then(|| (self.arrivals.len() - 1) as f64 / span)
     }
 
-    /// Stops the stream and waits for the worker (a recording is finished first).
-    pub fn close(mut self) -> Vec<(bool, String)> {
+    /// Tells the worker to stop (a paused reader is let go so it sees it).
+    fn stop(&self) {
         self.controls.cancel.store(true, Ordering::Relaxed);
         self.set_paused(false);
+    }
+
+    /// Stops the stream and waits for the worker (a recording is finished first).
+    pub fn close(mut self) -> Vec<(bool, String)> {
+        self.stop();
         if let Some(w) = self.worker.take() {
             let _ = w.join();
         }
@@ -276,8 +282,7 @@ impl StreamView {
 
 impl Drop for StreamView {
     fn drop(&mut self) {
-        self.controls.cancel.store(true, Ordering::Relaxed);
-        self.controls.playback.paused.store(false, Ordering::Relaxed);
+        self.stop();
     }
 }
 
@@ -316,11 +321,9 @@ fn play(
         }
         let composite = estimator.composite(frame);
         if let Some(r) = &mut recorder {
-            if line.status != "refused" {
-                if let Err(e) = r.write(frame.index, &composite) {
-                    recorder = None;
-                    let _ = tx.send(StreamMessage::Recorded(Err(e.to_string())));
-                }
+            if let Err(e) = r.write_frame(line, &composite) {
+                recorder = None;
+                let _ = tx.send(StreamMessage::Recorded(Err(e.to_string())));
             }
         }
         let (w, h) = composite.dimensions();

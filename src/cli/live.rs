@@ -103,8 +103,8 @@ pub fn run(args: LiveArgs) -> Result<()> {
     let outcome = run_stream(&mut estimator, &spec, &options, cancel, &mut |line, frame, estimator| {
         if write_error.is_none() {
             let recorded = match &mut recorder {
-                Some(r) if line.status != "refused" => r.write(frame.index, &estimator.composite(frame)),
-                _ => Ok(()),
+                Some(r) => r.write_frame(line, &estimator.composite(frame)),
+                None => Ok(()),
             };
             if let Err(e) = out.write(line).and(recorded) {
                 write_error = Some(e);

@@ -583,7 +583,9 @@ mod tests {
         assert!(filter.step(1.0, Some(nan)).is_none());
         let zero_bound = Measurement { light: DVec3::Z, radius90_deg: 0.0, pose_sigma_deg: 0.0 };
         assert!(filter.step(1.0, Some(zero_bound)).is_none());
-        let ok = filter.step(f64::NAN, Some(Measurement { light: DVec3::Z, radius90_deg: 1.0, pose_sigma_deg: 0.0 })).unwrap();
+        let ok = filter
+            .step(f64::NAN, Some(Measurement { light: DVec3::Z, radius90_deg: 1.0, pose_sigma_deg: 0.0 }))
+            .unwrap();
         assert!(ok.light.is_finite());
     }
 }

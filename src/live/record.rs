@@ -44,7 +44,8 @@ impl RecordTarget {
 /// ffmpeg's muxer and encoder arguments for a video extension.
 fn video_codec(path: &Path) -> Option<(&'static str, &'static [&'static str])> {
     const H264: &[&str] = &["-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", "18", "-preset", "veryfast"];
-    const VP9: &[&str] = &["-c:v", "libvpx-vp9", "-pix_fmt", "yuv420p", "-crf", "30", "-b:v", "0", "-deadline", "realtime"];
+    const VP9: &[&str] =
+        &["-c:v", "libvpx-vp9", "-pix_fmt", "yuv420p", "-crf", "30", "-b:v", "0", "-deadline", "realtime"];
     let ext = path.extension()?.to_string_lossy().to_lowercase();
     match ext.as_str() {
         "mp4" => Some(("mp4", H264)),
@@ -75,14 +76,13 @@ impl Recorder {
     /// folder of images is created if needed; a video needs the `ffmpeg` program.
     pub fn start(target: RecordTarget, width: u32, height: u32, fps: f64) -> Result<Recorder> {
         let path = target.path().to_path_buf();
-        if width == 0 || height == 0 || width % 2 == 1 || height % 2 == 1 {
-            if matches!(target, RecordTarget::Video(_)) {
-                return Err(Error::input(
-                    &path,
-                    FIELD,
-                    format!("a video needs even sides (yuv420p) but frames are {width} × {height}; record images instead"),
-                ));
-            }
+        let odd = width == 0 || height == 0 || width % 2 == 1 || height % 2 == 1;
+        if odd && matches!(target, RecordTarget::Video(_)) {
+            return Err(Error::input(
+                &path,
+                FIELD,
+                format!("a video needs even sides (yuv420p) but frames are {width} × {height}; record images instead"),
+            ));
         }
         let video = match &target {
             RecordTarget::Images(dir) => {
@@ -142,6 +142,15 @@ impl Recorder {
     /// Frames written so far.
     pub fn written(&self) -> u64 {
         self.written
+    }
+
+    /// Appends a stream's frame: `composite` for `line`'s frame. A refused frame (of another
+    /// size than the camera's) is not recorded.
+    pub fn write_frame(&mut self, line: &super::FrameLine, composite: &RgbImage) -> Result<()> {
+        if line.status == "refused" {
+            return Ok(());
+        }
+        self.write(line.frame, composite)
     }
 
     /// Appends one frame (`index` names its image file).

@@ -72,8 +72,9 @@ pub fn composite_lit(
                 0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]
             })
             .collect();
-        lum.sort_by(f64::total_cmp);
-        lum.get(lum.len() * 3 / 4).copied().unwrap_or(0.5).max(0.05)
+        let k = lum.len() * 3 / 4;
+        let quartile = (k < lum.len()).then(|| *lum.select_nth_unstable_by(k, f64::total_cmp).1);
+        quartile.unwrap_or(0.5).max(0.05)
     };
 
     let target = Target::new(mesh);
@@ -184,13 +185,8 @@ mod tests {
     use crate::scene::object::box_mesh;
 
     fn setup() -> (Camera, Mesh, RgbImage) {
-        let camera = Camera::look_at(
-            DVec3::new(0.0, -5.0, 6.0),
-            DVec3::ZERO,
-            Camera::k_from_fov_y(45.0, 160, 120),
-            160,
-            120,
-        );
+        let camera =
+            Camera::look_at(DVec3::new(0.0, -5.0, 6.0), DVec3::ZERO, Camera::k_from_fov_y(45.0, 160, 120), 160, 120);
         let mesh = box_mesh(DVec3::new(1.0, 1.0, 1.5));
         (camera, mesh, RgbImage::from_pixel(160, 120, image::Rgb([200, 190, 180])))
     }
